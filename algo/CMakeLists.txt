@@ -1,0 +1,19 @@
+# Pure algorithms: no hardware, no clock, no global state.
+add_library(magpie_algo_core STATIC core/result.cpp core/arena.cpp)
+target_link_libraries(magpie_algo_core PUBLIC magpie_deps)
+
+add_library(magpie_algo_kinematics STATIC kinematics/forward.cpp)
+target_link_libraries(magpie_algo_kinematics PUBLIC magpie_algo_core)
+
+add_library(magpie_algo_image STATIC image/png_io.cpp)
+target_link_libraries(magpie_algo_image PUBLIC magpie_algo_core PNG::PNG)
+
+# Each larger module keeps its own list beside its sources.
+# A module registers its library with:
+#   set_property(GLOBAL APPEND PROPERTY MAGPIE_ALGO_LIBS magpie_algo_<mod>)
+set(MAGPIE_MODULES "grasp;model" CACHE STRING "larger algo modules to build")
+foreach(mod ${MAGPIE_MODULES})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${mod}/CMakeLists.txt)
+    add_subdirectory(${mod})
+  endif()
+endforeach()

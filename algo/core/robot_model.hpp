@@ -1,0 +1,59 @@
+// Geometric models of the robot that algorithms need: arm kinematics (modified DH),
+// parallel-jaw gripper geometry, pinhole camera. Plain data; boards fill them in constexpr.
+#pragma once
+#include <array>
+#include <cstdint>
+
+namespace magpie {
+
+constexpr int kArmJoints = 6;
+using JointVector = std::array<double, kArmJoints>;
+
+// Modified (Craig) DH: T_{i-1,i} = RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(theta_i + offset) TransZ(d_i)
+struct DhJoint {
+  double alpha;         // alpha_{i-1} [rad]
+  double a;             // a_{i-1} [m]
+  double d;             // d_i [m]
+  double theta_offset;  // [rad]
+  double lo, hi;        // joint limits [rad]
+  double vmax;          // [rad/s]
+  double amax;          // [rad/s^2]
+};
+
+struct ArmModel {
+  std::array<DhJoint, kArmJoints> joints;
+  double mount_height;  // arm base above the floor [m]
+  double mount_x;       // arm base ahead of the base centre [m]
+};
+
+// Parallel-jaw gripper, hand frame: x = closing axis, z = approach (palm -> fingertips).
+struct GripperModel {
+  double max_opening;       // [m]
+  double pad_length;        // along z [m]
+  double pad_width;         // along y [m]
+  double finger_thickness;  // outside each pad along x [m]
+  double finger_length;     // from tip back along -z [m]
+  double palm[3];           // palm box size x, y, z [m]
+  double flange_to_tip;     // flange origin to fingertip plane along approach [m]
+  double max_force;         // per finger [N]
+  double speed;             // closing speed [m/s]
+};
+
+struct CameraModel {
+  int width, height;
+  double fx, fy, cx, cy;
+  // Camera mount on the flange: camera axes (x right, y down, z forward) in flange frame.
+  double mount_xyz[3];  // [m]
+  double mount_rpy[3];  // [rad], roll-pitch-yaw applied as Rz*Ry*Rx
+};
+
+struct BaseModel {
+  double wheel_radius;  // [m]
+  double track;         // wheel separation [m]
+  double max_speed;     // [m/s]
+  double max_accel;     // [m/s^2]
+  double max_yaw_rate;  // [rad/s]
+  double radius;        // footprint radius for collisions [m]
+};
+
+}  // namespace magpie

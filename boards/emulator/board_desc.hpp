@@ -1,0 +1,61 @@
+// The emulator board's description. Defaults follow a UFactory xArm6 (xarm6.urdf.xacro) on a
+// small differential-drive base; the gripper is a generic 85 mm parallel jaw.
+#pragma once
+#include "algo/core/geometry.hpp"
+#include "hal/board.hpp"
+
+namespace magpie::emu {
+
+inline constexpr hal::BoardDesc kEmulatorBoard{
+    .name = "emulator",
+    .arm =
+        {.joints = {{
+             // alpha_{i-1}, a_{i-1}, d_i, theta offset, lo, hi, vmax, amax
+             {0.0, 0.0, 0.267, 0.0, -2 * kPi, 2 * kPi, 3.14, 10.0},
+             {-kPi / 2, 0.0, 0.0, -1.3849, -2.059, 2.0944, 3.14, 10.0},
+             {0.0, 0.289489, 0.0, 1.3849, -3.927, 0.19198, 3.14, 10.0},
+             {-kPi / 2, 0.0775, 0.3425, 0.0, -2 * kPi, 2 * kPi, 3.14, 10.0},
+             {kPi / 2, 0.0, 0.0, 0.0, -1.69297, kPi, 3.14, 10.0},
+             {-kPi / 2, 0.076, 0.097, 0.0, -2 * kPi, 2 * kPi, 3.14, 10.0},
+         }},
+         .mount_height = 0.40,
+         .mount_x = 0.10},
+    .gripper = {.max_opening = 0.085,
+                .pad_length = 0.030,
+                .pad_width = 0.020,
+                .finger_thickness = 0.008,
+                .finger_length = 0.045,
+                .palm = {0.110, 0.030, 0.060},
+                // palm back face (flange) is finger_length - pad_length/2 + palm depth behind P1
+                .flange_to_tip = 0.105,
+                .max_force = 40.0,
+                .speed = 0.05},
+    // Wrist camera looks along the approach axis, 75 mm off the closing axis, 30 mm ahead
+    // of the flange, so the fingers stay out of the view's centre.
+    .camera = {.width = 640,
+               .height = 480,
+               .fx = 615.0,
+               .fy = 615.0,
+               .cx = 319.5,
+               .cy = 239.5,
+               .mount_xyz = {0.0, -0.075, 0.030},
+               .mount_rpy = {0.0, 0.0, 0.0}},
+    .base = {.wheel_radius = 0.08,
+             .track = 0.40,
+             .max_speed = 0.5,
+             .max_accel = 0.5,
+             .max_yaw_rate = 1.5,
+             .radius = 0.30},
+    .memory = {.arenas = {{"console", 64 * 1024},
+                          {"frames", 8u << 20},
+                          {"modeling", 64u << 20},
+                          {"planning", 16u << 20},
+                          {"job", 1u << 20},
+                          {"telemetry", 64 * 1024}},
+               .arena_count = 6},
+    .time = {.control_rate_hz = 200, .job_slice_us = 3000},
+    .voxel_size = 0.005,
+    .arm_home = {0.0, -0.6, -0.9, 0.0, 1.5, 0.0},
+};
+
+}  // namespace magpie::emu

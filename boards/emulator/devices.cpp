@@ -1,0 +1,185 @@
+#include "boards/emulator/devices.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <thread>
+
+#include "algo/kinematics/forward.hpp"
+
+namespace magpie::emu {
+namespace {
+std::uint64_t wall_us() {
+  using namespace std::chrono;
+  return static_cast<std::uint64_t>(duration_cast<microseconds>(steady_clock::now().time_since_epoch()).count());
+}
+}  // namespace
+
+// ---- clock ---------------------------------------------------------------------------------
+void SimClock::set_realtime(bool on) {
+  realtime_ = on;
+  wall_origin_us_ = wall_us() - now_us_;
+}
+
+void SimClock::sleep_until_us(std::uint64_t t_us) {
+  if (t_us <= now_us_) return;
+  if (realtime_) {
+    const std::uint64_t wall_target = wall_origin_us_ + t_us;
+    const std::uint64_t w = wall_us();
+    if (wall_target > w) std::this_thread::sleep_for(std::chrono::microseconds(wall_target - w));
+  }
+  const double dt = static_cast<double>(t_us - now_us_) * 1e-6;
+  now_us_ = t_us;
+  if (step_) step_(ctx_, now_us_, dt);
+}
+
+std::uint64_t SimClock::stopwatch_us() const { return wall_us(); }
+
+// ---- arm -----------------------------------------------------------------------------------
+EmuArm::EmuArm(const ArmModel& m) : model_(m) {}
+
+void EmuArm::reset(const JointVector& q) {
+  st_ = hal::ArmState{};
+  st_.q = q;
+  st_.target = q;
+}
+
+Status EmuArm::set_target(const JointVector& q) {
+  if (st_.fault) return Error::make(Err::hardware, "arm drive faulted");
+  for (int i = 0; i < kArmJoints; ++i) {
+    const auto& j = model_.joints[i];
+    if (!std::isfinite(q[i]) || q[i] < j.lo || q[i] > j.hi)
+      return Error::make(Err::out_of_range, "joint %d target %.4f outside [%.4f, %.4f]", i + 1, q[i], j.lo, j.hi);
+  }
+  st_.target = q;
+  return {};
+}
+
+void EmuArm::stop() { st_.target = st_.q; }
+
+void EmuArm::step(double dt) {
+  bool moving = false;
+  for (int i = 0; i < kArmJoints; ++i) {
+    const auto& j = model_.joints[i];
+    if (i == frozen_ || st_.fault) {
+      st_.qd[i] = 0;
+      continue;
+    }
+    const double err = st_.target[i] - st_.q[i];
+    // Trapezoidal: the fastest speed from which the joint can still stop at the target.
+    const double v_stop = std::sqrt(2.0 * j.amax * std::abs(err));
+    double v_des = std::copysign(std::min({j.vmax, v_stop, std::abs(err) / dt}), err);
+    const double dv = std::clamp(v_des - st_.qd[i], -j.amax * dt, j.amax * dt);
+    st_.qd[i] += dv;
+    double next = st_.q[i] + st_.qd[i] * dt;
+    if ((err > 0 && next > st_.target[i]) || (err < 0 && next < st_.target[i])) {
+      next = st_.target[i];
+      st_.qd[i] = 0;
+    }
+    st_.q[i] = std::clamp(next, j.lo, j.hi);
+    if (std::abs(st_.target[i] - st_.q[i]) > 1e-6 || std::abs(st_.qd[i]) > 1e-6) moving = true;
+  }
+  st_.moving = moving;
+}
+
+// ---- gripper -------------------------------------------------------------------------------
+EmuGripper::EmuGripper(const GripperModel& m) : model_(m) {
+  st_.width = st_.target_width = m.max_opening;
+}
+
+Status EmuGripper::command(double width, double force) {
+  if (!std::isfinite(width) || width < 0 || width > model_.max_opening)
+    return Error::make(Err::out_of_range, "gripper width %.4f outside [0, %.3f] m", width, model_.max_opening);
+  if (!std::isfinite(force) || force < 0 || force > model_.max_force)
+    return Error::make(Err::out_of_range, "gripper force %.1f outside [0, %.0f] N", force, model_.max_force);
+  st_.target_width = width;
+  force_ = force;
+  return {};
+}
+
+void EmuGripper::step(double dt, double contact_width) {
+  const double step = model_.speed * dt;
+  double w = st_.width;
+  const double err = st_.target_width - w;
+  w += std::clamp(err, -step, step);
+  const bool blocked = contact_width >= 0 && w <= contact_width;
+  if (blocked) w = contact_width;
+  st_.width = w;
+  st_.contact[0] = st_.contact[1] = blocked;
+  const double f = blocked && st_.target_width < contact_width ? force_ : 0.0;
+  st_.force[0] = st_.force[1] = f;
+  st_.moving = !blocked && std::abs(st_.target_width - w) > 1e-6;
+}
+
+// ---- wheels --------------------------------------------------------------------------------
+EmuWheels::EmuWheels(const BaseModel& m, std::uint64_t seed) : model_(m), rng_(seed) {}
+
+void EmuWheels::reset(const Pose2& p) {
+  truth_ = p;
+  odo_ = hal::Odometry{};
+  odo_.pose = p;
+  cmd_v_ = cmd_w_ = v_ = w_ = 0;
+}
+
+Status EmuWheels::set_velocity(double v, double w) {
+  if (!std::isfinite(v) || !std::isfinite(w) || std::abs(v) > model_.max_speed || std::abs(w) > model_.max_yaw_rate)
+    return Error::make(Err::out_of_range, "base velocity (%.3f m/s, %.3f rad/s) over limits (%.2f, %.2f)", v, w,
+                       model_.max_speed, model_.max_yaw_rate);
+  // Each wheel's speed is limited too: v +- w*track/2 must stay within max_speed.
+  const double wheel = std::abs(v) + std::abs(w) * 0.5 * model_.track;
+  if (wheel > model_.max_speed * 1.5)
+    return Error::make(Err::out_of_range, "wheel speed %.3f m/s over limit", wheel);
+  cmd_v_ = v;
+  cmd_w_ = w;
+  if (v != 0 || w != 0) odo_.bumper = false;
+  return {};
+}
+
+void EmuWheels::integrate_odometry(double v, double w, double dt) {
+  // Encoder noise: 0.5 % on each wheel's travel, independent per step.
+  const double half = 0.5 * model_.track;
+  const double dl = (v - w * half) * dt * (1.0 + 0.005 * noise_(rng_));
+  const double dr = (v + w * half) * dt * (1.0 + 0.005 * noise_(rng_));
+  const double ds = 0.5 * (dl + dr), dth = (dr - dl) / model_.track;
+  odo_.pose.x += ds * std::cos(odo_.pose.yaw + 0.5 * dth);
+  odo_.pose.y += ds * std::sin(odo_.pose.yaw + 0.5 * dth);
+  odo_.pose.yaw += dth;
+  odo_.v = ds / dt;
+  odo_.w = dth / dt;
+  odo_.distance += std::abs(ds);
+}
+
+// ---- camera --------------------------------------------------------------------------------
+EmuCamera::EmuCamera(const CameraModel& m, std::uint8_t* buffer, const hal::Clock& clock)
+    : model_(m), buf_(buffer), clock_(clock) {}
+
+Result<hal::Frame> EmuCamera::capture() {
+  ++seq_;
+  if (drop_every_ != 0 && seq_ % drop_every_ == 0) {
+    status_ = "frame dropped (fault)";
+    return Error::make(Err::hardware, "camera frame %u dropped", seq_);
+  }
+  const std::size_t n = static_cast<std::size_t>(model_.width) * model_.height * 3;
+  bool rendered = false;
+  if (black_) {
+    std::memset(buf_, 0, n);
+    status_ = "black frames (fault)";
+  } else if (render_ && render_(ctx_, buf_, clock_.now_us())) {
+    rendered = true;
+    status_ = "rendering";
+  } else {
+    std::memset(buf_, 0, n);
+    status_ = "blank (no renderer)";
+  }
+  hal::Frame f;
+  f.rgb = buf_;
+  f.width = model_.width;
+  f.height = model_.height;
+  f.stamp_us = clock_.now_us();
+  f.seq = seq_;
+  f.blank = !rendered;
+  return f;
+}
+
+}  // namespace magpie::emu

@@ -1,0 +1,139 @@
+// Emulated devices stepping on simulated time. Each one is first-order and deterministic for
+// a given seed; the world (object, renderer, contact physics) plugs in through EmulatorBoard.
+#pragma once
+#include <cstdint>
+#include <random>
+
+#include "hal/arm.hpp"
+#include "hal/camera.hpp"
+#include "hal/clock.hpp"
+#include "hal/gripper.hpp"
+#include "hal/wheels.hpp"
+
+namespace magpie::emu {
+
+class SimClock : public hal::Clock {
+ public:
+  using StepFn = void (*)(void* ctx, std::uint64_t now_us, double dt_s);
+  void set_stepper(StepFn fn, void* ctx) { step_ = fn; ctx_ = ctx; }
+  void set_realtime(bool on);
+  std::uint64_t now_us() const override { return now_us_; }
+  void sleep_until_us(std::uint64_t t_us) override;
+  std::uint64_t stopwatch_us() const override;
+
+ private:
+  std::uint64_t now_us_ = 0;
+  StepFn step_ = nullptr;
+  void* ctx_ = nullptr;
+  bool realtime_ = false;
+  std::uint64_t wall_origin_us_ = 0;
+};
+
+class EmuArm : public hal::Arm {
+ public:
+  explicit EmuArm(const ArmModel& m);
+  const ArmModel& model() const override { return model_; }
+  hal::ArmState state() const override { return st_; }
+  Status set_target(const JointVector& q) override;
+  void stop() override;
+  void step(double dt);
+  // Faults: a frozen joint stops following its target; a faulted drive refuses motion.
+  void set_frozen_joint(int j) { frozen_ = j; }
+  void set_fault(bool f) { st_.fault = f; }
+  void set_collision(bool c) { st_.collision = c; }
+  void reset(const JointVector& q);
+
+ private:
+  ArmModel model_;
+  hal::ArmState st_;
+  int frozen_ = -1;
+};
+
+class EmuGripper : public hal::Gripper {
+ public:
+  explicit EmuGripper(const GripperModel& m);
+  const GripperModel& model() const override { return model_; }
+  hal::GripperState state() const override { return st_; }
+  Status command(double width, double force) override;
+  // Advances the jaws; `contact_width` (< 0 when nothing is between the pads) is where the
+  // pads meet the object's true surface, supplied by the world.
+  void step(double dt, double contact_width);
+  double commanded_force() const { return force_; }
+
+ private:
+  GripperModel model_;
+  hal::GripperState st_;
+  double force_ = 0;
+};
+
+class EmuWheels : public hal::Wheels {
+ public:
+  EmuWheels(const BaseModel& m, std::uint64_t seed);
+  const BaseModel& model() const override { return model_; }
+  Status set_velocity(double v, double w) override;
+  hal::Odometry odometry() const override { return odo_; }
+  // Integrates the true pose; `blocked(x, y)` says whether the footprint at x, y collides.
+  template <class Blocked>
+  void step(double dt, Blocked&& blocked);
+  const Pose2& true_pose() const { return truth_; }
+  void reset(const Pose2& p);
+  void clear_bumper() { odo_.bumper = false; }
+
+ private:
+  void integrate_odometry(double v, double w, double dt);
+  BaseModel model_;
+  Pose2 truth_;
+  hal::Odometry odo_;
+  double cmd_v_ = 0, cmd_w_ = 0, v_ = 0, w_ = 0;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> noise_{0.0, 1.0};
+};
+
+template <class Blocked>
+void EmuWheels::step(double dt, Blocked&& blocked) {
+  auto approach = [dt](double cur, double cmd, double amax) {
+    const double dv = cmd - cur, lim = amax * dt;
+    return cur + (dv > lim ? lim : (dv < -lim ? -lim : dv));
+  };
+  v_ = approach(v_, cmd_v_, model_.max_accel);
+  w_ = approach(w_, cmd_w_, model_.max_accel / (0.5 * model_.track));
+  if (v_ == 0 && w_ == 0) return;
+  Pose2 next = truth_;
+  next.yaw += w_ * dt;
+  next.x += v_ * dt * std::cos(truth_.yaw + 0.5 * w_ * dt);
+  next.y += v_ * dt * std::sin(truth_.yaw + 0.5 * w_ * dt);
+  if (blocked(next.x, next.y)) {
+    v_ = w_ = cmd_v_ = cmd_w_ = 0;
+    odo_.v = odo_.w = 0;
+    odo_.bumper = true;
+    return;
+  }
+  truth_ = next;
+  integrate_odometry(v_, w_, dt);
+}
+
+// Until the world renders, the camera returns an honest blank frame and says so.
+class EmuCamera : public hal::Camera {
+ public:
+  using RenderFn = bool (*)(void* ctx, std::uint8_t* rgb, std::uint64_t now_us);
+  EmuCamera(const CameraModel& m, std::uint8_t* buffer, const hal::Clock& clock);
+  const CameraModel& model() const override { return model_; }
+  Result<hal::Frame> capture() override;
+  const char* status_text() const override { return status_; }
+  void set_renderer(RenderFn fn, void* ctx) { render_ = fn; ctx_ = ctx; }
+  // Faults: drop every n-th frame (0 = none); deliver black frames.
+  void set_drop_every(std::uint32_t n) { drop_every_ = n; }
+  void set_black(bool b) { black_ = b; }
+
+ private:
+  CameraModel model_;
+  std::uint8_t* buf_;
+  const hal::Clock& clock_;
+  RenderFn render_ = nullptr;
+  void* ctx_ = nullptr;
+  std::uint32_t seq_ = 0, drop_every_ = 0;
+  bool black_ = false;
+  const char* status_ = "blank (no renderer)";
+};
+
+}  // namespace magpie::emu

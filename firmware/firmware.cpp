@@ -1,0 +1,176 @@
+#include "firmware/firmware.hpp"
+
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+
+namespace magpie::fw {
+
+Firmware::Firmware(hal::Board& board) : board_(board) {}
+
+Status Firmware::init() {
+  const hal::BoardDesc& d = board_.desc();
+  MAGPIE_TRY(memory_.init(d.memory));
+  MAGPIE_TRY(dispatcher_.add_group(CommandGroup{core_commands(), this}));
+  MAGPIE_TRY(scheduler_.init(firmware_task_table(), d.time.control_rate_hz, d.time.job_slice_us, board_.clock(), this));
+  scheduler_.set_overrun_handler(&Firmware::on_overrun, this);
+  return {};
+}
+
+Status Firmware::add_commands(const CommandGroup& group) {
+  if (memory_.frozen()) return Error::make(Err::internal, "commands must be added before freeze");
+  return dispatcher_.add_group(group);
+}
+
+Result<Console*> Firmware::attach_console(hal::SerialPort& port) {
+  if (console_count_ >= kMaxConsoles)
+    return Error::make(Err::pool_exhausted, "pool 'consoles' exhausted (%d)", kMaxConsoles);
+  Console& c = consoles_[console_count_++].emplace(port, dispatcher_, RealtimeHandler{&Firmware::on_realtime, this});
+  char banner[96];
+  std::snprintf(banner, sizeof banner, "magpie %s board=%s (help lists commands)", MAGPIE_VERSION, board_.desc().name);
+  c.banner(banner);
+  return &c;
+}
+
+void Firmware::emit(const char* fmt, ...) {
+  char buf[256];
+  va_list ap;
+  va_start(ap, fmt);
+  std::vsnprintf(buf, sizeof buf, fmt, ap);
+  va_end(ap);
+  for (int i = 0; i < console_count_; ++i) consoles_[i]->emit(buf);
+}
+
+bool Firmware::consoles_at_eof() const {
+  for (int i = 0; i < console_count_; ++i)
+    if (!consoles_[i]->at_eof()) return false;
+  return console_count_ > 0;
+}
+
+bool Firmware::consoles_idle() const {
+  for (int i = 0; i < console_count_; ++i)
+    if (consoles_[i]->pending()) return false;
+  return true;
+}
+
+void Firmware::emergency_stop(const char* why) {
+  board_.arm().stop();
+  (void)board_.wheels().set_velocity(0, 0);
+  base_active_ = false;
+  // The gripper keeps its grip: opening it on a stop would drop what it holds.
+  if (!estop_) emit("alarm estop (%s)", why);
+  estop_ = true;
+}
+
+void Firmware::resume() {
+  if (estop_) emit("event resume");
+  estop_ = false;
+}
+
+Status Firmware::command_base(double v, double w, double seconds) {
+  if (estop_) return Error::make(Err::estopped, "emergency stop active (send ~ or resume)");
+  if (!(seconds > 0 && seconds <= 60)) return Error::make(Err::out_of_range, "duration %.3f s outside (0, 60]", seconds);
+  MAGPIE_TRY(board_.wheels().set_velocity(v, w));
+  base_until_us_ = board_.clock().now_us() + static_cast<std::uint64_t>(seconds * 1e6);
+  base_active_ = (v != 0 || w != 0);
+  return {};
+}
+
+Status Firmware::start_job(BackgroundJob* job) {
+  if (scheduler_.job() != nullptr) return Error::make(Err::busy, "job '%s' is still running", scheduler_.job()->name());
+  scheduler_.set_job(job);
+  return {};
+}
+
+void Firmware::status_line(char* out, std::size_t n) {
+  const hal::Odometry o = board_.wheels().odometry();
+  const hal::ArmState a = board_.arm().state();
+  const hal::GripperState g = board_.gripper().state();
+  const char* arm = a.fault ? "fault" : (a.collision ? "collision" : (a.moving ? "moving" : "still"));
+  const BackgroundJob* job = scheduler_.job();
+  std::snprintf(out, n, "t=%.3f state=%s base=%.3f,%.3f,%.3f arm=%s grip=%.1f,%d job=%s",
+                static_cast<double>(board_.clock().now_us()) * 1e-6, estop_ ? "estop" : "ready", o.pose.x, o.pose.y,
+                o.pose.yaw, arm, g.width * 1000.0, (g.contact[0] && g.contact[1]) ? 1 : 0, job ? job->name() : "idle");
+}
+
+// ---- real-time bytes and overruns ----------------------------------------------------------
+void Firmware::on_realtime(void* ctx, char c, Console& origin) {
+  auto* fw = static_cast<Firmware*>(ctx);
+  if (c == '!') {
+    fw->emergency_stop("console");
+  } else if (c == '~') {
+    fw->resume();
+  } else if (c == '?') {
+    char line[256] = "status ";
+    fw->status_line(line + 7, sizeof line - 7);
+    origin.emit(line);
+  }
+}
+
+void Firmware::on_overrun(void* ctx, const OverrunReport& r) {
+  auto* fw = static_cast<Firmware*>(ctx);
+  const auto tasks = fw->scheduler_.tasks();
+  std::size_t idx = 0;
+  while (idx < tasks.size() && tasks[idx].name != r.task) ++idx;
+  const std::uint64_t now = fw->board_.clock().now_us();
+  // At most one report per task per second of board time, so a slow task cannot flood.
+  if (idx < tasks.size() && fw->last_overrun_report_us_[idx] != 0 && now - fw->last_overrun_report_us_[idx] < 1000000)
+    return;
+  if (idx < tasks.size()) fw->last_overrun_report_us_[idx] = now;
+  fw->emit("overrun task=%s took=%uus allowed=%uus", r.task, r.measured_us, r.allowed_us);
+}
+
+// ---- tasks ---------------------------------------------------------------------------------
+void Firmware::task_watchdog() {
+  const hal::ArmState a = board_.arm().state();
+  if (a.fault && !last_arm_fault_) emergency_stop("arm drive fault");
+  if (a.collision && !estop_) emergency_stop("arm collision");
+  last_arm_fault_ = a.fault;
+}
+
+void Firmware::task_servo() {
+  // Dead-man on the base: a velocity command lasts only its duration.
+  if (base_active_ && board_.clock().now_us() >= base_until_us_) {
+    (void)board_.wheels().set_velocity(0, 0);
+    base_active_ = false;
+  }
+}
+
+void Firmware::task_gripper() {
+  const hal::GripperState g = board_.gripper().state();
+  const bool contact = g.contact[0] && g.contact[1];
+  if (contact != last_contact_) {
+    if (contact)
+      emit("event grip contact width=%.1fmm", g.width * 1000.0);
+    else
+      emit("event grip released");
+  }
+  last_contact_ = contact;
+}
+
+void Firmware::task_odometry() {
+  const hal::Odometry o = board_.wheels().odometry();
+  if (o.bumper && !last_bumper_) {
+    base_active_ = false;
+    emit("event bumper at %.3f,%.3f", o.pose.x, o.pose.y);
+  }
+  last_bumper_ = o.bumper;
+}
+
+void Firmware::task_console() {
+  for (int i = 0; i < console_count_; ++i) consoles_[i]->poll();
+}
+
+void Firmware::task_telemetry() {
+  if (telem_hz_ == 0) return;
+  const std::uint64_t now = board_.clock().now_us();
+  if (now < telem_next_us_) return;
+  telem_next_us_ = now + 1000000u / telem_hz_;
+  char line[240] = "telem ";
+  status_line(line + 6, sizeof line - 6);
+  emit("%s", line);
+}
+
+void Firmware::task_heartbeat() { ++heartbeats_; }
+
+}  // namespace magpie::fw

@@ -1,0 +1,57 @@
+#include "firmware/run_options.hpp"
+
+#include <cstdlib>
+#include <cstring>
+#include <string_view>
+
+#include "firmware/command.hpp"
+
+namespace magpie::cli {
+
+const char* run_usage() {
+  return "usage: magpie run [--board emulator] [--console stdio|pty] [--script FILE] [--fast|--realtime]\n"
+         "                  [--seed N] [--out DIR] [--scene FILE] [--duration SECONDS]\n";
+}
+
+Result<RunOptions> parse_run_options(int argc, char** argv) {
+  RunOptions o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view a = argv[i];
+    auto value = [&](const char* name) -> Result<std::string> {
+      if (i + 1 >= argc) return Error::make(Err::bad_argument, "%s needs a value", name);
+      return std::string(argv[++i]);
+    };
+    if (a == "--fast") {
+      o.realtime = false;
+    } else if (a == "--realtime") {
+      o.realtime = true;
+    } else if (a == "--board" || a == "--console" || a == "--script" || a == "--out" || a == "--seed" ||
+               a == "--scene" || a == "--duration") {
+      auto v = value(argv[i]);
+      if (!v) return v.error();
+      if (a == "--board") o.board = *v;
+      if (a == "--console") o.console = *v;
+      if (a == "--script") o.script = *v;
+      if (a == "--out") o.out = *v;
+      if (a == "--scene") o.scene = *v;
+      if (a == "--seed") {
+        auto s = fw::parse_long(*v, "--seed", 0, 2147483647L);
+        if (!s) return s.error();
+        o.seed = static_cast<std::uint64_t>(*s);
+      }
+      if (a == "--duration") {
+        auto d = fw::parse_double(*v, "--duration");
+        if (!d) return d.error();
+        if (*d < 0) return Error::make(Err::out_of_range, "--duration must be >= 0");
+        o.duration_s = *d;
+      }
+    } else {
+      return Error::make(Err::bad_argument, "unknown option '%s'", argv[i]);
+    }
+  }
+  if (o.console != "stdio" && o.console != "pty")
+    return Error::make(Err::bad_argument, "--console must be stdio or pty, not '%s'", o.console.c_str());
+  return o;
+}
+
+}  // namespace magpie::cli

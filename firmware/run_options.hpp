@@ -1,0 +1,24 @@
+// Options of `magpie run`, parsed once in main so the board can be built from them.
+#pragma once
+#include <cstdint>
+#include <string>
+
+#include "algo/core/result.hpp"
+
+namespace magpie::cli {
+
+struct RunOptions {
+  std::string board = "emulator";
+  std::string console = "stdio";  // stdio | pty
+  std::string script;              // feed console lines from this file, then exit
+  std::string out = "magpie-out";  // storage root and outputs
+  std::string scene;               // scene file for the emulator (empty: built-in default)
+  bool realtime = false;           // pace simulated time to the wall clock
+  std::uint64_t seed = 1;
+  double duration_s = 0;           // stop after this much board time (0: no limit)
+};
+
+Result<RunOptions> parse_run_options(int argc, char** argv);
+const char* run_usage();
+
+}  // namespace magpie::cli

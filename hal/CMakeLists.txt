@@ -1,0 +1,2 @@
+add_library(magpie_hal STATIC drivers/posix_storage.cpp drivers/fd_serial.cpp drivers/memory_serial.cpp)
+target_link_libraries(magpie_hal PUBLIC magpie_algo_core)
