@@ -14,6 +14,8 @@ Status MemoryMap::init(const hal::MemoryBudget& budget) {
   for (int i = 0; i < budget.arena_count; ++i) total += (budget.arenas[i].bytes + kAlign - 1) / kAlign * kAlign;
   block_.reset(new (std::nothrow) unsigned char[total + kAlign]);
   if (!block_) return Error::make(Err::pool_exhausted, "cannot reserve %zu bytes for the arenas", total);
+  // Touch every page now, at init: later first-touch page faults would land in task budgets.
+  std::memset(block_.get(), 0, total + kAlign);
   auto base = reinterpret_cast<std::uintptr_t>(block_.get());
   std::size_t off = (kAlign - base % kAlign) % kAlign;
   for (int i = 0; i < budget.arena_count; ++i) {

@@ -4,7 +4,10 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
+#include <new>
 #include <span>
+#include <type_traits>
 
 #include "algo/core/result.hpp"
 
@@ -31,7 +34,11 @@ class Arena {
     auto r = allocate(n * sizeof(T), alignof(T));
     if (!r) return r.error();
     T* p = static_cast<T*>(*r);
-    for (std::size_t i = 0; i < n; ++i) new (p + i) T();
+    if constexpr (std::is_trivially_default_constructible_v<T>) {
+      std::memset(static_cast<void*>(p), 0, n * sizeof(T));
+    } else {
+      for (std::size_t i = 0; i < n; ++i) new (p + i) T();
+    }
     return std::span<T>(p, n);
   }
 
