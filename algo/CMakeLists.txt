@@ -1,5 +1,5 @@
 # Pure algorithms: no hardware, no clock, no global state.
-add_library(magpie_algo_core STATIC core/result.cpp core/arena.cpp)
+add_library(magpie_algo_core STATIC core/result.cpp core/arena.cpp core/json.cpp)
 target_link_libraries(magpie_algo_core PUBLIC magpie_deps)
 
 add_library(magpie_algo_kinematics STATIC kinematics/forward.cpp)
@@ -7,6 +7,11 @@ target_link_libraries(magpie_algo_kinematics PUBLIC magpie_algo_core)
 
 add_library(magpie_algo_image STATIC image/png_io.cpp)
 target_link_libraries(magpie_algo_image PUBLIC magpie_algo_core PNG::PNG)
+
+add_library(magpie_algo_mesh STATIC mesh/obj_loader.cpp mesh/mesh_geometry.cpp mesh/surface_sampling.cpp
+  mesh/mass_properties.cpp)
+target_link_libraries(magpie_algo_mesh PUBLIC magpie_algo_image magpie_algo_core)
+set_property(GLOBAL APPEND PROPERTY MAGPIE_ALGO_LIBS magpie_algo_mesh)
 
 # Each larger module keeps its own list beside its sources.
 # A module registers its library with:
