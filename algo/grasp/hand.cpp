@@ -1,0 +1,117 @@
+#include "algo/grasp/hand.hpp"
+
+#include <ccd/ccd.h>
+
+#include <cmath>
+
+namespace magpie::grasp {
+
+Mat3 HandPose::rotation() const {
+  Mat3 r;
+  r.col(0) = closing;
+  r.col(1) = approach.cross(closing);
+  r.col(2) = approach;
+  return r;
+}
+
+std::array<Box, 3> hand_boxes(const GripperModel& g, const HandPose& pose, double opening, double sweep) {
+  const Mat3 r = pose.rotation();
+  auto make = [&](double x0, double x1, double y0, double y1, double z0, double z1) {
+    Box b;
+    const Vec3 lc(0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1));
+    b.centre = pose.centre + r * lc;
+    b.axes = r;
+    b.half = Vec3(0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * (z1 - z0));
+    return b;
+  };
+  const double tip = g.pad_length / 2, back = tip - g.finger_length, half_open = opening / 2;
+  return {make(half_open, half_open + g.finger_thickness, -g.pad_width / 2, g.pad_width / 2, back - sweep, tip),
+          make(-half_open - g.finger_thickness, -half_open, -g.pad_width / 2, g.pad_width / 2, back - sweep, tip),
+          make(-g.palm[0] / 2, g.palm[0] / 2, -g.palm[1] / 2, g.palm[1] / 2, back - g.palm[2] - sweep, back)};
+}
+
+namespace {
+
+struct CcdBox {
+  const Box* box = nullptr;
+  Vec3 cube_centre;  // for the voxel side
+  double cube_half = 0;
+};
+
+void support_box(const void* obj, const ccd_vec3_t* dir, ccd_vec3_t* out) {
+  const Box& b = *static_cast<const CcdBox*>(obj)->box;
+  const Vec3 d(ccdVec3X(dir), ccdVec3Y(dir), ccdVec3Z(dir));
+  Vec3 p = b.centre;
+  for (int i = 0; i < 3; ++i) p += (b.axes.col(i).dot(d) >= 0 ? 1.0 : -1.0) * b.half[i] * b.axes.col(i);
+  ccdVec3Set(out, p.x(), p.y(), p.z());
+}
+
+void support_cube(const void* obj, const ccd_vec3_t* dir, ccd_vec3_t* out) {
+  const CcdBox& c = *static_cast<const CcdBox*>(obj);
+  ccdVec3Set(out, c.cube_centre.x() + (ccdVec3X(dir) >= 0 ? c.cube_half : -c.cube_half),
+             c.cube_centre.y() + (ccdVec3Y(dir) >= 0 ? c.cube_half : -c.cube_half),
+             c.cube_centre.z() + (ccdVec3Z(dir) >= 0 ? c.cube_half : -c.cube_half));
+}
+
+bool box_hits_desk(const Box& b, double table_z) {
+  double reach = 0;
+  for (int i = 0; i < 3; ++i) reach += std::abs(b.axes(2, i)) * b.half[i];
+  return b.centre.z() - reach < table_z;
+}
+
+}  // namespace
+
+bool hand_collides(const std::array<Box, 3>& boxes, const VoxelModel& m, const Hierarchy& h) {
+  // Quick reject first: a box whose centre line along the approach crosses the solid model
+  // certainly collides (most rejected candidates go this way, a few dozen grid lookups each).
+  for (const Box& b : boxes) {
+    if (box_hits_desk(b, m.table_z)) return true;
+    const Vec3 axis = b.axes.col(2);
+    for (double t = -b.half.z(); t <= b.half.z(); t += 0.5 * m.h)
+      if (m.solid(b.centre + t * axis)) return true;
+  }
+  const double hc = 0.5 * m.h;
+  const double inflate = hc * std::sqrt(3.0);
+  ccd_t ccd;
+  CCD_INIT(&ccd);
+  ccd.support1 = support_box;
+  ccd.support2 = support_cube;
+  ccd.max_iterations = 64;
+  ccd.epa_tolerance = 1e-5;
+  for (const Box& b : boxes) {
+    if (box_hits_desk(b, m.table_z)) return true;
+    // Broad phase: the box's world AABB against the model's bounds.
+    Vec3 ext = Vec3::Zero();
+    for (int i = 0; i < 3; ++i) ext += (b.axes.col(i) * b.half[i]).cwiseAbs();
+    if (((b.centre - ext).array() > (m.hi.array() + hc)).any() ||
+        ((b.centre + ext).array() < (m.lo.array() - hc)).any())
+      continue;
+    CcdBox box_obj{&b, Vec3::Zero(), 0};
+    CcdBox cube_obj{nullptr, Vec3::Zero(), hc};
+    for (const Cell& c : h.c) {
+      // Sphere of the cell (plus a voxel's reach) against the box: distance from the box.
+      const Vec3 qc = b.axes.transpose() * (c.centre.cast<double>() - b.centre);
+      const Vec3 out = (qc.cwiseAbs() - b.half).cwiseMax(0.0);
+      if (out.norm() > c.radius + inflate) continue;
+      for (std::int32_t i = c.a_first; i < c.a_first + c.a_count; ++i) {
+        const Voxel& v = m.voxels[h.order[i]];
+        const Vec3 q = b.axes.transpose() * (v.p.cast<double>() - b.centre);
+        const Vec3 a = q.cwiseAbs();
+        if ((a.array() > b.half.array() + inflate).any()) continue;  // clear of the box
+        if ((a.array() <= b.half.array()).all()) return true;        // centre inside the box
+        cube_obj.cube_centre = v.p.cast<double>();
+        if (ccdGJKIntersect(&box_obj, &cube_obj, &ccd)) return true;
+      }
+    }
+  }
+  return false;
+}
+
+Pose3 flange_from_hand(const GripperModel& g, const HandPose& pose) {
+  Pose3 t = Pose3::Identity();
+  t.linear() = pose.rotation();
+  t.translation() = pose.centre + (g.pad_length / 2 - g.flange_to_tip) * pose.approach;
+  return t;
+}
+
+}  // namespace magpie::grasp

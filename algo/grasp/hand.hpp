@@ -1,0 +1,38 @@
+// The parallel-jaw hand as boxes in its own frame (issue #5 conventions): origin P1 midway
+// between the pad centres, x = closing, z = approach (palm -> fingertips), y = z x x. Pads are
+// the planes x = +-width/2 over z in [-pad_length/2, pad_length/2], y in [-pad_width/2, pad_width/2].
+#pragma once
+#include <array>
+
+#include "algo/core/geometry.hpp"
+#include "algo/core/robot_model.hpp"
+#include "algo/grasp/hierarchy.hpp"
+
+namespace magpie::grasp {
+
+struct Box {
+  Vec3 centre;   // world
+  Mat3 axes;     // columns: box axes in world
+  Vec3 half;     // half extents along the axes
+};
+
+struct HandPose {
+  Vec3 centre;
+  Vec3 closing;   // x
+  Vec3 approach;  // z
+  Mat3 rotation() const;  // columns x, y, z
+};
+
+// Finger +x, finger -x and palm boxes with the fingers `opening` apart, each swept back along
+// -approach by `sweep` (the approach path from that far back; 0 = the pose only).
+std::array<Box, 3> hand_boxes(const GripperModel& g, const HandPose& pose, double opening, double sweep);
+
+// True when any box meets the desk (the half-space below table_z) or a voxel cube of the model.
+// The C cells' bounding spheres cull whole groups of voxels; a centre test decides the clear
+// voxel cases and the rest go to libccd's GJK.
+bool hand_collides(const std::array<Box, 3>& boxes, const VoxelModel& m, const Hierarchy& h);
+
+// Flange pose in the world: same axes as the hand, origin flange_to_tip behind the fingertips.
+Pose3 flange_from_hand(const GripperModel& g, const HandPose& pose);
+
+}  // namespace magpie::grasp

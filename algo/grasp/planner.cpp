@@ -1,0 +1,298 @@
+#include "algo/grasp/planner.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace magpie::grasp {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+double clamp01(double v) { return v < 0 ? 0 : (v > 1 ? 1 : v); }
+
+// F2 terms for a grasp line through p along x: the weight's moment arm about the line and
+// the distance of the centre of mass from the line (a lower bound on |com - P1|).
+void line_terms(const Vec3& com, const Vec3& p, const Vec3& x, double& d_axis, double& d_line) {
+  const Vec3 c = x.cross(com - p);
+  d_axis = std::abs(c.z());
+  d_line = c.norm();
+}
+
+}  // namespace
+
+Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot& robot, const Scene& scene,
+                           const PlannerParams& p, Arena& arena) {
+  if (p.manip_ref <= 0) return Error::make(Err::config, "planner: manip_ref must be > 0");
+  if (p.top_k < 1 || p.top_k > kMaxK) return Error::make(Err::out_of_range, "planner: top_k %d outside [1, %d]", p.top_k, kMaxK);
+  if (p.approach_samples < 1 || p.approach_samples > 64)
+    return Error::make(Err::out_of_range, "planner: approach_samples %d outside [1, 64]", p.approach_samples);
+  m_ = &m;
+  h_ = &h;
+  robot_ = robot;
+  scene_ = scene;
+  p_ = p;
+  cos_cone_ = std::cos(deg2rad(p.contact_cone_deg));
+  L_ = robot.gripper->max_opening;
+  nbest_ = 0;
+  stats_ = PlanStats{};
+  cursor_ = 0;
+  ncand_ = nheap_ = 0;
+  overflow_ = false;
+  const std::size_t n = m.voxels.size();
+  auto local = arena.alloc_array<Local>(n);
+  if (!local) return local.error();
+  local_ = *local;
+  if (p.exhaustive) return ok_status();  // candidates are verified as they are made
+  const std::size_t max_cand = n * static_cast<std::size_t>(p.approach_samples);
+  auto cands = arena.alloc_array<Candidate>(max_cand);
+  if (!cands) return cands.error();
+  cands_ = *cands;
+  auto heap = arena.alloc_array<Entry>(max_cand + h.b.size() + h.c.size());
+  if (!heap) return heap.error();
+  heap_ = *heap;
+  for (std::size_t i = 0; i < h.c.size(); ++i) push({cell_bound(h.c[i]), 0, static_cast<std::int32_t>(i)});
+  return ok_status();
+}
+
+float GraspPlanner::cell_bound(const Cell& c) const {
+  // Every seed line of the cell passes within `radius` of the centre with a direction within
+  // `cone` of -normal; both F2 distances are 1-Lipschitz in the point and |com - p| in the
+  // direction, so they shrink by at most `slack`.
+  const Vec3 com = m_->mass.com, centre = c.centre.cast<double>();
+  double d_axis, d_line;
+  line_terms(com, centre, -c.normal.cast<double>(), d_axis, d_line);
+  const double r = c.radius, slack = r + std::min(2.0, double(c.cone)) * ((com - centre).norm() + r);
+  const double f2 = 0.5 * clamp01((d_axis - slack) / L_) + 0.5 * clamp01((d_line - slack) / L_);
+  return static_cast<float>(p_.w2 * f2);
+}
+
+float GraspPlanner::seed_bound(const Voxel& v) const {
+  double d_axis, d_line;
+  line_terms(m_->mass.com, v.p.cast<double>(), -v.n.cast<double>(), d_axis, d_line);
+  return static_cast<float>(p_.w2 * (0.5 * clamp01(d_axis / L_) + 0.5 * clamp01(d_line / L_)));
+}
+
+double GraspPlanner::threshold() const {
+  return nbest_ < p_.top_k ? std::numeric_limits<double>::infinity() : best_[nbest_ - 1].F;
+}
+
+void GraspPlanner::push(Entry e) {
+  if (nheap_ >= heap_.size()) {
+    overflow_ = true;  // cannot happen with the sizes in start(); kept as a guard
+    return;
+  }
+  std::size_t i = nheap_++;
+  heap_[i] = e;
+  while (i > 0) {
+    const std::size_t parent = (i - 1) / 2;
+    if (heap_[parent].key <= heap_[i].key) break;
+    std::swap(heap_[parent], heap_[i]);
+    i = parent;
+  }
+}
+
+GraspPlanner::Entry GraspPlanner::pop() {
+  Entry top = heap_[0];
+  heap_[0] = heap_[--nheap_];
+  std::size_t i = 0;
+  for (;;) {
+    const std::size_t l = 2 * i + 1, r = l + 1;
+    std::size_t s = i;
+    if (l < nheap_ && heap_[l].key < heap_[s].key) s = l;
+    if (r < nheap_ && heap_[r].key < heap_[s].key) s = r;
+    if (s == i) break;
+    std::swap(heap_[s], heap_[i]);
+    i = s;
+  }
+  return top;
+}
+
+void GraspPlanner::generate(std::int32_t a) {
+  const VoxelModel& m = *m_;
+  const GripperModel& g = *robot_.gripper;
+  const Voxel& seed = m.voxels[a];
+  ++stats_.seeds;
+  const Vec3 p = seed.p.cast<double>();
+  const Vec3 x = -seed.n.cast<double>();  // close against the seed's normal
+  // Where the line leaves the object: the opposite side must be within the opening.
+  const double clearance = std::max(m.h, 0.004);
+  const double max_w = g.max_opening - 2 * clearance;
+  double t_last = 0;
+  for (double t = 0.5 * m.h; t <= max_w + 2 * m.h; t += 0.5 * m.h) {
+    if (m.solid(p + t * x)) t_last = t;
+    else if (t - t_last > 1.5 * m.h) break;
+  }
+  if (t_last > max_w) return;
+
+  // Gather the voxels in the cylinder around the line that any pad rotation could touch.
+  const Vec3 u = x.unitOrthogonal(), v = x.cross(u);
+  const double rho = std::hypot(g.pad_length / 2, g.pad_width / 2) + 0.5 * m.h;
+  const double x_lo = t_last - max_w - m.h, x_hi = max_w + m.h;
+  const Vec3 e0 = p + x_lo * x, e1 = p + x_hi * x;
+  const Eigen::Vector3i c0 = m.cell_of(e0.cwiseMin(e1) - Vec3::Constant(rho));
+  const Eigen::Vector3i c1 = m.cell_of(e0.cwiseMax(e1) + Vec3::Constant(rho));
+  std::size_t nl = 0;
+  for (int iz = std::max(0, c0.z()); iz <= std::min(m.nz - 1, c1.z()); ++iz)
+    for (int iy = std::max(0, c0.y()); iy <= std::min(m.ny - 1, c1.y()); ++iy)
+      for (int ix = std::max(0, c0.x()); ix <= std::min(m.nx - 1, c1.x()); ++ix) {
+        const std::int32_t vi = m.at(ix, iy, iz);
+        if (vi < 0) continue;
+        const Vec3 q = m.voxels[vi].p.cast<double>() - p;
+        const double xl = q.dot(x);
+        if (xl < x_lo || xl > x_hi) continue;
+        const double qu = q.dot(u), qv = q.dot(v);
+        if (qu * qu + qv * qv > rho * rho) continue;
+        local_[nl++] = {static_cast<float>(xl), static_cast<float>(qu), static_cast<float>(qv), vi};
+      }
+
+  const double pad_area = g.pad_length * g.pad_width;
+  const double voxel_area = m.h * m.h;
+  for (int k = 0; k < p_.approach_samples; ++k) {
+    const double phi = 2 * kPi * k / p_.approach_samples;
+    const double cp = std::cos(phi), sp = std::sin(phi);
+    const Vec3 z = cp * u + sp * v;  // approach
+    if (z.z() > p_.max_approach_up) continue;
+    // Pad footprint |y| <= pad_width/2, |z| <= pad_length/2 in the plane across the line.
+    double xmin = 1e9, xmax = -1e9;
+    for (std::size_t i = 0; i < nl; ++i) {
+      const Local& l = local_[i];
+      const double zl = cp * l.u + sp * l.v, yl = sp * l.u - cp * l.v;
+      if (std::abs(zl) > g.pad_length / 2 || std::abs(yl) > g.pad_width / 2) continue;
+      xmin = std::min<double>(xmin, l.x);
+      xmax = std::max<double>(xmax, l.x);
+    }
+    const double width = xmax - xmin;
+    if (!(width >= 0) || width > max_w) continue;
+    int minus = 0, plus = 0;
+    for (std::size_t i = 0; i < nl; ++i) {
+      const Local& l = local_[i];
+      const double zl = cp * l.u + sp * l.v, yl = sp * l.u - cp * l.v;
+      if (std::abs(zl) > g.pad_length / 2 || std::abs(yl) > g.pad_width / 2) continue;
+      const double nx = m.voxels[l.voxel].n.cast<double>().dot(x);
+      if (l.x <= xmin + m.h && nx <= -cos_cone_) ++minus;
+      if (l.x >= xmax - m.h && nx >= cos_cone_) ++plus;
+    }
+    if (minus == 0 || plus == 0) continue;  // not antipodal: a pad would touch nothing it can hold
+    const double area = std::min(minus, plus) * voxel_area;
+    const double f1 = 1 - clamp01(area / pad_area);
+    const Vec3 centre = p + 0.5 * (xmin + xmax) * x;
+    double d_axis, d_line;
+    line_terms(m.mass.com, centre, x, d_axis, d_line);
+    const double f2 = 0.5 * clamp01(d_axis / L_) + 0.5 * clamp01((m.mass.com - centre).norm() / L_);
+    (void)d_line;
+    ++stats_.candidates;
+    Candidate c{centre.cast<float>(), x.cast<float>(), z.cast<float>(), static_cast<float>(width),
+                static_cast<float>(f1), static_cast<float>(f2)};
+    if (p_.exhaustive) {
+      verify(c);
+    } else if (ncand_ < cands_.size()) {
+      cands_[ncand_] = c;
+      push({static_cast<float>(p_.w1 * f1 + p_.w2 * f2), 2, static_cast<std::int32_t>(ncand_)});
+      ++ncand_;
+    }
+  }
+}
+
+void GraspPlanner::verify(const Candidate& c) {
+  const GripperModel& g = *robot_.gripper;
+  ++stats_.verified;
+  const double fc = p_.w1 * c.F1 + p_.w2 * c.F2;
+  // Hierarchical: a candidate that cannot enter the top k whatever F3 is skips collision and
+  // IK. Exhaustive evaluates every candidate in full: it is the reference.
+  if (!p_.exhaustive && fc >= threshold()) return;
+  HandPose pose{c.center.cast<double>(), c.closing.cast<double>(), c.approach.cast<double>()};
+  const double clearance = std::max(m_->h, 0.004);
+  const auto boxes = hand_boxes(g, pose, c.width + 2 * clearance, p_.pregrasp_back);
+  if (hand_collides(boxes, *m_, *h_)) {
+    ++stats_.collisions;
+    return;
+  }
+  const Pose3 grasp = flange_from_hand(g, pose);
+  Pose3 pre = grasp;
+  pre.translation() -= p_.pregrasp_back * pose.approach;
+  auto reach = best_reach(*robot_.arm, *robot_.base, scene_, grasp, pre, nullptr, p_.ik);
+  if (!reach) {
+    ++stats_.unreachable;
+    return;
+  }
+  Grasp out;
+  out.center = pose.centre;
+  out.approach = pose.approach;
+  out.closing = pose.closing;
+  out.width = c.width;
+  out.F1 = c.F1;
+  out.F2 = c.F2;
+  out.F3 = 1 - clamp01(reach->manipulability / p_.manip_ref);
+  out.F = fc + p_.w3 * out.F3;
+  out.base = reach->base;
+  out.joints = reach->q;
+  if (out.F >= threshold()) return;
+
+  // Non-maximum suppression: one grasp per neighbourhood, the better one wins.
+  const double cos_nms = std::cos(deg2rad(p_.nms_angle_deg));
+  auto similar = [&](const Grasp& a) {
+    return (a.center - out.center).norm() < p_.nms_distance && a.approach.dot(out.approach) > cos_nms &&
+           std::abs(a.closing.dot(out.closing)) > cos_nms;
+  };
+  for (int i = 0; i < nbest_; ++i)
+    if (similar(best_[i]) && best_[i].F <= out.F) return;
+  int w = 0;
+  for (int i = 0; i < nbest_; ++i)
+    if (!similar(best_[i])) best_[w++] = best_[i];
+  nbest_ = w;
+  int pos = nbest_;
+  while (pos > 0 && best_[pos - 1].F > out.F) --pos;
+  if (pos >= p_.top_k) return;
+  for (int i = std::min(nbest_, p_.top_k - 1); i > pos; --i) best_[i] = best_[i - 1];
+  best_[pos] = out;
+  nbest_ = std::min(nbest_ + 1, p_.top_k);
+}
+
+StepState GraspPlanner::step(const Budget& budget) {
+  if (m_ == nullptr) return StepState::failed;
+  if (p_.exhaustive) {
+    while (cursor_ < m_->voxels.size()) {
+      if (budget.expired()) return StepState::running;
+      generate(static_cast<std::int32_t>(cursor_++));
+    }
+    return StepState::done;
+  }
+  while (nheap_ > 0) {
+    if (budget.expired()) return StepState::running;
+    if (heap_[0].key >= threshold()) {
+      nheap_ = 0;  // everything left is provably no better than the k-th grasp
+      break;
+    }
+    const Entry e = pop();
+    if (e.kind == 0) {
+      ++stats_.cells_visited;
+      const Cell& c = h_->c[e.index];
+      for (std::int32_t b = c.first; b < c.first + c.count; ++b) {
+        const float key = cell_bound(h_->b[b]);
+        if (key < threshold()) push({key, 1, b});
+      }
+    } else if (e.kind == 1) {
+      ++stats_.cells_visited;
+      const Cell& c = h_->b[e.index];
+      for (std::int32_t i = c.a_first; i < c.a_first + c.a_count; ++i) {
+        const std::int32_t a = h_->order[i];
+        if (seed_bound(m_->voxels[a]) < threshold()) generate(a);
+      }
+    } else {
+      verify(cands_[e.index]);
+    }
+  }
+  return StepState::done;
+}
+
+const char* GraspPlanner::reason() const {
+  if (nbest_ > 0) return "";
+  if (stats_.cut) return "deadline reached before any grasp was verified";
+  if (stats_.candidates == 0) return "no pair of opposite surfaces fits the gripper opening";
+  if (stats_.collisions > 0 && stats_.unreachable == 0) return "every candidate collides with the object or the desk";
+  if (stats_.unreachable > 0) return "no collision-free candidate is reachable from an allowed base pose";
+  return "no candidate passed the checks";
+}
+
+}  // namespace magpie::grasp

@@ -1,0 +1,117 @@
+// Grasp search (the paper's §4): minimise F = w1 F1 + w2 F2 + w3 F3 over contact seeds P1,
+// approach directions and base poses. Lower F is better; each term is in [0, 1]:
+//   F1 = 1 - min(1, A / pad area), A = the smaller pad's contact area (A voxels in the pad
+//        rectangle, within one voxel of the pad plane, normal facing the pad within a cone);
+//   F2 = 0.5 min(1, d_axis / L) + 0.5 min(1, d_com / L), d_axis = the weight's moment arm about
+//        the closing axis (|z_up . (x × (com - P1))|), d_com = |com - P1|, L = max opening;
+//   F3 = 1 - min(1, w / w_ref), w = sqrt(det(J J^T)) at the grasp for the best allowed base pose.
+// Both searches use the same candidates. Exhaustive evaluates every candidate of every A
+// voxel in full. Hierarchical is a branch and bound over C -> B -> A cells: a cell's bound on
+// F2 (from its bounding sphere and normal cone; F1, F3 >= 0) orders the walk and prunes cells
+// that cannot beat the current k-th best, and collision and IK run only on candidates whose
+// F1 + F2 could still win. Both return the same best grasp; the hierarchy just looks at less.
+// A resumable step(budget) machine; all working memory is in the arena given to start().
+#pragma once
+#include <span>
+
+#include "algo/core/arena.hpp"
+#include "algo/core/budget.hpp"
+#include "algo/core/robot_model.hpp"
+#include "algo/grasp/hand.hpp"
+#include "algo/grasp/hierarchy.hpp"
+#include "algo/grasp/reach.hpp"
+
+namespace magpie::grasp {
+
+struct PlannerParams {
+  double w1 = 1, w2 = 1, w3 = 1;
+  int approach_samples = 8;         // around the closing axis (45 degree steps)
+  double contact_cone_deg = 30;     // a contact voxel's normal within this of the pad normal
+  double max_approach_up = 0.3;     // approach.z above this means coming from under the object
+  double pregrasp_back = 0.10;      // [m] approach path checked from this far back
+  int top_k = 5;
+  double nms_distance = 0.01;       // [m] near-duplicate centres ...
+  double nms_angle_deg = 20;        // ... and approach/closing axes within this
+  bool exhaustive = false;
+  double manip_ref = 0;             // F3 scale: reference_manipulability(arm); required
+  IkParams ik;
+};
+
+struct Grasp {
+  Vec3 center, approach, closing;
+  double width = 0;
+  double F = 0, F1 = 0, F2 = 0, F3 = 0;
+  Pose2 base;
+  JointVector joints{};
+};
+
+struct PlanStats {
+  int seeds = 0;        // A voxels whose candidates were generated
+  int candidates = 0;   // geometric candidates (fit the opening, contact on both pads)
+  int verified = 0;     // went through collision and IK
+  int collisions = 0;
+  int unreachable = 0;
+  int cells_visited = 0;
+  bool cut = false;     // the deadline stopped the search before it proved its answer
+};
+
+class GraspPlanner {
+ public:
+  struct Robot {
+    const ArmModel* arm;
+    const GripperModel* gripper;
+    const BaseModel* base;
+  };
+  Status start(const VoxelModel& m, const Hierarchy& h, const Robot& robot, const Scene& scene,
+               const PlannerParams& p, Arena& arena);
+  // Works until done or the budget expires; `done` also when cut by the caller's deadline.
+  StepState step(const Budget& budget);
+  std::span<const Grasp> grasps() const { return {best_, static_cast<std::size_t>(nbest_)}; }
+  const PlanStats& stats() const { return stats_; }
+  // Why the list is empty (when it is).
+  const char* reason() const;
+  void mark_cut() { stats_.cut = true; }
+
+ private:
+  struct Candidate {
+    Eigen::Vector3f center, closing, approach;
+    float width, F1, F2;
+  };
+  struct Entry {
+    float key;
+    std::int32_t kind;  // 0 C cell, 1 B cell, 2 candidate
+    std::int32_t index;
+  };
+  struct Local {
+    float x, u, v;
+    std::int32_t voxel;
+  };
+
+  float cell_bound(const Cell& c) const;
+  float seed_bound(const Voxel& v) const;
+  void generate(std::int32_t a);  // candidates of one A seed -> pushed (or verified if exhaustive)
+  void verify(const Candidate& c);
+  double threshold() const;
+  void push(Entry e);
+  Entry pop();
+
+  static constexpr int kMaxK = 16;
+  const VoxelModel* m_ = nullptr;
+  const Hierarchy* h_ = nullptr;
+  Robot robot_{};
+  Scene scene_;
+  PlannerParams p_;
+  double cos_cone_ = 0, L_ = 0;
+  std::span<Candidate> cands_;
+  std::size_t ncand_ = 0;
+  std::span<Entry> heap_;
+  std::size_t nheap_ = 0;
+  std::span<Local> local_;
+  std::size_t cursor_ = 0;  // exhaustive: next A voxel
+  bool overflow_ = false;
+  Grasp best_[kMaxK];
+  int nbest_ = 0;
+  PlanStats stats_;
+};
+
+}  // namespace magpie::grasp

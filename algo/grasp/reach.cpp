@@ -1,0 +1,140 @@
+#include "algo/grasp/reach.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include <Eigen/Cholesky>
+
+#include "algo/kinematics/forward.hpp"
+
+namespace magpie::grasp {
+namespace {
+
+// Nominal arm postures tried after the warm start: elbow up with the hand pointing down, and
+// pointing forward. Values in the arm's joint coordinates (joint 1 faces the target).
+JointVector nominal(int k, double yaw_to_target) {
+  if (k == 0) return {yaw_to_target, -0.3, -1.0, 0.0, 1.3, 0.0};
+  return {yaw_to_target, 0.2, -0.9, 0.0, 0.0, 0.0};
+}
+
+Eigen::Matrix<double, 6, 1> pose_error(const Pose3& target, const Pose3& cur) {
+  Eigen::Matrix<double, 6, 1> e;
+  e.head<3>() = target.translation() - cur.translation();
+  const Eigen::AngleAxisd aa(target.linear() * cur.linear().transpose());
+  e.tail<3>() = aa.angle() * aa.axis();
+  return e;
+}
+
+}  // namespace
+
+Result<JointVector> solve_ik(const ArmModel& arm, const Pose3& target, std::span<const JointVector> seeds,
+                             const IkParams& p) {
+  for (const JointVector& seed : seeds) {
+    JointVector q = seed;
+    for (int it = 0; it < p.max_iterations; ++it) {
+      const Pose3 cur = kin::flange_pose(arm, q);
+      const Eigen::Matrix<double, 6, 1> e = pose_error(target, cur);
+      if (e.head<3>().norm() < p.pos_tol && e.tail<3>().norm() < p.rot_tol) {
+        if (kin::within_limits(arm, q)) return q;
+        break;
+      }
+      const Eigen::Matrix<double, 6, 6> j = kin::jacobian(arm, q);
+      const Eigen::Matrix<double, 6, 6> jjt =
+          j * j.transpose() + p.damping * p.damping * Eigen::Matrix<double, 6, 6>::Identity();
+      Eigen::Matrix<double, 6, 1> dq = j.transpose() * jjt.ldlt().solve(e);
+      const double m = dq.cwiseAbs().maxCoeff();
+      if (m > p.max_step) dq *= p.max_step / m;
+      for (int i = 0; i < kArmJoints; ++i) {
+        const DhJoint& jl = arm.joints[i];
+        q[i] = std::clamp(q[i] + dq[i], jl.lo, jl.hi);  // limits respected throughout
+      }
+    }
+  }
+  return Error::make(Err::infeasible, "no IK solution from %zu seeds", seeds.size());
+}
+
+Pose3 arm_base_in_world(const ArmModel& arm, const Scene& scene, const Pose2& base) {
+  Pose3 t = Pose3::Identity();
+  t.linear() = Eigen::AngleAxisd(base.yaw, Vec3::UnitZ()).toRotationMatrix();
+  t.translation() = Vec3(base.x + arm.mount_x * std::cos(base.yaw), base.y + arm.mount_x * std::sin(base.yaw),
+                         scene.floor_z + arm.mount_height);
+  return t;
+}
+
+Result<Reach> best_reach(const ArmModel& arm, const BaseModel& base_model, const Scene& scene, const Pose3& grasp,
+                         const Pose3& pregrasp, const JointVector* warm, const IkParams& p) {
+  // Rough reach of the arm: sum of link lengths (a reject test before any iteration).
+  double reach = 0;
+  for (const DhJoint& j : arm.joints) reach += std::abs(j.a) + std::abs(j.d);
+  Reach best;
+  bool found = false;
+  for (double dy : scene.base_offsets_y) {
+    Pose2 b;
+    b.x = scene.desk_edge_x - base_model.radius - scene.clearance;
+    b.y = grasp.translation().y() + dy;
+    b.yaw = 0;
+    bool blocked = false;
+    for (int k = 0; k < scene.obstacle_count; ++k) {
+      const auto& o = scene.obstacles[k];
+      blocked |= std::hypot(b.x - o.x, b.y - o.y) < o.r + base_model.radius;
+    }
+    if (blocked) continue;
+    const Pose3 wb = arm_base_in_world(arm, scene, b);
+    const Pose3 inv = wb.inverse();
+    const Pose3 tg = inv * grasp, tp = inv * pregrasp;
+    if ((tg.translation() - Vec3(0, 0, arm.joints[0].d)).norm() > reach) continue;
+    const double yaw_t = std::atan2(tg.translation().y(), tg.translation().x());
+    const JointVector seeds[3] = {warm ? *warm : nominal(0, yaw_t), nominal(0, yaw_t), nominal(1, yaw_t)};
+    auto qg = solve_ik(arm, tg, std::span<const JointVector>(seeds).subspan(warm ? 0 : 1), p);
+    if (!qg) continue;
+    const JointVector pre_seed[1] = {*qg};
+    auto qp = solve_ik(arm, tp, pre_seed, p);
+    if (!qp) continue;
+    const double w = kin::manipulability(arm, *qg);
+    if (!found || w > best.manipulability) {
+      best.manipulability = w;
+      best.base = b;
+      best.q = *qg;
+      best.q_pre = *qp;
+      found = true;
+    }
+  }
+  if (!found) return Error::make(Err::infeasible, "grasp unreachable from every allowed base pose");
+  return best;
+}
+
+double reference_manipulability(const ArmModel& arm) {
+  std::uint64_t s = 0x9e3779b97f4a7c15ull;  // fixed seed: the scale must not vary run to run
+  auto uniform = [&s]() {
+    s ^= s << 13, s ^= s >> 7, s ^= s << 17;
+    return static_cast<double>(s >> 11) * (1.0 / 9007199254740992.0);
+  };
+  auto clamp_q = [&arm](JointVector& q) {
+    for (int i = 0; i < kArmJoints; ++i) q[i] = std::clamp(q[i], arm.joints[i].lo, arm.joints[i].hi);
+  };
+  double best = 0;
+  JointVector best_q{};
+  for (int k = 0; k < 2000; ++k) {
+    JointVector q;
+    for (int i = 0; i < kArmJoints; ++i) {
+      const double lo = std::max(arm.joints[i].lo, -kPi), hi = std::min(arm.joints[i].hi, kPi);
+      q[i] = lo + (hi - lo) * uniform();
+    }
+    const double w = kin::manipulability(arm, q);
+    if (w > best) best = w, best_q = q;
+  }
+  // Random samples miss the peak: climb from the best one with shrinking random steps, so
+  // that w / w_ref stays below 1 in practice and F3 keeps discriminating.
+  for (double step = 0.3; step > 1e-3; step *= 0.7)
+    for (int k = 0; k < 60; ++k) {
+      JointVector q = best_q;
+      for (int i = 0; i < kArmJoints; ++i) q[i] += step * (2 * uniform() - 1);
+      clamp_q(q);
+      const double w = kin::manipulability(arm, q);
+      if (w > best) best = w, best_q = q;
+    }
+  return best;
+}
+
+}  // namespace magpie::grasp

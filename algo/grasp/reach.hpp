@@ -1,0 +1,61 @@
+// F3's machinery: numerical inverse kinematics (damped least squares with joint limits,
+// several seeds) and the choice of a base pose the scene allows, scored by manipulability.
+#pragma once
+#include <array>
+#include <span>
+
+#include "algo/core/geometry.hpp"
+#include "algo/core/result.hpp"
+#include "algo/core/robot_model.hpp"
+
+namespace magpie::grasp {
+
+// Where the base may stand: on the floor in front of the desk (x <= desk_edge_x - radius -
+// clearance), facing +x, clear of round obstacles.
+struct Scene {
+  double desk_edge_x = 0;  // world x of the desk's front edge
+  double floor_z = 0;
+  double clearance = 0.02;
+  std::array<double, 3> base_offsets_y{0.0, -0.15, 0.15};  // lateral offsets tried, from the target
+  struct Obstacle {
+    double x, y, r;
+  };
+  std::array<Obstacle, 8> obstacles{};
+  int obstacle_count = 0;
+};
+
+struct IkParams {
+  int max_iterations = 40;
+  double damping = 0.04;      // lambda of DLS
+  double pos_tol = 1e-3;      // [m]
+  double rot_tol = 1e-2;      // [rad]
+  double max_step = 0.35;     // [rad] per iteration
+};
+
+// Solves flange pose `target` (arm base frame) from each seed in turn; the first solution
+// within the limits wins. Err::infeasible when none converges.
+Result<JointVector> solve_ik(const ArmModel& arm, const Pose3& target, std::span<const JointVector> seeds,
+                             const IkParams& p);
+
+struct Reach {
+  double manipulability = 0;  // at the grasp
+  Pose2 base;
+  JointVector q{};          // grasp joint solution
+  JointVector q_pre{};      // pre-grasp joint solution
+};
+
+// Best base pose for a grasp (flange poses in the world, pre-grasp first on the way in):
+// the grasp and pre-grasp must both solve; the highest manipulability at the grasp wins.
+// `warm` (may be null) seeds the solver before the nominal postures. The planner passes null
+// so that a grasp's F3 does not depend on the order grasps are evaluated in.
+Result<Reach> best_reach(const ArmModel& arm, const BaseModel& base, const Scene& scene, const Pose3& grasp,
+                         const Pose3& pregrasp, const JointVector* warm, const IkParams& p);
+
+// Arm base frame in the world for a base pose.
+Pose3 arm_base_in_world(const ArmModel& arm, const Scene& scene, const Pose2& base);
+
+// The largest manipulability over a fixed deterministic sample of joint space: F3's scale.
+// A board constant in effect: compute once per arm, not per plan.
+double reference_manipulability(const ArmModel& arm);
+
+}  // namespace magpie::grasp

@@ -1,0 +1,73 @@
+// The paper's §5 model: oriented points -> a thin surface voxel model (level A) and a
+// volumetric model (the inside filled, the desk closing the unseen bottom) with mass
+// properties. All memory comes from the caller's arena.
+#pragma once
+#include <cmath>
+#include <cstdint>
+#include <span>
+
+#include <Eigen/Core>
+
+#include "algo/core/arena.hpp"
+#include "algo/core/geometry.hpp"
+#include "algo/pointcloud/oriented_point.hpp"
+
+namespace magpie::grasp {
+
+struct Voxel {
+  Eigen::Vector3f p;  // mean of the voxel's points [m]
+  Eigen::Vector3f n;  // unit outward normal (robust mean)
+  std::int32_t ix, iy, iz;
+  std::int32_t points;
+};
+
+struct VoxelParams {
+  double voxel = 0.005;    // edge [m]
+  int min_points = 2;      // a voxel needs this many points ("several"; 2 rejects lone outliers)
+  double table_z = 0.0;    // desk top [m]; points more than a voxel below it are ignored
+  double density = 500.0;  // [kg/m^3] when mass <= 0 (between foam and water: household goods)
+  double mass = 0.0;       // [kg] given mass overrides density
+};
+
+// Cell states of the dense grid (a surface cell holds its voxel index >= 0).
+inline constexpr std::int32_t kOutside = -1;
+inline constexpr std::int32_t kInterior = -2;
+
+struct MassProperties {
+  double volume = 0;          // [m^3]
+  double mass = 0;            // [kg]
+  Vec3 com = Vec3::Zero();    // [m]
+  Mat3 inertia = Mat3::Zero();  // about com [kg m^2]
+};
+
+struct VoxelModel {
+  double h = 0;
+  double table_z = 0;
+  Vec3 origin = Vec3::Zero();  // corner of cell (0,0,0); its z is table_z
+  int nx = 0, ny = 0, nz = 0;
+  std::span<std::int32_t> cells;  // nx*ny*nz: voxel index, kOutside or kInterior
+  std::span<Voxel> voxels;        // level A, thin surface
+  Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();  // bounds of the voxel centres
+  MassProperties mass;
+
+  bool inside_grid(int x, int y, int z) const { return x >= 0 && y >= 0 && z >= 0 && x < nx && y < ny && z < nz; }
+  std::int32_t at(int x, int y, int z) const {
+    return inside_grid(x, y, z) ? cells[(static_cast<std::size_t>(z) * ny + y) * nx + x] : kOutside;
+  }
+  Eigen::Vector3i cell_of(const Vec3& p) const {
+    const Vec3 q = (p - origin) / h;
+    return {static_cast<int>(std::floor(q.x())), static_cast<int>(std::floor(q.y())),
+            static_cast<int>(std::floor(q.z()))};
+  }
+  bool solid(const Vec3& p) const {
+    const Eigen::Vector3i c = cell_of(p);
+    return at(c.x(), c.y(), c.z()) != kOutside;
+  }
+};
+
+// Bad input (empty, NaN, zero normals, nothing above the desk) -> bad_argument / corrupt_data;
+// a grid or point count over the arena -> pool_exhausted naming the arena.
+Result<VoxelModel> build_voxel_model(std::span<const pc::OrientedPoint> points, const VoxelParams& params,
+                                     Arena& arena);
+
+}  // namespace magpie::grasp
