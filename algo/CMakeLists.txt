@@ -9,7 +9,7 @@ add_library(magpie_algo_image STATIC image/png_io.cpp)
 target_link_libraries(magpie_algo_image PUBLIC magpie_algo_core PNG::PNG)
 
 add_library(magpie_algo_mesh STATIC mesh/obj_loader.cpp mesh/mesh_geometry.cpp mesh/surface_sampling.cpp
-  mesh/mass_properties.cpp)
+  mesh/mass_properties.cpp mesh/builtin_objects.cpp mesh/procedural_texture.cpp)
 target_link_libraries(magpie_algo_mesh PUBLIC magpie_algo_image magpie_algo_core)
 set_property(GLOBAL APPEND PROPERTY MAGPIE_ALGO_LIBS magpie_algo_mesh)
 

@@ -25,6 +25,7 @@ struct Mesh {
   // uses the face normal from the winding, which is what a closed scan can be trusted for).
   std::vector<Eigen::Vector3f> normals;
   std::vector<std::array<std::int32_t, 3>> face_normals;
+  std::array<std::uint8_t, 3> color{180, 180, 180};  // RGB of an untextured mesh
 
   bool textured() const { return !texture.pixels.empty() && face_uvs.size() == faces.size(); }
 };
