@@ -15,3 +15,13 @@ foreach(area ${MAGPIE_TEST_AREAS})
                          PROPERTIES TIMEOUT 300)
   endif()
 endforeach()
+
+# The binary itself: the demo script passes (exit 0); a script with a rejected line exits 1.
+add_test(NAME cli:run_demo_script COMMAND magpie run --script ${CMAKE_SOURCE_DIR}/tools/demo.script
+         --out ${CMAKE_BINARY_DIR}/test-tmp/cli-demo)
+add_test(NAME cli:run_failing_script COMMAND magpie run --script ${CMAKE_CURRENT_SOURCE_DIR}/scenario/failing.script
+         --out ${CMAKE_BINARY_DIR}/test-tmp/cli-fail)
+set_tests_properties(cli:run_failing_script PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli:bad_option COMMAND magpie run --console carrier-pigeon)
+set_tests_properties(cli:bad_option PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli:stdio_eof_ends_run COMMAND sh -c "printf 'version\\nstatus\\n' | $<TARGET_FILE:magpie> run --out ${CMAKE_BINARY_DIR}/test-tmp/cli-stdio | grep -c '^ok' | grep -qx 2")
