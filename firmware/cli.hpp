@@ -20,6 +20,10 @@ int run_main(hal::Board& board, const RunOptions& opt, std::span<const fw::Comma
 // magpie plan --model model.ply ... --out grasps.json   (firmware/cli_plan.cpp)
 int plan_main(int argc, char** argv);
 
+// The built board's description (defined in boards/<board>/board_desc.cpp): the models the
+// plan CLI uses, without firmware/ including boards/.
+const hal::BoardDesc& default_board_desc();
+
 // magpie model --images DIR --par FILE ... --out DIR      (firmware/cli_model.cpp)
 int model_main(int argc, char** argv);
 

@@ -7,7 +7,7 @@ set_property(GLOBAL APPEND PROPERTY MAGPIE_ALGO_LIBS magpie_algo_pointcloud)
 
 # Voxel model, A/B/C hierarchy and the grasp planner (issue #5).
 add_library(magpie_algo_grasp STATIC voxel_model.cpp hierarchy.cpp hand.cpp reach.cpp planner.cpp
-  sample_shapes.cpp plan_job.cpp)
+  sample_shapes.cpp plan_job.cpp grasp_json.cpp render.cpp)
 target_link_libraries(magpie_algo_grasp PUBLIC magpie_algo_pointcloud magpie_algo_kinematics magpie_algo_core
-  magpie_opencv ${CCD_LIBRARY})
+  magpie_algo_image magpie_opencv ${CCD_LIBRARY})
 set_property(GLOBAL APPEND PROPERTY MAGPIE_ALGO_LIBS magpie_algo_grasp)

@@ -1,0 +1,137 @@
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "algo/grasp/plan_job.hpp"
+#include "algo/grasp/sample_shapes.hpp"
+#include "algo/kinematics/forward.hpp"
+#include "boards/emulator/board_desc.hpp"
+
+using namespace magpie;
+
+namespace {
+
+const auto& kBoard = emu::kEmulatorBoard;
+
+struct Planned {
+  std::vector<unsigned char> mem = std::vector<unsigned char>(16u << 20);
+  Arena arena{"planning", mem.data(), mem.size()};
+  std::unique_ptr<grasp::PlanJob> job = std::make_unique<grasp::PlanJob>();
+  StepState state = StepState::running;
+};
+
+double manip_ref() {
+  static const double ref = grasp::reference_manipulability(kBoard.arm);
+  return ref;
+}
+
+std::unique_ptr<Planned> plan(const std::vector<pc::OrientedPoint>& pts, double table_z, bool exhaustive,
+                              Budget budget = Budget::unlimited()) {
+  auto p = std::make_unique<Planned>();
+  grasp::PlanRequest req;
+  req.voxel.table_z = table_z;
+  req.planner.exhaustive = exhaustive;
+  req.planner.manip_ref = manip_ref();
+  const Status s = p->job->start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, p->arena);
+  REQUIRE(s.ok());
+  p->state = p->job->step(budget);
+  return p;
+}
+
+std::vector<pc::OrientedPoint> box_points(double sx, double sy, double sz) {
+  grasp::SampleParams sp;
+  sp.at = Vec3(0.8, 0.0, 0.4);
+  sp.seed = 3;
+  return grasp::sample_box(sx, sy, sz, sp);
+}
+
+}  // namespace
+
+TEST_CASE("IK reproduces a reachable flange pose within the limits", "[grasp][ik]") {
+  const JointVector q0{0.3, -0.2, -0.8, 0.1, 1.0, 0.2};
+  const Pose3 target = kin::flange_pose(kBoard.arm, q0);
+  const JointVector seeds[1] = {{0, -0.3, -1.0, 0, 1.3, 0}};
+  auto q = grasp::solve_ik(kBoard.arm, target, seeds, grasp::IkParams{});
+  REQUIRE(q.ok());
+  const Pose3 got = kin::flange_pose(kBoard.arm, *q);
+  CHECK((got.translation() - target.translation()).norm() < 1e-3);
+  CHECK(Eigen::AngleAxisd(got.linear() * target.linear().transpose()).angle() < 1e-2);
+  CHECK(kin::within_limits(kBoard.arm, *q));
+  // 3 m away: no solution, an error value.
+  Pose3 far = target;
+  far.translation() += Vec3(3, 0, 0);
+  CHECK(grasp::solve_ik(kBoard.arm, far, seeds, grasp::IkParams{}).error().code == Err::infeasible);
+}
+
+TEST_CASE("a 60 mm box is grasped across its 60 mm side, hand frame consistent", "[grasp][planner]") {
+  auto p = plan(box_points(0.06, 0.10, 0.15), 0.4, false);
+  REQUIRE(p->state == StepState::done);
+  const auto gs = p->job->planner().grasps();
+  REQUIRE_FALSE(gs.empty());
+  const auto& g = gs[0];
+  CHECK(std::abs(g.closing.x()) > 0.99);  // across x, the only side that fits 85 mm
+  CHECK(g.width == Approx(0.06).margin(0.006));
+  CHECK(std::abs(g.approach.dot(g.closing)) < 1e-9);
+  CHECK(g.approach.norm() == Approx(1));
+  CHECK(g.F == Approx(g.F1 + g.F2 + g.F3).margin(1e-6));
+  for (double f : {g.F1, g.F2, g.F3}) CHECK((f >= 0 && f <= 1));
+  // Ranked ascending, and the joint solution really puts the flange at the hand.
+  for (std::size_t i = 1; i < gs.size(); ++i) CHECK(gs[i - 1].F <= gs[i].F);
+  const Pose3 wb = grasp::arm_base_in_world(kBoard.arm, p->job->scene(), g.base);
+  const Pose3 flange = wb * kin::flange_pose(kBoard.arm, g.joints);
+  const Pose3 want = grasp::flange_from_hand(kBoard.gripper, {g.center, g.closing, g.approach});
+  CHECK((flange.translation() - want.translation()).norm() < 2e-3);
+  // The base stands in front of the desk (default: edge 0.30 m before the object).
+  CHECK(g.base.x <= 0.8 - 0.30 - kBoard.base.radius + 1e-9);
+  CHECK(p->arena.high_water() <= (16u << 20));
+}
+
+TEST_CASE("hierarchical search finds the exhaustive optimum with fewer evaluations", "[grasp][planner]") {
+  grasp::SampleParams sp;
+  sp.at = Vec3(0.8, 0.05, 0.4);
+  sp.seed = 5;
+  for (int shape = 0; shape < 2; ++shape) {
+    const auto pts = shape == 0 ? grasp::sample_cylinder(0.033, 0.10, sp) : grasp::sample_box(0.05, 0.07, 0.09, sp);
+    auto h = plan(pts, 0.4, false);
+    auto e = plan(pts, 0.4, true);
+    REQUIRE_FALSE(h->job->planner().grasps().empty());
+    REQUIRE_FALSE(e->job->planner().grasps().empty());
+    const double fh = h->job->planner().grasps()[0].F, fe = e->job->planner().grasps()[0].F;
+    CHECK(fh <= fe * 1.01 + 1e-12);
+    CHECK(fh >= fe - 1e-9);  // exhaustive is the optimum
+    CHECK(h->job->planner().stats().verified < e->job->planner().stats().verified);
+  }
+}
+
+TEST_CASE("an untouchably wide box gets no grasp and a reason", "[grasp][planner]") {
+  auto p = plan(box_points(0.20, 0.20, 0.10), 0.4, false);
+  REQUIRE(p->state == StepState::done);
+  CHECK(p->job->planner().grasps().empty());
+  CHECK(std::string(p->job->planner().reason()).find("opening") != std::string::npos);
+}
+
+TEST_CASE("a deadline returns running and the planner resumes to the same answer", "[grasp][planner]") {
+  // A fake clock that advances one tick per call: deterministic, no wall time.
+  struct Tick {
+    static std::uint64_t now(const void* c) { return ++*static_cast<std::uint64_t*>(const_cast<void*>(c)); }
+  };
+  std::uint64_t t = 0;
+  Budget b{Tick::now, &t, 5};
+  const auto pts = box_points(0.06, 0.08, 0.12);
+  auto p = plan(pts, 0.4, false, b);
+  CHECK(p->state == StepState::running);
+  int slices = 1;
+  while (p->state == StepState::running && slices < 100000) {
+    b.deadline_us = t + 50;
+    p->state = p->job->step(b);
+    ++slices;
+  }
+  REQUIRE(p->state == StepState::done);
+  CHECK(slices > 2);
+  auto whole = plan(pts, 0.4, false);
+  REQUIRE_FALSE(whole->job->planner().grasps().empty());
+  REQUIRE_FALSE(p->job->planner().grasps().empty());
+  CHECK(p->job->planner().grasps()[0].F == Approx(whole->job->planner().grasps()[0].F));
+}
