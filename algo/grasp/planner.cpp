@@ -116,7 +116,9 @@ void GraspPlanner::generate(std::int32_t a) {
   const Vec3 p = seed.p.cast<double>();
   const Vec3 x = -seed.n.cast<double>();  // close against the seed's normal
   // Where the line leaves the object: the opposite side must be within the opening.
-  const double clearance = std::max(m.h, 0.004);
+  // Fingers open this much beyond the contacts: more than half a voxel cube, so the contact
+  // voxels themselves are not a collision.
+  const double clearance = std::max(0.6 * m.h, 0.002);
   const double max_w = g.max_opening - 2 * clearance;
   double t_last = 0;
   for (double t = 0.5 * m.h; t <= max_w + 2 * m.h; t += 0.5 * m.h) {
@@ -202,7 +204,7 @@ void GraspPlanner::verify(const Candidate& c) {
   // IK. Exhaustive evaluates every candidate in full: it is the reference.
   if (!p_.exhaustive && fc >= threshold()) return;
   HandPose pose{c.center.cast<double>(), c.closing.cast<double>(), c.approach.cast<double>()};
-  const double clearance = std::max(m_->h, 0.004);
+  const double clearance = std::max(0.6 * m_->h, 0.002);
   const auto boxes = hand_boxes(g, pose, c.width + 2 * clearance, p_.pregrasp_back);
   if (hand_collides(boxes, *m_, *h_)) {
     ++stats_.collisions;
