@@ -1,0 +1,51 @@
+// Dense oriented points from one close view pair, as the paper's §3 does it, refined:
+// the features tracked in both views (with their SfM points) are Delaunay-triangulated in the
+// first view (cv::Subdiv2D); every triangle is filled pixel by pixel (every `stride`-th pixel)
+// by the affine map the triangle's three corners define between the views; each predicted
+// correspondence is moved onto the epipolar line and refined by a sub-pixel NCC search along
+// it with an affine-warped window; the match is triangulated and gets the triangle's normal,
+// oriented towards the cameras, and the first view's colour. Points are rejected when the
+// window lacks texture, NCC is low (photo-consistency), the best match sits at the edge of the
+// search, or the point leaves its triangle's plane.
+#pragma once
+#include <memory_resource>
+#include <vector>
+
+#include "algo/core/result.hpp"
+#include "algo/model/bundle_adjust.hpp"
+#include "algo/model/frame_source.hpp"
+#include "algo/pointcloud/oriented_point.hpp"
+
+namespace magpie::model {
+
+struct DenseParams {
+  int stride = 2;              // pixel step of the fill (1 = every pixel)
+  int half_window = 3;         // NCC window (2h+1)^2
+  int search_px = 2;           // search along the epipolar line, +- px
+  double min_ncc = 0.85;       // photo-consistency
+  double min_texture = 3.0;    // grey-level std dev of the window
+  double max_edge_px = 45;     // longer Delaunay edges span gaps or depth jumps
+  double max_grazing_deg = 78; // triangle normal vs viewing ray
+  double plane_tol = 0.004;    // point-to-triangle-plane distance, in units of depth
+};
+
+struct DensePairInput {
+  const Frame* a = nullptr;
+  const Frame* b = nullptr;
+  BaCamera ca, cb;
+  std::vector<cv::Point2f> pa, pb;  // features tracked in both views
+  std::vector<Vec3> X;              // their SfM points
+};
+
+struct DenseStats {
+  int triangles = 0, triangles_used = 0;
+  long pixels = 0, accepted = 0;
+  long rej_texture = 0, rej_ncc = 0, rej_edge = 0, rej_plane = 0;
+  bool full = false;  // `out` reached its capacity (fixed memory): the pair was cut short
+};
+
+// Appends to `out` up to its reserved capacity, never beyond (it must not grow in the arena).
+Status densify_pair(const DensePairInput& in, const Intrinsics& K, const DenseParams& p,
+                    std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st);
+
+}  // namespace magpie::model

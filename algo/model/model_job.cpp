@@ -1,0 +1,333 @@
+#include "algo/model/model_job.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <new>
+
+#include "algo/model/scratch_scope.hpp"
+#include "algo/model/triangulate.hpp"
+
+namespace magpie::model {
+
+const char* stage_name(Stage s) {
+  switch (s) {
+    case Stage::track: return "track";
+    case Stage::match: return "match";
+    case Stage::tracks: return "tracks";
+    case Stage::sfm: return "sfm";
+    case Stage::loop: return "loop";
+    case Stage::refine: return "refine";
+    case Stage::dense: return "dense";
+    case Stage::done: return "done";
+    case Stage::failed: return "failed";
+  }
+  return "?";
+}
+
+ModelJob::ModelJob(const FrameSource& src, Arena& arena, ModelConfig cfg)
+    : src_(src), arena_(arena), mr_(arena), cfg_(std::move(cfg)), tracker_(cfg_.tracker, cfg_.K), points_(&mr_) {
+  sum_.frames = src_.count();
+  sum_.arena_capacity = arena_.capacity();
+}
+
+bool ModelJob::registered(int f) const {
+  return (sfm1_ || sfm2_) && f >= 0 && f < frames() && sfm().registered(f);
+}
+const BaCamera& ModelJob::camera(int f) const { return sfm().camera(f); }
+
+double ModelJob::progress() const {
+  int n = std::max(1, frames());
+  switch (stage_) {
+    case Stage::track: return 0.3 * static_cast<double>(features_.size()) / n;
+    case Stage::match: if (retrieve_row_ >= 0) return 0.3;
+      return 0.3 + 0.1 * static_cast<double>(todo_next_) / static_cast<double>(std::max<std::size_t>(1, todo_.size()));
+    case Stage::tracks: return 0.4;
+    case Stage::sfm: return 0.4 + 0.2 * (sfm1_ ? sfm1_->stats().registered : 0) / n;
+    case Stage::loop:
+    case Stage::refine: return 0.6;
+    case Stage::dense: return 0.65 + 0.35 * static_cast<double>(todo_next_) / static_cast<double>(std::max<std::size_t>(1, todo_.size()));
+    case Stage::done: return 1.0;
+    case Stage::failed: return 1.0;
+  }
+  return 0;
+}
+
+void ModelJob::fail(const Error& e) {
+  error_ = e;
+  stage_ = Stage::failed;
+}
+
+StepState ModelJob::step(const Budget& budget) {
+  if (stage_ == Stage::done) return StepState::done;
+  if (stage_ == Stage::failed) return StepState::failed;
+  try {
+    do {
+      Stage s = stage_;
+      std::uint64_t t0 = budget.now ? budget.now(budget.ctx) : 0;
+      unit();
+      if (budget.now) sum_.stage_us[static_cast<int>(s)] += static_cast<double>(budget.now(budget.ctx) - t0);
+    } while (stage_ != Stage::done && stage_ != Stage::failed && !budget.expired());
+  } catch (const std::bad_alloc&) {
+    fail(Error::make(Err::pool_exhausted, "%s", mr_.last_failure()[0] ? mr_.last_failure() : "out of memory"));
+  }
+  sum_.arena_high_water = arena_.high_water();
+  if (stage_ == Stage::failed) return StepState::failed;
+  return stage_ == Stage::done ? StepState::done : StepState::running;
+}
+
+void ModelJob::unit() {
+  const int N = frames();
+  switch (stage_) {
+    case Stage::track: {
+      if (N < 2) return fail(Error::make(Err::too_few_views, "%d images given, at least 2 needed", N));
+      if (features_.empty()) features_.reserve(static_cast<std::size_t>(N));
+      int i = static_cast<int>(features_.size());
+      auto fr = src_.load(i);
+      if (!fr) return fail(fr.error());
+      features_.emplace_back(&mr_);
+      Status s = tracker_.add_frame(fr->gray, features_.back());
+      if (!s) return fail(s.error());
+      sum_.features += features_.back().size();
+      if (static_cast<int>(features_.size()) == N) {
+        std::vector<int> n;
+        for (const auto& f : features_) n.push_back(f.size());
+        std::nth_element(n.begin(), n.begin() + N / 2, n.end());
+        sum_.median_features = n[static_cast<std::size_t>(N / 2)];
+        if (sum_.median_features < cfg_.min_features)
+          return fail(Error::make(Err::no_texture, "median %d features per frame (need %d) over %d frames",
+                                  sum_.median_features, cfg_.min_features, N));
+        start_match();
+      }
+      return;
+    }
+    case Stage::match:
+    case Stage::loop: {
+      if (stage_ == Stage::match && retrieve_row_ >= 0) {
+        int a = retrieve_row_++;
+        for (int b = a + 1; b < N; ++b)
+          similarity_[static_cast<std::size_t>(a * N + b)] = similarity_[static_cast<std::size_t>(b * N + a)] =
+              coarse_similarity(features_[static_cast<std::size_t>(a)], features_[static_cast<std::size_t>(b)],
+                                cfg_.retrieval_features, cfg_.match);
+        if (retrieve_row_ == N) {
+          retrieve_row_ = -1;
+          // Each frame's best partners; a pair chosen by either side is matched once.
+          std::vector<std::uint8_t> pick(static_cast<std::size_t>(N * N), 0);
+          for (int i = 0; i < N; ++i) {
+            std::vector<int> order;
+            for (int j = 0; j < N; ++j)
+              if (j != i && similarity_[static_cast<std::size_t>(i * N + j)] >= cfg_.retrieval_min) order.push_back(j);
+            std::sort(order.begin(), order.end(), [&](int x, int y) {
+              return similarity_[static_cast<std::size_t>(i * N + x)] > similarity_[static_cast<std::size_t>(i * N + y)];
+            });
+            for (std::size_t k = 0; k < order.size() && static_cast<int>(k) < cfg_.retrieval_partners; ++k)
+              pick[static_cast<std::size_t>(std::min(i, order[k]) * N + std::max(i, order[k]))] = 1;
+          }
+          for (int i = 0; i < N; ++i)
+            for (int j = i + 1; j < N; ++j)
+              if (pick[static_cast<std::size_t>(i * N + j)]) todo_.emplace_back(i, j);
+        }
+        return;
+      }
+      if (todo_next_ < todo_.size()) {
+        auto [a, b] = todo_[todo_next_++];
+        auto m = match_pair(a, features_[static_cast<std::size_t>(a)], b, features_[static_cast<std::size_t>(b)], cfg_.K, cfg_.match);
+        if (!m) return fail(m.error());
+        matched_[static_cast<std::size_t>(a * N + b)] = matched_[static_cast<std::size_t>(b * N + a)] = 1;
+        if (!m->feats.empty()) {
+          sum_.matches += static_cast<int>(m->feats.size());
+          if (stage_ == Stage::match) ++sum_.pairs_matched; else ++sum_.loop_pairs;
+          matches_.push_back(std::move(*m));
+        }
+        return;
+      }
+      if (stage_ == Stage::match) {
+        stage_ = Stage::tracks;
+        return;
+      }
+      // Loop closure found new links: rebuild tracks and re-triangulate with the poses so far.
+      if (sum_.loop_pairs == 0) {
+        start_dense();
+        return;
+      }
+      tracks2_.emplace(&mr_);
+      TrackStats ts = build_tracks(features_, matches_, *tracks2_);
+      sum_.tracks = ts.tracks;
+      std::vector<Mat3> R(static_cast<std::size_t>(N));
+      std::vector<Vec3> t(static_cast<std::size_t>(N));
+      std::vector<bool> have(static_cast<std::size_t>(N), false);
+      for (int f = 0; f < N; ++f)
+        if (sfm1_->registered(f)) {
+          R[static_cast<std::size_t>(f)] = sfm1_->camera(f).R;
+          t[static_cast<std::size_t>(f)] = sfm1_->camera(f).t;
+          have[static_cast<std::size_t>(f)] = true;
+        }
+      sfm2_.emplace(*tracks2_, N, cfg_.K, cfg_.sfm, &mr_);
+      sfm2_->set_poses(R, t, have, cfg_.poses == PoseMode::known ? PoseMode::known : PoseMode::prior);
+      stage_ = Stage::refine;
+      return;
+    }
+    case Stage::tracks: {
+      tracks1_.emplace(&mr_);
+      TrackStats ts = build_tracks(features_, matches_, *tracks1_);
+      sum_.tracks = ts.tracks;
+      sfm1_.emplace(*tracks1_, N, cfg_.K, cfg_.sfm, &mr_);
+      if (cfg_.poses != PoseMode::none) {
+        if (cfg_.given_R.size() != static_cast<std::size_t>(N) || cfg_.given_t.size() != static_cast<std::size_t>(N))
+          return fail(Error::make(Err::bad_argument, "poses %s: %zu poses for %d frames",
+                                  cfg_.poses == PoseMode::known ? "known" : "prior", cfg_.given_R.size(), N));
+        sfm1_->set_poses(cfg_.given_R, cfg_.given_t, std::vector<bool>(static_cast<std::size_t>(N), true), cfg_.poses);
+      }
+      stage_ = Stage::sfm;
+      return;
+    }
+    case Stage::sfm: {
+      StepState s = sfm1_->step();
+      if (s == StepState::failed) return fail(sfm1_->error());
+      if (s == StepState::done) {
+        sum_.registered = sfm1_->stats().registered;
+        sum_.sparse_points = sfm1_->stats().points;
+        sum_.rms_px = sfm1_->stats().rms_px;
+        if (sum_.registered < std::max(2.0, cfg_.min_registered_fraction * N))
+          return fail(Error::make(Err::too_few_views, "%d of %d views registered (%d tracks, %d points)",
+                                  sum_.registered, N, sum_.tracks, sum_.sparse_points));
+        start_loop();
+      }
+      return;
+    }
+    case Stage::refine: {
+      StepState s = sfm2_->step();
+      if (s == StepState::failed) return fail(sfm2_->error());
+      if (s == StepState::done) {
+        sum_.registered = sfm2_->stats().registered;
+        sum_.sparse_points = sfm2_->stats().points;
+        sum_.rms_px = sfm2_->stats().rms_px;
+        start_dense();
+      }
+      return;
+    }
+    case Stage::dense: {
+      if (todo_next_ >= todo_.size()) {
+        stage_ = Stage::done;
+        return;
+      }
+      auto [a, b] = todo_[todo_next_++];
+      ScratchScope scratch(&mr_);  // the pair's correspondences; points_ is reserved, never grows
+      auto fa = src_.load(a);
+      if (!fa) return fail(fa.error());
+      auto fb = src_.load(b);
+      if (!fb) return fail(fb.error());
+      const Sfm& S = sfm();
+      const Tracks& T = S.tracks();
+      DensePairInput in;
+      in.a = &*fa;
+      in.b = &*fb;
+      in.ca = S.camera(a);
+      in.cb = S.camera(b);
+      for (int t = 0; t < T.count(); ++t) {
+        if (!S.has_point(t)) continue;
+        const Observation *oa = nullptr, *ob = nullptr;
+        for (const Observation* o = T.begin(t); o != T.end(t); ++o) {
+          if (!S.obs_ok(static_cast<std::size_t>(o - T.obs.data()))) continue;
+          if (o->frame == a) oa = o;
+          if (o->frame == b) ob = o;
+        }
+        if (!oa || !ob) continue;
+        in.pa.emplace_back(oa->x, oa->y);
+        in.pb.emplace_back(ob->x, ob->y);
+        in.X.push_back(S.point(t));
+      }
+      Status s = densify_pair(in, cfg_.K, cfg_.dense, points_, sum_.dense);
+      if (!s) return fail(s.error());
+      ++sum_.dense_pairs;
+      sum_.dense_points = static_cast<long>(points_.size());
+      return;
+    }
+    case Stage::done:
+    case Stage::failed:
+      return;
+  }
+}
+
+void ModelJob::start_match() {
+  const int N = frames();
+  matched_.assign(static_cast<std::size_t>(N * N), 0);
+  todo_.clear();
+  todo_next_ = 0;
+  if (cfg_.tracker.sequential) {
+    for (int a = 0; a < N; ++a)
+      for (int k = 1; k <= cfg_.match_window && a + k < N; ++k) todo_.emplace_back(a, a + k);
+  } else {
+    similarity_.assign(static_cast<std::size_t>(N * N), 0);
+    retrieve_row_ = 0;
+  }
+  stage_ = Stage::match;
+}
+
+void ModelJob::start_loop() {
+  const int N = frames();
+  todo_.clear();
+  todo_next_ = 0;
+  struct C {
+    int a, b;
+    double ang;
+  };
+  std::vector<C> cand;
+  for (int a = 0; a < N; ++a)
+    for (int b = a + 1; b < N; ++b) {
+      if (!sfm1_->registered(a) || !sfm1_->registered(b) || matched_[static_cast<std::size_t>(a * N + b)]) continue;
+      Vec3 za = sfm1_->camera(a).R.row(2).transpose(), zb = sfm1_->camera(b).R.row(2).transpose();
+      double ang = angle_between_deg(za, zb);
+      if (ang < cfg_.loop_max_deg) cand.push_back({a, b, ang});
+    }
+  std::sort(cand.begin(), cand.end(), [](const C& x, const C& y) { return x.ang < y.ang; });
+  if (static_cast<int>(cand.size()) > cfg_.loop_max_pairs) cand.resize(static_cast<std::size_t>(cfg_.loop_max_pairs));
+  for (const C& c : cand) todo_.emplace_back(c.a, c.b);
+  stage_ = Stage::loop;
+}
+
+void ModelJob::start_dense() {
+  stage_ = Stage::dense;
+  todo_.clear();
+  todo_next_ = 0;
+  if (!cfg_.dense_enabled) {
+    stage_ = Stage::done;
+    return;
+  }
+  points_.reserve(cfg_.max_points);
+  const int N = frames();
+  const Sfm& S = sfm();
+  // For every view, its best partner: most shared points among views within the parallax range.
+  const Tracks& T = S.tracks();
+  std::vector<int> common(static_cast<std::size_t>(N * N), 0);
+  for (int t = 0; t < T.count(); ++t) {
+    if (!S.has_point(t)) continue;
+    for (const Observation* a = T.begin(t); a != T.end(t); ++a)
+      for (const Observation* b = a + 1; b != T.end(t); ++b) {
+        ++common[static_cast<std::size_t>(a->frame * N + b->frame)];
+        ++common[static_cast<std::size_t>(b->frame * N + a->frame)];
+      }
+  }
+  std::vector<std::uint8_t> chosen(static_cast<std::size_t>(N * N), 0);
+  for (int a = 0; a < N; ++a) {
+    if (!S.registered(a)) continue;
+    int best = -1, best_n = 0;
+    Vec3 ca = camera_centre(S.camera(a));
+    for (int b = 0; b < N; ++b) {
+      if (b == a || !S.registered(b)) continue;
+      // Parallax at the scene: angle between the two optical axes is a fair proxy for rings.
+      Vec3 za = S.camera(a).R.row(2).transpose(), zb = S.camera(b).R.row(2).transpose();
+      double ang = angle_between_deg(za, zb);
+      (void)ca;
+      if (ang < cfg_.dense_min_deg || ang > cfg_.dense_max_deg) continue;
+      int n = common[static_cast<std::size_t>(a * N + b)];
+      if (n > best_n) best_n = n, best = b;
+    }
+    if (best < 0 || best_n < 20) continue;
+    int lo = std::min(a, best), hi = std::max(a, best);
+    if (chosen[static_cast<std::size_t>(lo * N + hi)]) continue;
+    chosen[static_cast<std::size_t>(lo * N + hi)] = 1;
+    todo_.emplace_back(a, best);
+  }
+}
+
+}  // namespace magpie::model

@@ -1,0 +1,398 @@
+#include "algo/model/sfm.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <cmath>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+
+#include "algo/model/scratch_scope.hpp"
+#include "algo/model/triangulate.hpp"
+
+namespace magpie::model {
+namespace {
+
+Vec3 ray(const Intrinsics& K, double x, double y) { return pixel_ray(K, x, y); }
+
+bool dlt(const std::vector<Vec3>& rays, const std::vector<const BaCamera*>& cams, Vec3& X) {
+  return triangulate_dlt(rays.data(), cams.data(), static_cast<int>(rays.size()), X);
+}
+
+double angle_deg(const Vec3& a, const Vec3& b) { return angle_between_deg(a, b); }
+
+}  // namespace
+
+Sfm::Sfm(const Tracks& tracks, int frames, const Intrinsics& K, const SfmParams& p, std::pmr::memory_resource* mr)
+    : tracks_(tracks),
+      frames_(frames),
+      K_(K),
+      p_(p),
+      mr_(mr),
+      cams_(static_cast<std::size_t>(frames), mr),
+      registered_(static_cast<std::size_t>(frames), 0, mr),
+      tried_at_(static_cast<std::size_t>(frames), -1, mr),
+      X_(static_cast<std::size_t>(tracks.count()), Vec3::Zero(), mr),
+      has_X_(static_cast<std::size_t>(tracks.count()), 0, mr),
+      obs_ok_(tracks.obs.size(), 1, mr) {}
+
+void Sfm::set_poses(const std::vector<Mat3>& R, const std::vector<Vec3>& t, const std::vector<bool>& have, PoseMode mode) {
+  mode_ = mode;
+  for (int f = 0; f < frames_; ++f) {
+    std::size_t i = static_cast<std::size_t>(f);
+    if (i >= have.size() || !have[i]) continue;
+    cams_[i].R = R[i];
+    cams_[i].t = t[i];
+    cams_[i].fixed = mode == PoseMode::known;
+    registered_[i] = 1;
+    if (fixed_frame_ < 0) fixed_frame_ = f;
+  }
+  if (fixed_frame_ >= 0) cams_[static_cast<std::size_t>(fixed_frame_)].fixed = true;
+}
+
+StepState Sfm::step() {
+  switch (phase_) {
+    case Phase::start:
+      if (mode_ != PoseMode::none) {
+        triangulate_tracks_of(-1, true);
+        phase_ = Phase::final_ba;
+        return StepState::running;
+      }
+      if (!initialise()) {
+        phase_ = Phase::failed;
+        return StepState::failed;
+      }
+      phase_ = Phase::grow;
+      return StepState::running;
+    case Phase::grow:
+      if (!register_next()) phase_ = Phase::final_ba;
+      return StepState::running;
+    case Phase::final_ba:
+      filter_observations();
+      adjust(p_.final_ba_iterations);
+      filter_observations();
+      triangulate_tracks_of(-1, true);
+      adjust(p_.final_ba_iterations);
+      filter_observations();
+      phase_ = Phase::done;
+      return StepState::done;
+    case Phase::done:
+      return StepState::done;
+    case Phase::failed:
+      return StepState::failed;
+  }
+  return StepState::failed;
+}
+
+bool Sfm::initialise() {
+  const int N = frames_;
+  std::vector<int> common(static_cast<std::size_t>(N * N), 0);
+  for (int t = 0; t < tracks_.count(); ++t)
+    for (const Observation* a = tracks_.begin(t); a != tracks_.end(t); ++a)
+      for (const Observation* b = a + 1; b != tracks_.end(t); ++b) ++common[static_cast<std::size_t>(a->frame * N + b->frame)];
+  struct Cand {
+    int a, b, n;
+  };
+  std::vector<Cand> cand;
+  int best_n = 0, best_a = -1, best_b = -1;
+  for (int a = 0; a < N; ++a)
+    for (int b = a + 1; b < N; ++b) {
+      int n = common[static_cast<std::size_t>(a * N + b)];
+      if (n > best_n) best_n = n, best_a = a, best_b = b;
+      if (n >= p_.min_init_inliers) cand.push_back({a, b, n});
+    }
+  if (cand.empty()) {
+    error_ = Error::make(Err::no_texture, "no view pair shares %d tracks (best: views %d-%d share %d)",
+                         p_.min_init_inliers, best_a, best_b, best_n);
+    return false;
+  }
+  std::sort(cand.begin(), cand.end(), [](const Cand& x, const Cand& y) { return x.n > y.n; });
+  if (cand.size() > 40) cand.resize(40);
+
+  cv::Matx33d Km(K_.fx, 0, K_.cx, 0, K_.fy, K_.cy, 0, 0, 1);
+  double best_score = -1;
+  Mat3 bestR = Mat3::Identity();
+  Vec3 bestt = Vec3::Zero();
+  for (const Cand& c : cand) {
+    std::vector<cv::Point2d> pa, pb;
+    for (int t = 0; t < tracks_.count(); ++t) {
+      const Observation *oa = nullptr, *ob = nullptr;
+      for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o) {
+        if (o->frame == c.a) oa = o;
+        if (o->frame == c.b) ob = o;
+      }
+      if (oa && ob) {
+        pa.emplace_back(oa->x, oa->y);
+        pb.emplace_back(ob->x, ob->y);
+      }
+    }
+    try {
+      std::vector<std::uint8_t> mask;
+      cv::Mat E = cv::findEssentialMat(pa, pb, Km, cv::RANSAC, 0.999, 1.0, mask);
+      if (E.rows != 3) continue;
+      cv::Mat Rm, tm;
+      int n = cv::recoverPose(E, pa, pb, Km, Rm, tm, mask);
+      if (n < p_.min_init_inliers) continue;
+      BaCamera ca, cb;
+      cv::cv2eigen(Rm, cb.R);
+      cv::cv2eigen(tm, cb.t);
+      Vec3 cbc = -cb.R.transpose() * cb.t;
+      std::vector<double> ang;
+      for (std::size_t i = 0; i < pa.size(); ++i) {
+        if (!mask[i]) continue;
+        Vec3 X;
+        if (!dlt({ray(K_, pa[i].x, pa[i].y), ray(K_, pb[i].x, pb[i].y)}, {&ca, &cb}, X)) continue;
+        ang.push_back(angle_deg(X, X - cbc));
+      }
+      if (ang.size() < static_cast<std::size_t>(p_.min_init_inliers)) continue;
+      std::nth_element(ang.begin(), ang.begin() + static_cast<long>(ang.size() / 2), ang.end());
+      double med = ang[ang.size() / 2];
+      if (med < p_.min_init_angle_deg) continue;
+      double score = n * std::min(1.0, med / 6.0);
+      if (score > best_score) {
+        best_score = score;
+        stats_.init_a = c.a;
+        stats_.init_b = c.b;
+        stats_.init_inliers = n;
+        stats_.init_angle_deg = med;
+        bestR = cb.R;
+        bestt = cb.t;
+      }
+    } catch (const cv::Exception&) {
+      continue;  // a degenerate pair is simply not a start candidate
+    }
+  }
+  if (best_score < 0) {
+    error_ = Error::make(Err::too_few_views, "no start pair with %d inliers and %.1f deg parallax among %zu candidates",
+                         p_.min_init_inliers, p_.min_init_angle_deg, cand.size());
+    return false;
+  }
+  std::size_t a = static_cast<std::size_t>(stats_.init_a), b = static_cast<std::size_t>(stats_.init_b);
+  cams_[a] = BaCamera{Mat3::Identity(), Vec3::Zero(), true};
+  cams_[b] = BaCamera{bestR, bestt, false};
+  registered_[a] = registered_[b] = 1;
+  fixed_frame_ = stats_.init_a;
+  if (std::getenv("MAGPIE_SFM_DEBUG")) std::fprintf(stderr, "init %d-%d: %d inliers, %.2f deg\n", stats_.init_a, stats_.init_b, stats_.init_inliers, stats_.init_angle_deg);
+  triangulate_tracks_of(stats_.init_b, false);
+  adjust(p_.ba_iterations);
+  filter_observations();
+  last_ba_registered_ = 2;
+  return true;
+}
+
+bool Sfm::register_next() {
+  // The unregistered view that sees the most reconstructed points.
+  std::vector<int> seen(static_cast<std::size_t>(frames_), 0);
+  for (int t = 0; t < tracks_.count(); ++t) {
+    if (!has_X_[static_cast<std::size_t>(t)]) continue;
+    for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o)
+      if (!registered_[static_cast<std::size_t>(o->frame)]) ++seen[static_cast<std::size_t>(o->frame)];
+  }
+  int best = -1;
+  for (int f = 0; f < frames_; ++f) {
+    std::size_t i = static_cast<std::size_t>(f);
+    if (registered_[i] || seen[i] < p_.min_pnp_inliers) continue;
+    if (tried_at_[i] >= 0 && seen[i] < tried_at_[i] * 5 / 4 + 10) continue;  // failed before; wait for more points
+    if (best < 0 || seen[i] > seen[static_cast<std::size_t>(best)]) best = f;
+  }
+  if (best < 0) return false;
+
+  std::vector<cv::Point3d> obj;
+  std::vector<cv::Point2d> img;
+  std::vector<std::size_t> which;  // observation index
+  for (int t = 0; t < tracks_.count(); ++t) {
+    if (!has_X_[static_cast<std::size_t>(t)]) continue;
+    for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o)
+      if (o->frame == best) {
+        const Vec3& X = X_[static_cast<std::size_t>(t)];
+        obj.emplace_back(X.x(), X.y(), X.z());
+        img.emplace_back(o->x, o->y);
+        which.push_back(static_cast<std::size_t>(o - tracks_.obs.data()));
+      }
+  }
+  std::size_t bi = static_cast<std::size_t>(best);
+  cv::Matx33d Km(K_.fx, 0, K_.cx, 0, K_.fy, K_.cy, 0, 0, 1);
+  cv::Mat rvec, tvec;
+  std::vector<int> inl;
+  bool ok = false;
+  try {
+    ok = cv::solvePnPRansac(obj, img, Km, cv::noArray(), rvec, tvec, false, 500, static_cast<float>(p_.pnp_px), 0.999,
+                            inl, cv::SOLVEPNP_AP3P);
+    if (ok && static_cast<int>(inl.size()) >= p_.min_pnp_inliers) {
+      std::vector<cv::Point3d> o2;
+      std::vector<cv::Point2d> i2;
+      for (int k : inl) {
+        o2.push_back(obj[static_cast<std::size_t>(k)]);
+        i2.push_back(img[static_cast<std::size_t>(k)]);
+      }
+      cv::solvePnPRefineLM(o2, i2, Km, cv::noArray(), rvec, tvec);
+    }
+  } catch (const cv::Exception&) {
+    ok = false;
+  }
+  if (std::getenv("MAGPIE_SFM_DEBUG")) std::fprintf(stderr, "pnp view %d: %zu pts, ok %d, %zu inliers\n", best, obj.size(), ok, inl.size());
+  if (!ok || static_cast<int>(inl.size()) < p_.min_pnp_inliers || inl.size() * 4 < obj.size()) {
+    tried_at_[bi] = static_cast<int>(obj.size());
+    return true;  // try another view
+  }
+  cv::Mat Rm;
+  cv::Rodrigues(rvec, Rm);
+  cv::cv2eigen(Rm, cams_[bi].R);
+  cv::cv2eigen(tvec, cams_[bi].t);
+  cams_[bi].fixed = false;
+  registered_[bi] = 1;
+  std::vector<std::uint8_t> is_in(obj.size(), 0);
+  for (int k : inl) is_in[static_cast<std::size_t>(k)] = 1;
+  for (std::size_t k = 0; k < which.size(); ++k) obs_ok_[which[k]] = is_in[k];
+  triangulate_tracks_of(best, false);
+
+  int reg = 0;
+  for (std::uint8_t r : registered_) reg += r;
+  if (reg >= last_ba_registered_ * p_.global_ba_growth || reg - last_ba_registered_ >= 4) {
+    adjust(p_.ba_iterations);
+    filter_observations();
+    last_ba_registered_ = reg;
+  }
+  return true;
+}
+
+void Sfm::triangulate_tracks_of(int frame, bool all) {
+  for (int t = 0; t < tracks_.count(); ++t) {
+    if (has_X_[static_cast<std::size_t>(t)]) continue;
+    if (!all) {
+      bool in = false;
+      for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o) in |= o->frame == frame;
+      if (!in) continue;
+    }
+    triangulate(t);
+  }
+}
+
+bool Sfm::triangulate(int t) {
+  std::vector<Vec3> rays;
+  std::vector<const BaCamera*> cams;
+  std::vector<std::size_t> idx;
+  for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o) {
+    std::size_t f = static_cast<std::size_t>(o->frame);
+    if (!registered_[f]) continue;
+    rays.push_back(ray(K_, o->x, o->y));
+    cams.push_back(&cams_[f]);
+    idx.push_back(static_cast<std::size_t>(o - tracks_.obs.data()));
+  }
+  if (rays.size() < 2) return false;
+  Vec3 X;
+  if (!dlt(rays, cams, X)) return false;
+  // Each observation must agree; at least two agreeing ones with enough parallax make a point.
+  int good = 0;
+  double max_ang = 0;
+  Vec3 first_c(0, 0, 0);
+  bool have_first = false;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    Vec2 uv;
+    const Observation& o = tracks_.obs[idx[i]];
+    bool okp = project(K_, cams[i]->R, cams[i]->t, X, uv) &&
+               (uv - Vec2(o.x, o.y)).norm() < p_.max_reproj_px;
+    obs_ok_[idx[i]] = okp;
+    if (!okp) continue;
+    ++good;
+    Vec3 c = -cams[i]->R.transpose() * cams[i]->t;
+    if (!have_first) {
+      first_c = c;
+      have_first = true;
+    } else {
+      max_ang = std::max(max_ang, angle_deg(X - first_c, X - c));
+    }
+  }
+  if (good < 2 || max_ang < p_.tri_min_angle_deg) {
+    for (std::size_t k : idx) obs_ok_[k] = 1;  // undecided: may triangulate later with more views
+    return false;
+  }
+  X_[static_cast<std::size_t>(t)] = X;
+  has_X_[static_cast<std::size_t>(t)] = 1;
+  return true;
+}
+
+void Sfm::adjust(int iterations) {
+  ScratchScope scope(mr_);
+  std::pmr::vector<int> cam_of(static_cast<std::size_t>(frames_), -1, mr_), pt_of(X_.size(), -1, mr_);
+  std::pmr::vector<BaCamera> cams(mr_);
+  std::pmr::vector<Vec3> pts(mr_);
+  std::pmr::vector<BaObs> obs(mr_);
+  cams.reserve(static_cast<std::size_t>(frames_));
+  for (int f = 0; f < frames_; ++f)
+    if (registered_[static_cast<std::size_t>(f)]) {
+      cam_of[static_cast<std::size_t>(f)] = static_cast<int>(cams.size());
+      cams.push_back(cams_[static_cast<std::size_t>(f)]);
+    }
+  std::size_t npts = 0, nobs = 0;
+  for (int t = 0; t < tracks_.count(); ++t)
+    if (has_X_[static_cast<std::size_t>(t)]) {
+      ++npts;
+      nobs += static_cast<std::size_t>(tracks_.length(t));
+    }
+  pts.reserve(npts);
+  obs.reserve(nobs);
+  for (int t = 0; t < tracks_.count(); ++t) {
+    std::size_t ti = static_cast<std::size_t>(t);
+    if (!has_X_[ti]) continue;
+    int pi = static_cast<int>(pts.size());
+    int n = 0;
+    for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o) {
+      std::size_t k = static_cast<std::size_t>(o - tracks_.obs.data());
+      int c = cam_of[static_cast<std::size_t>(o->frame)];
+      if (c < 0 || !obs_ok_[k]) continue;
+      obs.push_back({c, pi, Vec2(o->x, o->y)});
+      ++n;
+    }
+    if (n == 0) continue;
+    pt_of[ti] = pi;
+    pts.push_back(X_[ti]);
+  }
+  BaOptions opt;
+  opt.max_iterations = iterations;
+  opt.huber_px = p_.huber_px;
+  auto rep = bundle_adjust(cams, pts, obs, K_, opt, mr_);
+  if (!rep) return;
+  if (std::getenv("MAGPIE_SFM_DEBUG")) std::fprintf(stderr, "ba: %d cams %zu pts %zu obs, rms %.3f -> %.3f in %d it\n", (int)cams.size(), pts.size(), obs.size(), rep->rms_before, rep->rms_after, rep->iterations);
+  for (int f = 0; f < frames_; ++f)
+    if (cam_of[static_cast<std::size_t>(f)] >= 0) {
+      bool fixed = cams_[static_cast<std::size_t>(f)].fixed;
+      cams_[static_cast<std::size_t>(f)] = cams[static_cast<std::size_t>(cam_of[static_cast<std::size_t>(f)])];
+      cams_[static_cast<std::size_t>(f)].fixed = fixed;
+    }
+  for (std::size_t t = 0; t < X_.size(); ++t)
+    if (pt_of[t] >= 0) X_[t] = pts[static_cast<std::size_t>(pt_of[t])];
+  ++stats_.ba_runs;
+  stats_.rms_px = rep->rms_after;
+  stats_.observations_used = rep->observations;
+}
+
+void Sfm::filter_observations() {
+  int reg = 0, npts = 0;
+  for (std::uint8_t r : registered_) reg += r;
+  for (int t = 0; t < tracks_.count(); ++t) {
+    std::size_t ti = static_cast<std::size_t>(t);
+    if (!has_X_[ti]) continue;
+    int good = 0;
+    for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o) {
+      std::size_t k = static_cast<std::size_t>(o - tracks_.obs.data());
+      std::size_t f = static_cast<std::size_t>(o->frame);
+      if (!registered_[f]) continue;
+      Vec2 uv;
+      bool okp = project(K_, cams_[f].R, cams_[f].t, X_[ti], uv) && (uv - Vec2(o->x, o->y)).norm() < p_.max_reproj_px;
+      obs_ok_[k] = okp;
+      good += okp;
+    }
+    if (good < 2) {
+      has_X_[ti] = 0;
+      for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o)
+        obs_ok_[static_cast<std::size_t>(o - tracks_.obs.data())] = 1;
+    } else {
+      ++npts;
+    }
+  }
+  stats_.registered = reg;
+  stats_.points = npts;
+}
+
+}  // namespace magpie::model

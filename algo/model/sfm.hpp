@@ -1,0 +1,92 @@
+// Incremental structure from motion with known intrinsics (issue 4 §3):
+//  --poses none : two-view start (essential matrix + recoverPose on the best-scoring pair),
+//                 growth by PnP RANSAC + LM refinement, multi-view triangulation of new tracks,
+//                 Huber bundle adjustment on a geometric schedule, outlier filtering.
+//  --poses prior: given poses are metric initial values; triangulate, then adjust everything.
+//  --poses known: given poses are kept; only the points are triangulated and adjusted.
+// Each call of step() does one unit (start, one view, one adjustment) so a job can spread it
+// over ticks.
+#pragma once
+#include <memory_resource>
+#include <vector>
+
+#include "algo/core/budget.hpp"
+#include "algo/model/bundle_adjust.hpp"
+#include "algo/model/track_builder.hpp"
+
+namespace magpie::model {
+
+struct SfmParams {
+  int min_init_inliers = 80;
+  double min_init_angle_deg = 3.0;
+  double pnp_px = 2.0;
+  int min_pnp_inliers = 25;
+  double tri_min_angle_deg = 1.5;
+  double max_reproj_px = 2.0;   // observations beyond this are outliers after each adjustment
+  int ba_iterations = 12;
+  int final_ba_iterations = 40;
+  double huber_px = 1.0;
+  double global_ba_growth = 1.15;  // adjust everything when the model grew by this factor
+};
+
+enum class PoseMode { none, prior, known };
+
+struct SfmStats {
+  int registered = 0;
+  int points = 0;
+  int observations_used = 0;
+  double rms_px = 0;
+  int ba_runs = 0;
+  int init_a = -1, init_b = -1, init_inliers = 0;
+  double init_angle_deg = 0;
+};
+
+class Sfm {
+ public:
+  Sfm(const Tracks& tracks, int frames, const Intrinsics& K, const SfmParams& p, std::pmr::memory_resource* mr);
+
+  // Start from given poses (prior or known); `have` marks which frames carry one.
+  void set_poses(const std::vector<Mat3>& R, const std::vector<Vec3>& t, const std::vector<bool>& have, PoseMode mode);
+
+  // One unit of work. done when every view that can be registered is, failed with an Error
+  // (too_few_views / no_texture with the measured cause) when no start pair exists.
+  StepState step();
+  const Error& error() const { return error_; }
+
+  bool registered(int f) const { return registered_[static_cast<std::size_t>(f)] != 0; }
+  const BaCamera& camera(int f) const { return cams_[static_cast<std::size_t>(f)]; }
+  bool has_point(int t) const { return has_X_[static_cast<std::size_t>(t)] != 0; }
+  const Vec3& point(int t) const { return X_[static_cast<std::size_t>(t)]; }
+  bool obs_ok(std::size_t k) const { return obs_ok_[k] != 0; }
+  const SfmStats& stats() const { return stats_; }
+  const Tracks& tracks() const { return tracks_; }
+
+ private:
+  enum class Phase { start, grow, final_ba, done, failed };
+  bool initialise();
+  bool register_next();
+  void triangulate_tracks_of(int frame, bool all);
+  bool triangulate(int t);
+  void adjust(int iterations);
+  void filter_observations();
+
+  const Tracks& tracks_;
+  int frames_;
+  Intrinsics K_;
+  SfmParams p_;
+  std::pmr::memory_resource* mr_;
+  PoseMode mode_ = PoseMode::none;
+  Phase phase_ = Phase::start;
+  std::pmr::vector<BaCamera> cams_;
+  std::pmr::vector<std::uint8_t> registered_;
+  std::pmr::vector<int> tried_at_;  // points in the model when registration last failed
+  std::pmr::vector<Vec3> X_;
+  std::pmr::vector<std::uint8_t> has_X_;
+  std::pmr::vector<std::uint8_t> obs_ok_;
+  int last_ba_registered_ = 0;
+  int fixed_frame_ = -1;
+  SfmStats stats_;
+  Error error_;
+};
+
+}  // namespace magpie::model
