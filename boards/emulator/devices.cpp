@@ -85,7 +85,8 @@ void EmuArm::step(double dt) {
 
 // ---- gripper -------------------------------------------------------------------------------
 EmuGripper::EmuGripper(const GripperModel& m) : model_(m) {
-  st_.width = st_.target_width = m.max_opening;
+  st_.width = st_.target_width = drive_ = m.max_opening;
+  half_[0] = half_[1] = 0.5 * m.max_opening;
 }
 
 Status EmuGripper::command(double width, double force) {
@@ -98,18 +99,26 @@ Status EmuGripper::command(double width, double force) {
   return {};
 }
 
-void EmuGripper::step(double dt, double contact_width) {
+void EmuGripper::step(double dt, double stop_minus, double stop_plus) {
+  const double stops[2] = {stop_minus, stop_plus};
   const double step = model_.speed * dt;
-  double w = st_.width;
-  const double err = st_.target_width - w;
-  w += std::clamp(err, -step, step);
-  const bool blocked = contact_width >= 0 && w <= contact_width;
-  if (blocked) w = contact_width;
-  st_.width = w;
-  st_.contact[0] = st_.contact[1] = blocked;
-  const double f = blocked && st_.target_width < contact_width ? force_ : 0.0;
+  // The drive cannot close past the point where both pads are blocked.
+  double floor_width = 0;
+  if (stops[0] >= 0 && stops[1] >= 0) floor_width = 2.0 * std::min(stops[0], stops[1]);
+  const double err = st_.target_width - drive_;
+  drive_ = std::max(drive_ + std::clamp(err, -step, step), std::min(floor_width, drive_));
+  bool both = true;
+  for (int i = 0; i < 2; ++i) {
+    const bool blocked = stops[i] >= 0 && 0.5 * drive_ <= stops[i];
+    half_[i] = blocked ? stops[i] : 0.5 * drive_;
+    st_.contact[i] = blocked;
+    both = both && blocked;
+  }
+  st_.width = half_[0] + half_[1];
+  // Squeeze only with both pads on and the drive still asked to close further.
+  const double f = both && st_.target_width < st_.width - 1e-9 ? force_ : 0.0;
   st_.force[0] = st_.force[1] = f;
-  st_.moving = !blocked && std::abs(st_.target_width - w) > 1e-6;
+  st_.moving = !both && std::abs(st_.target_width - drive_) > 1e-6;
 }
 
 // ---- wheels --------------------------------------------------------------------------------

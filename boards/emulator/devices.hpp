@@ -39,6 +39,7 @@ class EmuArm : public hal::Arm {
   void step(double dt);
   // Faults: a frozen joint stops following its target; a faulted drive refuses motion.
   void set_frozen_joint(int j) { frozen_ = j; }
+  int frozen_joint() const { return frozen_; }
   void set_fault(bool f) { st_.fault = f; }
   void set_collision(bool c) { st_.collision = c; }
   void reset(const JointVector& q);
@@ -55,15 +56,19 @@ class EmuGripper : public hal::Gripper {
   const GripperModel& model() const override { return model_; }
   hal::GripperState state() const override { return st_; }
   Status command(double width, double force) override;
-  // Advances the jaws; `contact_width` (< 0 when nothing is between the pads) is where the
-  // pads meet the object's true surface, supplied by the world.
-  void step(double dt, double contact_width);
+  // Advances the jaws. The pads move together with the drive but each stops on its own where
+  // it meets the object's true surface: `stop_minus` / `stop_plus` are those half-widths from
+  // the hand centre, supplied by the world (< 0: nothing in that pad's way).
+  void step(double dt, double stop_minus, double stop_plus);
+  double pad_half(int i) const { return half_[i]; }
   double commanded_force() const { return force_; }
 
  private:
   GripperModel model_;
   hal::GripperState st_;
   double force_ = 0;
+  double drive_ = 0;               // the drive's own opening (pads follow it until blocked)
+  double half_[2] = {0, 0};        // each pad's face distance from the hand centre
 };
 
 class EmuWheels : public hal::Wheels {
@@ -124,6 +129,8 @@ class EmuCamera : public hal::Camera {
   // Faults: drop every n-th frame (0 = none); deliver black frames.
   void set_drop_every(std::uint32_t n) { drop_every_ = n; }
   void set_black(bool b) { black_ = b; }
+  std::uint32_t drop_every() const { return drop_every_; }
+  bool black() const { return black_; }
 
  private:
   CameraModel model_;

@@ -1,6 +1,7 @@
 #include "boards/emulator/emulator_board.hpp"
 
 #include <cstdio>
+#include <cstring>
 
 namespace magpie::emu {
 
@@ -11,23 +12,86 @@ EmulatorBoard::EmulatorBoard(const EmulatorOptions& opt)
       gripper_(kEmulatorBoard.gripper),
       wheels_(kEmulatorBoard.base, opt.seed),
       camera_(kEmulatorBoard.camera, frame_buffer_.data(), clock_),
-      storage_(opt.storage_root) {
+      storage_(opt.storage_root),
+      world_(kEmulatorBoard) {
   arm_.reset(kEmulatorBoard.arm_home);
   clock_.set_stepper(&EmulatorBoard::on_step, this);
   clock_.set_realtime(opt.realtime);
+  // The built-in default scene needs no external data; a failure here is a bug in it, and
+  // the world then stays empty (describe() says so) rather than aborting the board.
+  (void)load_scene(default_scene());
+}
+
+Status EmulatorBoard::load_scene(const Scene& scene) {
+  MAGPIE_TRY(world_.load(scene));
+  wheels_.reset(scene.robot_start);
+  clear_faults();
+  apply_faults(scene.faults);
+  return {};
+}
+
+void EmulatorBoard::apply_faults(const SceneFaults& f) {
+  if (f.camera_drop_every) camera_.set_drop_every(f.camera_drop_every);
+  if (f.camera_black) camera_.set_black(true);
+  if (f.joint_freeze > 0) arm_.set_frozen_joint(f.joint_freeze - 1);
+  if (f.arm_fault) arm_.set_fault(true);
+  if (f.grasp_slip_after_s > 0) world_.set_grasp_slip_after(f.grasp_slip_after_s);
+  if (f.storage_cutoff_bytes >= 0) set_storage_cutoff(f.storage_cutoff_bytes);
+  if (f.can_silent_node > 0) faults_.can_silent_node = f.can_silent_node;
+}
+
+void EmulatorBoard::clear_faults() {
+  camera_.set_drop_every(0);
+  camera_.set_black(false);
+  arm_.set_frozen_joint(-1);
+  arm_.set_fault(false);
+  world_.set_grasp_slip_after(0);
+  set_storage_cutoff(-1);
+  faults_.can_silent_node = 0;
+}
+
+void EmulatorBoard::set_storage_cutoff(long bytes) {
+  storage_.set_cutoff(bytes);
+  faults_.storage_cutoff_bytes = bytes;
 }
 
 void EmulatorBoard::on_step(void* ctx, std::uint64_t, double dt) { static_cast<EmulatorBoard*>(ctx)->step_physics(dt); }
 
 void EmulatorBoard::step_physics(double dt) {
   arm_.step(dt);
-  gripper_.step(dt, -1.0);
-  wheels_.step(dt, [](double, double) { return false; });
+  world_.step(dt, arm_, gripper_, wheels_.true_pose());
+  if (world_.loaded()) {
+    wheels_.step(dt, [this](double x, double y) { return world_.base_blocked(x, y); });
+  } else {
+    wheels_.step(dt, [](double, double) { return false; });
+  }
+}
+
+void EmulatorBoard::describe_faults(char* out, std::size_t n) const {
+  std::size_t len = 0;
+  out[0] = '\0';
+  auto add = [&](const char* fmt, auto... args) {
+    if (len >= n) return;
+    const int w = std::snprintf(out + len, n - len, fmt, args...);
+    if (w > 0) len += static_cast<std::size_t>(w);
+  };
+  if (camera_.drop_every()) add("%scamera_drop:%u", len ? "," : "", camera_.drop_every());
+  if (camera_.black()) add("%scamera_black", len ? "," : "");
+  if (arm_.frozen_joint() >= 0) add("%sjoint_freeze:%d", len ? "," : "", arm_.frozen_joint() + 1);
+  if (arm_.state().fault) add("%sarm_fault", len ? "," : "");
+  if (world_.grasp_slip_after() > 0) add("%sgrasp_slip:%.1fs", len ? "," : "", world_.grasp_slip_after());
+  if (faults_.storage_cutoff_bytes >= 0) add("%sstorage_cutoff:%ld", len ? "," : "", faults_.storage_cutoff_bytes);
+  if (faults_.can_silent_node > 0) add("%scan_silent:%d", len ? "," : "", faults_.can_silent_node);
+  if (len == 0) std::snprintf(out, n, "none");
 }
 
 void EmulatorBoard::describe(char* out, std::size_t n) const {
+  char faults[120];
+  describe_faults(faults, sizeof faults);
   const Pose2& p = wheels_.true_pose();
-  std::snprintf(out, n, "camera=%s true_base=%.3f,%.3f,%.3f", camera_.status_text(), p.x, p.y, p.yaw);
+  std::snprintf(out, n, "camera=%s faults=%s object=%s arm_collision=%s true_base=%.3f,%.3f,%.3f", camera_.status_text(),
+                faults, world_.loaded() ? object_state_name(world_.object_state()) : "no_world", world_.collision_what(),
+                p.x, p.y, p.yaw);
 }
 
 }  // namespace magpie::emu

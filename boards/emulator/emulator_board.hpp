@@ -6,10 +6,18 @@
 
 #include "boards/emulator/board_desc.hpp"
 #include "boards/emulator/devices.hpp"
+#include "boards/emulator/scene.hpp"
+#include "boards/emulator/world.hpp"
 #include "hal/board.hpp"
 #include "hal/drivers/posix_storage.hpp"
 
 namespace magpie::emu {
+
+// Faults injected from the scene file or the console; each shows in describe().
+struct EmulatorFaults {
+  long storage_cutoff_bytes = -1;  // PosixStorage has no getter: the board remembers it
+  int can_silent_node = 0;         // for the CAN drives: the node that stops answering
+};
 
 struct EmulatorOptions {
   std::uint64_t seed = 1;
@@ -37,6 +45,19 @@ class EmulatorBoard : public hal::Board {
   SimClock& sim_clock() { return clock_; }
   hal::PosixStorage& posix_storage() { return storage_; }
   std::uint64_t seed() const { return opt_.seed; }
+  World& world() { return world_; }
+  const World& world() const { return world_; }
+
+  // Replaces the world by `scene`: object, room, robot start pose and the scene's faults.
+  Status load_scene(const Scene& scene);
+  // Faults: the scene's set applied at load; the console injects and clears the same ones.
+  void apply_faults(const SceneFaults& f);
+  void clear_faults();
+  void set_storage_cutoff(long bytes);
+  void set_can_silent_node(int node) { faults_.can_silent_node = node; }
+  const EmulatorFaults& faults() const { return faults_; }
+  // Fault list for `status` and `fault list` ("none" when nothing is injected).
+  void describe_faults(char* out, std::size_t n) const;
 
  private:
   static void on_step(void* ctx, std::uint64_t now_us, double dt);
@@ -50,6 +71,8 @@ class EmulatorBoard : public hal::Board {
   EmuWheels wheels_;
   EmuCamera camera_;
   hal::PosixStorage storage_;
+  World world_;
+  EmulatorFaults faults_;
 };
 
 }  // namespace magpie::emu

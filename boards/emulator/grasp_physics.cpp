@@ -237,10 +237,17 @@ GraspVerdict GraspPhysics::judge(const GraspBody& body, const Pose3& object_to_w
     v.pads[1].touching = stops.plus;
     return v;
   }
+  return hold(body, object_to_world, hand_to_world, g, stops.minus_x, stops.plus_x, mu, force, load);
+}
+
+GraspVerdict GraspPhysics::hold(const GraspBody& body, const Pose3& object_to_world, const Pose3& hand_to_world,
+                                const GripperModel& g, double minus_x, double plus_x, double mu, double force,
+                                const GraspLoad& load) const {
+  GraspVerdict v;
   v.closes = true;
-  v.width = stops.plus_x - stops.minus_x;
-  v.pads[0] = patch(g, stops.minus_x, -1);
-  v.pads[1] = patch(g, stops.plus_x, +1);
+  v.width = plus_x - minus_x;
+  v.pads[0] = patch(g, minus_x, -1);
+  v.pads[1] = patch(g, plus_x, +1);
   if (v.pads[0].area < kMinPatchArea || v.pads[1].area < kMinPatchArea) {
     v.reason = GraspReason::no_contact;  // a finger, not its pad, or a point stops the closing
     return v;

@@ -100,6 +100,11 @@ class GraspPhysics {
   // Full verdict for closing from the max opening and lifting.
   GraspVerdict judge(const GraspBody& body, const Pose3& object_to_world, const Pose3& hand_to_world,
                      const GripperModel& g, double mu, double force, const GraspLoad& load);
+  // Whether the pads, closed at minus_x / plus_x, hold the object (mesh placed with these
+  // poses by place()): patches, friction and torque limits only, no collision checks.
+  GraspVerdict hold(const GraspBody& body, const Pose3& object_to_world, const Pose3& hand_to_world,
+                    const GripperModel& g, double minus_x, double plus_x, double mu, double force,
+                    const GraspLoad& load) const;
 
  private:
   PadContact patch(const GripperModel& g, double face_x, int side) const;
