@@ -49,6 +49,8 @@ target_link_libraries(magpie_all INTERFACE magpie_board_${MAGPIE_BOARD} magpie_f
 # The one firmware executable: build/magpie.
 add_executable(magpie boards/${MAGPIE_BOARD}/main.cpp)
 target_link_libraries(magpie PRIVATE magpie_all)
+# Bind every symbol at load: no lazy PLT resolution landing inside a task's first run.
+target_link_options(magpie PRIVATE -Wl,-z,now)
 set_target_properties(magpie PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 include(CTest)

@@ -17,12 +17,9 @@ namespace magpie::cli {
 // duration passes or SIGINT/SIGTERM arrives.
 int run_main(hal::Board& board, const RunOptions& opt, std::span<const fw::CommandGroup> board_commands);
 
-// magpie plan --model model.ply ... --out grasps.json   (firmware/cli_plan.cpp)
-int plan_main(int argc, char** argv);
-
-// The built board's description (defined in boards/<board>/board_desc.cpp): the models the
-// plan CLI uses, without firmware/ including boards/.
-const hal::BoardDesc& default_board_desc();
+// magpie plan --model model.ply ... --out grasps.json   (firmware/cli_plan.cpp); the board's
+// description (arm, gripper, voxel size) comes from main, so firmware/ never includes boards/.
+int plan_main(const hal::BoardDesc& board, int argc, char** argv);
 
 // magpie model --images DIR --par FILE ... --out DIR      (firmware/cli_model.cpp)
 int model_main(int argc, char** argv);

@@ -75,8 +75,7 @@ const char* kUsage =
 
 }  // namespace
 
-int plan_main(int argc, char** argv) {
-  const hal::BoardDesc& board = default_board_desc();
+int plan_main(const hal::BoardDesc& board, int argc, char** argv) {
   std::string model_path, out_path, scene_path, png_path;
   grasp::PlanRequest req;
   req.voxel.voxel = board.voxel_size;

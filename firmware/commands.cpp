@@ -31,7 +31,7 @@ Status cmd_version(void* ctx, const Args& a, Reply& out, Pending&) {
 Status cmd_status(void* ctx, const Args& a, Reply& out, Pending&) {
   MAGPIE_TRY(need_args(a, 0, 0, "status"));
   Firmware& fw = fw_of(ctx);
-  char board[200];
+  char board[400];
   fw.board().describe(board, sizeof board);
   out.line("board %s", board);
   char line[240];

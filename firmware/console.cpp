@@ -64,7 +64,14 @@ void Console::emit(const char* text) {
   if (n > 0) write_raw(buf, static_cast<std::size_t>(n) < sizeof buf ? static_cast<std::size_t>(n) : sizeof buf - 1);
 }
 
+void Console::banner(const char* text) {
+  std::snprintf(banner_, sizeof banner_, "%s", text);
+  (void)port_.take_connect_event();  // a client already there gets this first banner
+  emit(banner_);
+}
+
 int Console::poll() {
+  if (port_.take_connect_event()) emit(banner_);
   // 1. Pull bytes in; real-time bytes act at once, the rest queue for the line parser.
   char chunk[512];
   const std::size_t room = sizeof queue_ - queue_len_;

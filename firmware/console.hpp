@@ -45,7 +45,8 @@ class Console {
   // An unsolicited line: written as "# <text>".
   void emit(const char* text);
   void write_raw(const char* s, std::size_t n);
-  void banner(const char* text) { emit(text); }
+  // Sent now and again whenever the port reports a new client.
+  void banner(const char* text);
   bool pending() const { return pending_.poll != nullptr; }
   bool at_eof() const { return port_.at_eof() && queue_len_ == 0 && line_len_ == 0 && !pending(); }
   const ConsoleCounters& counters() const { return counters_; }
@@ -57,6 +58,7 @@ class Console {
   void write_final(const Status& s);
 
   hal::SerialPort& port_;
+  char banner_[96] = {};
   const Dispatcher& dispatcher_;
   RealtimeHandler rt_;
   char queue_[4096];

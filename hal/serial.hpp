@@ -13,6 +13,9 @@ class SerialPort {
   virtual Result<std::size_t> read(void* buf, std::size_t max) = 0;
   virtual Result<std::size_t> write(const void* buf, std::size_t n) = 0;
   virtual bool at_eof() const = 0;
+  // True once each time a client (re)connects, for ports that can tell (a pty); the console
+  // greets it with the banner.
+  virtual bool take_connect_event() { return false; }
 };
 
 }  // namespace magpie::hal

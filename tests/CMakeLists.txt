@@ -5,7 +5,7 @@ add_library(magpie_catch_main STATIC support/catch_main.cpp support/test_data.cp
 target_link_libraries(magpie_catch_main PUBLIC magpie_all)
 target_compile_definitions(magpie_catch_main PUBLIC MAGPIE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
-set(MAGPIE_TEST_AREAS core firmware emulator grasp model scenario)
+set(MAGPIE_TEST_AREAS core nav firmware emulator grasp model scenario)
 foreach(area ${MAGPIE_TEST_AREAS})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*.cpp)
   if(sources)

@@ -58,7 +58,7 @@ int run(int argc, char** argv) {
 int main(int argc, char** argv) {
   const std::string_view sub = argc > 1 ? argv[1] : "run";
   if (sub == "render") return magpie::emu::render_main(argc - 1, argv + 1);
-  if (sub == "plan") return magpie::cli::plan_main(argc - 1, argv + 1);
+  if (sub == "plan") return magpie::cli::plan_main(magpie::emu::kEmulatorBoard, argc - 1, argv + 1);
   if (sub == "model") return magpie::cli::model_main(argc - 1, argv + 1);
   if (sub == "version" || sub == "--version") {
     std::printf("magpie %s board=emulator\n", MAGPIE_VERSION);

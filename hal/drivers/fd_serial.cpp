@@ -61,17 +61,34 @@ Result<PtySerial*> PtySerial::open_new(PtySerial* s) {
   termios t;
   if (::tcgetattr(slave, &t) == 0) {
     ::cfmakeraw(&t);
-    ::tcsetattr(slave, TCSANOW, &t);
+    ::tcsetattr(slave, TCSANOW, &t);  // kept by the tty while the master stays open
   }
+  ::close(slave);
   s->rfd_ = s->wfd_ = master;
-  s->slave_keep_ = slave;
   s->eio_is_hangup_ = true;
   return s;
 }
 
 PtySerial::~PtySerial() {
-  if (slave_keep_ >= 0) ::close(slave_keep_);
   if (rfd_ >= 0) ::close(rfd_);
+}
+
+bool PtySerial::client_present() const {
+  pollfd p{rfd_, POLLIN, 0};
+  return ::poll(&p, 1, 0) >= 0 && (p.revents & POLLHUP) == 0;
+}
+
+bool PtySerial::take_connect_event() {
+  const bool now = client_present();
+  const bool edge = now && !connected_;
+  connected_ = now;
+  return edge;
+}
+
+Result<std::size_t> PtySerial::write(const void* buf, std::size_t n) {
+  // Nobody listening: output is discarded rather than left to fill the pty buffer.
+  if (!client_present()) return n;
+  return FdSerial::write(buf, n);
 }
 
 }  // namespace magpie::hal

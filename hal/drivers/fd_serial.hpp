@@ -20,8 +20,9 @@ class FdSerial : public SerialPort {
   bool eio_is_hangup_ = false;  // pty master: EIO means the client closed, not the end
 };
 
-// Opens a pty pair, puts the slave in raw mode at once (a new pty echoes) and keeps a slave fd
-// open ourselves so a client closing never turns into EIO on the master.
+// Opens a pty pair and puts the slave in raw mode at once (a new pty echoes). While no client
+// has the slave open the master reports POLLHUP (and EIO on read); the end of a hang-up is a
+// connect event, so each new client gets the banner.
 class PtySerial : public FdSerial {
  public:
   static Result<PtySerial*> open_new(PtySerial* storage);
@@ -29,10 +30,13 @@ class PtySerial : public FdSerial {
   ~PtySerial() override;
   const char* slave_path() const { return slave_path_; }
   bool at_eof() const override { return false; }
+  bool take_connect_event() override;
+  Result<std::size_t> write(const void* buf, std::size_t n) override;
 
  private:
-  int slave_keep_ = -1;
+  bool client_present() const;
   char slave_path_[64] = {};
+  bool connected_ = false;
 };
 
 }  // namespace magpie::hal

@@ -62,6 +62,12 @@ TEST_CASE("pty console: raw slave, banner, one reply per line, client may close 
   for (int i = 0; i < 5; ++i) fw.tick();
   fd = ::open(pty.slave_path(), O_RDWR | O_NOCTTY);
   REQUIRE(fd >= 0);
+  std::string hello;
+  for (int i = 0; i < 4; ++i) {
+    fw.tick();
+    hello += read_some(fd);
+  }
+  CHECK(hello.rfind("# magpie ", 0) == 0);  // each new client is greeted
   REQUIRE(::write(fd, "time\n", 5) == 5);
   got.clear();
   for (int i = 0; i < 10 && got.find("ok time") == std::string::npos; ++i) {

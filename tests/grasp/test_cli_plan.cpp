@@ -7,6 +7,7 @@
 #include "algo/grasp/sample_shapes.hpp"
 #include "algo/image/png_io.hpp"
 #include "algo/pointcloud/ply_io.hpp"
+#include "boards/emulator/board_desc.hpp"
 #include "firmware/cli.hpp"
 #include "hal/board.hpp"
 #include "tests/support/test_data.hpp"
@@ -17,12 +18,12 @@ namespace {
 int run(std::vector<std::string> args) {
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
-  return cli::plan_main(static_cast<int>(argv.size()), argv.data());
+  return cli::plan_main(emu::kEmulatorBoard, static_cast<int>(argv.size()), argv.data());
 }
 }  // namespace
 
 TEST_CASE("magpie plan writes ranked grasps in the issue's JSON layout", "[grasp][cli]") {
-  REQUIRE(cli::default_board_desc().gripper.max_opening == Approx(0.085));
+  REQUIRE(emu::kEmulatorBoard.gripper.max_opening == Approx(0.085));
   const std::string dir = test::temp_dir("cli_plan");
   grasp::SampleParams sp;
   sp.at = Vec3(0.8, 0, 0.4);
