@@ -17,13 +17,14 @@ class ValueNoise {
     for (auto& v : lattice_) v = static_cast<float>(rng.uniform());
   }
   // x, y in [0, 1).
+  // x, y in [0, 1); the lattice wraps, so the noise tiles seamlessly.
   float at(float x, float y) const {
     const float fx = x * cells_, fy = y * cells_;
     const int ix = std::min(static_cast<int>(fx), cells_ - 1), iy = std::min(static_cast<int>(fy), cells_ - 1);
     float tx = fx - ix, ty = fy - iy;
     tx = tx * tx * (3 - 2 * tx);
     ty = ty * ty * (3 - 2 * ty);
-    auto L = [&](int a, int b) { return lattice_[static_cast<std::size_t>(b) * (cells_ + 1) + a]; };
+    auto L = [&](int a, int b) { return lattice_[static_cast<std::size_t>(b % cells_) * (cells_ + 1) + a % cells_]; };
     return (1 - ty) * ((1 - tx) * L(ix, iy) + tx * L(ix + 1, iy)) + ty * ((1 - tx) * L(ix, iy + 1) + tx * L(ix + 1, iy + 1));
   }
 
@@ -148,6 +149,68 @@ img::Image8 make_label_texture(const LabelStyle& st, std::uint64_t seed) {
     const int d = static_cast<int>(rng.next() % 17) - 8;
     p = static_cast<std::uint8_t>(std::clamp(p + d, 0, 255));
   }
+  return im;
+}
+
+namespace {
+
+img::Image8 blank(int size) {
+  img::Image8 im;
+  im.width = im.height = size;
+  im.channels = 3;
+  im.pixels.resize(static_cast<std::size_t>(size) * size * 3);
+  return im;
+}
+
+void put(img::Image8& im, int x, int y, float r, float g, float b) {
+  std::uint8_t* p = im.row(y) + 3 * x;
+  p[0] = static_cast<std::uint8_t>(std::clamp(r, 0.f, 255.f));
+  p[1] = static_cast<std::uint8_t>(std::clamp(g, 0.f, 255.f));
+  p[2] = static_cast<std::uint8_t>(std::clamp(b, 0.f, 255.f));
+}
+
+}  // namespace
+
+img::Image8 make_wood_texture(int size, std::uint64_t seed) {
+  img::Image8 im = blank(size);
+  SeededRng rng(seed);
+  const ValueNoise warp(rng.next(), 4), grain(rng.next(), 64), knots(rng.next(), 8);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      const float u = (x + 0.5f) / size, v = (y + 0.5f) / size;
+      // Rings: a sine across v, bent by low-frequency noise; fibres: fine noise along u.
+      const float ring = 0.5f + 0.5f * std::sin(6.2831853f * (14 * v + 2.5f * warp.at(u, v) + 1.5f * knots.at(u, v)));
+      const float k = 0.75f + 0.2f * ring + 0.12f * grain.at(u, std::fmod(v * 16, 1.0f));
+      put(im, x, y, 170 * k, 115 * k, 70 * k);
+    }
+  return im;
+}
+
+img::Image8 make_tile_texture(int size, std::uint64_t seed) {
+  img::Image8 im = blank(size);
+  SeededRng rng(seed);
+  const ValueNoise mottle(rng.next(), 16), speck(rng.next(), 128);
+  const int grout = std::max(2, size / 64);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      const float u = (x + 0.5f) / size, v = (y + 0.5f) / size;
+      const bool g = x < grout || y < grout;
+      const float k = g ? 0.45f : 0.8f + 0.15f * mottle.at(u, v) + 0.1f * speck.at(u, v);
+      put(im, x, y, 200 * k, 196 * k, 186 * k);
+    }
+  return im;
+}
+
+img::Image8 make_plaster_texture(int size, std::uint64_t seed) {
+  img::Image8 im = blank(size);
+  SeededRng rng(seed);
+  const ValueNoise a(rng.next(), 8), b(rng.next(), 48);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      const float u = (x + 0.5f) / size, v = (y + 0.5f) / size;
+      const float k = 0.8f + 0.12f * a.at(u, v) + 0.08f * b.at(u, v);
+      put(im, x, y, 225 * k, 222 * k, 210 * k);
+    }
   return im;
 }
 

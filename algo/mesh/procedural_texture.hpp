@@ -18,4 +18,9 @@ struct LabelStyle {
 
 img::Image8 make_label_texture(const LabelStyle& style, std::uint64_t seed);
 
+// Surfaces around the object (tile seamlessly when uvs run past 1):
+img::Image8 make_wood_texture(int size, std::uint64_t seed);     // desk top: grain along u
+img::Image8 make_tile_texture(int size, std::uint64_t seed);     // floor: one tile with grout
+img::Image8 make_plaster_texture(int size, std::uint64_t seed);  // walls: mottled paint
+
 }  // namespace magpie::mesh
