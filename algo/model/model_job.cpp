@@ -207,6 +207,13 @@ void ModelJob::unit() {
     }
     case Stage::dense: {
       if (todo_next_ >= todo_.size()) {
+        if (cfg_.crop) {
+          auto far = [&](const pc::OrientedPoint& q) {
+            return (Vec3(q.x, q.y, q.z) - cfg_.crop_centre).norm() > cfg_.crop_radius;
+          };
+          points_.erase(std::remove_if(points_.begin(), points_.end(), far), points_.end());
+          sum_.dense_points = static_cast<long>(points_.size());
+        }
         stage_ = Stage::done;
         return;
       }

@@ -51,6 +51,11 @@ struct ModelConfig {
   double min_registered_fraction = 0.5;
   std::size_t max_points = 600000;  // dense point capacity (fixed memory)
   bool dense_enabled = true;
+  // Keep only dense points within crop_radius of crop_centre (world frame) when crop is set: a
+  // stand-in for the desk-plane segmentation (issue 4 §5), which is not built yet.
+  bool crop = false;
+  Vec3 crop_centre = Vec3::Zero();
+  double crop_radius = 0.15;
 };
 
 enum class Stage { track, match, tracks, sfm, loop, refine, dense, done, failed };

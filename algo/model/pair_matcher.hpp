@@ -16,7 +16,10 @@ struct MatchParams {
   double epipolar_px = 1.5;
   int min_inliers = 20;
   int min_putative = 30;       // fewer ratio-test survivors: not the same scene part, skip RANSAC
-  int ransac_iterations = 2000; // true pairs have high inlier ratios; this bounds the cost of false ones
+  int ransac_iterations = 2000;
+  bool guided = false;          // after the RANSAC, re-match along epipolar lines
+  float guided_ratio = 0.8f;
+  int guided_max_hamming = 64; // true pairs have high inlier ratios; this bounds the cost of false ones
 };
 
 struct PairMatches {

@@ -1,8 +1,6 @@
 #include "algo/model/sfm.hpp"
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -172,7 +170,6 @@ bool Sfm::initialise() {
   cams_[b] = BaCamera{bestR, bestt, false};
   registered_[a] = registered_[b] = 1;
   fixed_frame_ = stats_.init_a;
-  if (std::getenv("MAGPIE_SFM_DEBUG")) std::fprintf(stderr, "init %d-%d: %d inliers, %.2f deg\n", stats_.init_a, stats_.init_b, stats_.init_inliers, stats_.init_angle_deg);
   triangulate_tracks_of(stats_.init_b, false);
   adjust(p_.ba_iterations);
   filter_observations();
@@ -230,7 +227,6 @@ bool Sfm::register_next() {
   } catch (const cv::Exception&) {
     ok = false;
   }
-  if (std::getenv("MAGPIE_SFM_DEBUG")) std::fprintf(stderr, "pnp view %d: %zu pts, ok %d, %zu inliers\n", best, obj.size(), ok, inl.size());
   if (!ok || static_cast<int>(inl.size()) < p_.min_pnp_inliers || inl.size() * 4 < obj.size()) {
     tried_at_[bi] = static_cast<int>(obj.size());
     return true;  // try another view
@@ -353,7 +349,6 @@ void Sfm::adjust(int iterations) {
   opt.huber_px = p_.huber_px;
   auto rep = bundle_adjust(cams, pts, obs, K_, opt, mr_);
   if (!rep) return;
-  if (std::getenv("MAGPIE_SFM_DEBUG")) std::fprintf(stderr, "ba: %d cams %zu pts %zu obs, rms %.3f -> %.3f in %d it\n", (int)cams.size(), pts.size(), obs.size(), rep->rms_before, rep->rms_after, rep->iterations);
   for (int f = 0; f < frames_; ++f)
     if (cam_of[static_cast<std::size_t>(f)] >= 0) {
       bool fixed = cams_[static_cast<std::size_t>(f)].fixed;

@@ -58,6 +58,10 @@ Row run(const std::string& folder, const std::string& par, bool dense) {
   cfg.K = Intrinsics{K(0, 0), K(1, 1), K(0, 2), K(1, 2)};
   cfg.poses = PoseMode::none;
   cfg.tracker.sequential = false;  // the Middlebury files are not in ring order
+  if (const char* e = std::getenv("BENCH_RATIO")) cfg.match.ratio = std::strtof(e, nullptr);
+  if (const char* e = std::getenv("BENCH_FEATURES")) cfg.tracker.max_features = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_MINDIST")) cfg.tracker.min_distance = std::atof(e);
+  if (const char* e = std::getenv("BENCH_PNP")) cfg.sfm.min_pnp_inliers = std::atoi(e);
   cfg.dense_enabled = dense;
   std::vector<std::uint8_t> buf(64u << 20);
   Arena arena("modeling", buf.data(), buf.size());
@@ -108,8 +112,17 @@ Row run(const std::string& folder, const std::string& par, bool dense) {
 
 int main(int argc, char** argv) {
   cv::setNumThreads(1);  // the one-core figure
-  bool dense = !(argc > 1 && std::string(argv[1]) == "--sparse-only");
-  std::vector<Row> rows = {run("templeRing", "templeR_par.txt", dense), run("templeSparseRing", "templeSR_par.txt", dense)};
+  // Options: --sparse-only (poses, no dense points), --only templeRing|templeSparseRing.
+  bool dense = true;
+  std::string only;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a == "--sparse-only") dense = false;
+    if (a == "--only" && i + 1 < argc) only = argv[++i];
+  }
+  std::vector<Row> rows;
+  if (only.empty() || only == "templeRing") rows.push_back(run("templeRing", "templeR_par.txt", dense));
+  if (only.empty() || only == "templeSparseRing") rows.push_back(run("templeSparseRing", "templeSR_par.txt", dense));
   std::printf("\nbench_model  (issue 4; --poses none, K from the par file, 1 thread)\n");
   std::printf("%-17s %9s %10s %10s %8s %8s %9s %8s %6s\n", "dataset", "reg", "rot med", "centre", "time", "sfm", "points", "arena", "rms");
   for (const Row& r : rows) {

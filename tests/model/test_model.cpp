@@ -1,0 +1,260 @@
+// Modeling (issue 4): unit tests on synthetic geometry, and the pipeline on a consecutive arc of
+// the real templeRing images (12 views, ~7.6 degrees apart) against the Middlebury ground truth.
+// The full 47-view and 16-view runs are in tools/bench/bench_model.cpp.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/core.hpp>
+#include <random>
+
+#include "algo/model/bundle_adjust.hpp"
+#include "algo/model/model_job.hpp"
+#include "algo/model/model_output.hpp"
+#include "algo/model/par_file.hpp"
+#include "algo/model/pose_eval.hpp"
+#include "algo/pointcloud/ply_io.hpp"
+#include "firmware/cli.hpp"
+#include "tests/support/test_data.hpp"
+
+using namespace magpie;
+using namespace magpie::model;
+
+namespace {
+
+Mat3 look_at(const Vec3& c, const Vec3& target) {
+  Vec3 z = (target - c).normalized();
+  Vec3 x = z.cross(Vec3(0, 0, 1)).normalized();
+  Vec3 y = z.cross(x);
+  Mat3 R;
+  R.row(0) = x.transpose();
+  R.row(1) = y.transpose();
+  R.row(2) = z.transpose();
+  return R;
+}
+
+const Intrinsics kK{1520.4, 1525.9, 302.32, 246.87};
+
+struct Arc {
+  std::vector<ViewPose> views;
+  std::vector<std::string> names;
+};
+
+// Frames 13..24 of templeRing follow each other around the ring (the file order elsewhere jumps).
+Arc temple_arc() {
+  Arc a;
+  auto v = read_par(test::data_path("middlebury/templeRing/templeR_par.txt"));
+  REQUIRE(v.ok());
+  for (int i = 12; i < 24; ++i) {
+    a.views.push_back((*v)[static_cast<std::size_t>(i)]);
+    a.names.push_back((*v)[static_cast<std::size_t>(i)].name);
+  }
+  return a;
+}
+
+}  // namespace
+
+TEST_CASE("par file round trip keeps K, R, t", "[model]") {
+  std::string dir = test::temp_dir("model_par");
+  ViewPose v;
+  v.name = "a.png";
+  v.K << 1500, 0, 300, 0, 1501, 250, 0, 0, 1;
+  v.R = Mat3(Eigen::AngleAxisd(0.3, Vec3(0.2, 1, 0.1).normalized()));
+  v.t = Vec3(0.01, -0.02, 0.5);
+  REQUIRE(write_par(dir + "/p.txt", {v, v}).ok());
+  auto r = read_par(dir + "/p.txt");
+  REQUIRE(r.ok());
+  REQUIRE(r->size() == 2);
+  CHECK(((*r)[1].R - v.R).norm() < 1e-12);
+  CHECK(((*r)[1].t - v.t).norm() < 1e-10);
+  CHECK((*r)[1].K(1, 1) == Approx(1501));
+  std::ofstream(dir + "/bad.txt") << "3\nx.png 1 2 3\n";
+  auto bad = read_par(dir + "/bad.txt");
+  REQUIRE_FALSE(bad.ok());
+  CHECK(bad.error().code == Err::corrupt_data);
+}
+
+TEST_CASE("bundle adjustment recovers a perturbed ring to the noise level", "[model]") {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> px(0, 0.3), jit(0, 0.01);
+  std::uniform_real_distribution<double> box(-0.05, 0.05);
+  std::vector<BaCamera> truth, cams;
+  for (int i = 0; i < 12; ++i) {
+    double a = 2 * kPi * i / 12;
+    Vec3 c(0.5 * std::cos(a), 0.5 * std::sin(a), 0.2);
+    BaCamera cam;
+    cam.R = look_at(c, Vec3::Zero());
+    cam.t = -cam.R * c;
+    cam.fixed = i == 0;
+    truth.push_back(cam);
+  }
+  std::vector<Vec3> X, X0;
+  std::vector<BaObs> obs;
+  for (int j = 0; j < 400; ++j) X.emplace_back(box(rng), box(rng), box(rng));
+  for (int j = 0; j < 400; ++j)
+    for (int i = 0; i < 12; ++i) {
+      Vec2 uv;
+      if (!project(kK, truth[i].R, truth[i].t, X[j], uv)) continue;
+      obs.push_back({i, j, uv + Vec2(px(rng), px(rng))});
+    }
+  obs.push_back({3, 5, Vec2(10, 10)});  // one gross outlier: Huber must shrug it off
+  cams = truth;
+  for (int i = 1; i < 12; ++i) {
+    cams[i].R = Mat3(Eigen::AngleAxisd(0.01, Vec3(jit(rng), jit(rng), 1).normalized())) * cams[i].R;
+    cams[i].t += Vec3(jit(rng), jit(rng), jit(rng));
+  }
+  for (const Vec3& p : X) X0.push_back(p + Vec3(jit(rng), jit(rng), jit(rng)));
+  // Fix the scale gauge too: the truth's second camera translation is known in this test.
+  cams[1] = truth[1];
+  cams[1].fixed = true;
+  BaOptions opt;
+  opt.max_iterations = 50;
+  auto rep = bundle_adjust(cams, X0, obs, kK, opt, std::pmr::get_default_resource());
+  REQUIRE(rep.ok());
+  INFO("rms " << rep->rms_before << " -> " << rep->rms_after << " px in " << rep->iterations << " iterations");
+  CHECK(rep->rms_before > 5.0);
+  double worst = 0;
+  for (int i = 0; i < 12; ++i) worst = std::max(worst, Eigen::AngleAxisd(cams[i].R * truth[i].R.transpose()).angle());
+  CHECK(rad2deg(worst) < 0.05);
+  double perr = 0;
+  for (int j = 0; j < 400; ++j) perr = std::max(perr, (X0[j] - X[j]).norm());
+  CHECK(perr < 1e-3);
+}
+
+TEST_CASE("pose evaluation is blind to a similarity and sees a rotation error", "[model]") {
+  std::vector<Mat3> R, Re;
+  std::vector<Vec3> t, te;
+  Mat3 Q(Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()));
+  double s = 3.0;
+  Vec3 T(1, 2, 3);
+  for (int i = 0; i < 8; ++i) {
+    double a = 2 * kPi * i / 8;
+    Vec3 c(0.5 * std::cos(a), 0.5 * std::sin(a), 0.1);
+    Mat3 Ri = look_at(c, Vec3::Zero());
+    R.push_back(Ri);
+    t.push_back(-Ri * c);
+    // Same cameras in a world x' = s Q x + T: R' = R Q^T, c' = s Q c + T.
+    Mat3 Rp = Ri * Q.transpose();
+    Vec3 cp = s * Q * c + T;
+    Re.push_back(i == 3 ? Mat3(Eigen::AngleAxisd(deg2rad(1.0), Vec3::UnitZ())) * Rp : Rp);
+    te.push_back(-Re.back() * cp);
+  }
+  auto ev = evaluate_poses(Re, te, R, t, std::vector<bool>(8, true));
+  REQUIRE(ev.ok());
+  CHECK(ev->median_rot_deg < 1e-6);
+  CHECK(ev->max_rot_deg == Approx(1.0).epsilon(1e-3));
+  CHECK(ev->median_centre_pct < 0.1);  // view 3's centre moved with its rotation, the rest did not
+  CHECK(ev->radius == Approx(0.5).epsilon(1e-9));
+}
+
+TEST_CASE("an untextured object is rejected with no_texture and the measured cause", "[model]") {
+  MemorySource src;
+  std::vector<std::uint8_t> grey(640 * 480 * 3, 128);
+  for (int i = 0; i < 6; ++i) src.add(*frame_from_rgb(grey.data(), 640, 480));
+  std::vector<std::uint8_t> buf(8u << 20);
+  Arena arena("modeling", buf.data(), buf.size());
+  ModelConfig cfg;
+  cfg.K = kK;
+  ModelJob job(src, arena, cfg);
+  REQUIRE(job.step(Budget::unlimited()) == StepState::failed);
+  CHECK(job.error().code == Err::no_texture);
+  CHECK(std::string(job.error().text).find("features per frame") != std::string::npos);
+}
+
+TEST_CASE("a too small modeling arena is an error naming it, not a crash", "[model]") {
+  MAGPIE_REQUIRE_DATA("middlebury/templeRing/templeR_par.txt");
+  Arc arc = temple_arc();
+  FolderSource src(test::data_path("middlebury/templeRing"), arc.names);
+  std::vector<std::uint8_t> buf(256u << 10);
+  Arena arena("modeling", buf.data(), buf.size());
+  ModelConfig cfg;
+  cfg.K = kK;
+  ModelJob job(src, arena, cfg);
+  REQUIRE(job.step(Budget::unlimited()) == StepState::failed);
+  CHECK(job.error().code == Err::pool_exhausted);
+  CHECK(std::string(job.error().text).find("modeling") != std::string::npos);
+}
+
+TEST_CASE("templeRing arc, poses from images alone: every view registered, accurate after similarity alignment",
+          "[model][data]") {
+  MAGPIE_REQUIRE_DATA("middlebury/templeRing/templeR_par.txt");
+  cv::setRNGSeed(1);
+  Arc arc = temple_arc();
+  FolderSource src(test::data_path("middlebury/templeRing"), arc.names);
+  std::vector<std::uint8_t> buf(64u << 20);
+  Arena arena("modeling", buf.data(), buf.size());
+  ModelConfig cfg;
+  cfg.K = kK;
+  cfg.tracker.sequential = false;
+  cfg.dense_enabled = false;
+  ModelJob job(src, arena, cfg);
+  // Resumable: many small slices (a fake clock that expires every unit) give the same result.
+  std::uint64_t tick = 0;
+  Budget b{[](const void* c) { return ++*static_cast<std::uint64_t*>(const_cast<void*>(c)); }, &tick, 0};
+  StepState st = StepState::running;
+  int slices = 0;
+  while (st == StepState::running && slices < 100000) {
+    b.deadline_us = tick + 1;
+    st = job.step(b);
+    ++slices;
+  }
+  INFO(job.error().text);
+  REQUIRE(st == StepState::done);
+  CHECK(slices > 30);
+  std::vector<Mat3> eR, tR;
+  std::vector<Vec3> et, tt;
+  std::vector<bool> use;
+  for (int f = 0; f < job.frames(); ++f) {
+    use.push_back(job.registered(f));
+    eR.push_back(job.camera(f).R);
+    et.push_back(job.camera(f).t);
+    tR.push_back(arc.views[static_cast<std::size_t>(f)].R);
+    tt.push_back(arc.views[static_cast<std::size_t>(f)].t);
+  }
+  auto ev = evaluate_poses(eR, et, tR, tt, use);
+  REQUIRE(ev.ok());
+  INFO("registered " << job.summary().registered << "/12, median rot " << ev->median_rot_deg << " deg, centre "
+                     << ev->median_centre_pct << " % radius, rms " << job.summary().rms_px << " px");
+  CHECK(job.summary().registered == 12);
+  CHECK(ev->median_rot_deg < 0.3);
+  CHECK(ev->median_centre_pct < 1.0);  // a 84-degree arc constrains the similarity less than a ring
+  CHECK(job.summary().rms_px < 0.8);
+  CHECK(job.summary().arena_high_water < (64u << 20));
+}
+
+TEST_CASE("magpie model with known poses writes oriented, coloured points on the temple and its files",
+          "[model][data]") {
+  MAGPIE_REQUIRE_DATA("middlebury/templeRing/templeR_par.txt");
+  Arc arc = temple_arc();
+  std::string dir = test::temp_dir("model_cli");
+  REQUIRE(write_par(dir + "/arc_par.txt", arc.views).ok());
+  std::string images = test::data_path("middlebury/templeRing");
+  std::string par = dir + "/arc_par.txt", out = dir + "/out";
+  const char* argv[] = {"model", "--images", images.c_str(), "--par", par.c_str(), "--poses", "known", "--ordered",
+                        "--out", out.c_str()};
+  REQUIRE(cli::model_main(10, const_cast<char**>(argv)) == 0);
+  REQUIRE(std::filesystem::exists(out + "/model.json"));
+  auto poses = read_par(out + "/poses_par.txt");
+  REQUIRE(poses.ok());
+  CHECK(poses->size() == 12);
+  auto cloud = pc::read_ply(out + "/model.ply");
+  REQUIRE(cloud.ok());
+  REQUIRE(cloud->has_normals);
+  REQUIRE(cloud->has_color);
+  const auto& P = cloud->points;
+  INFO(P.size() << " points");
+  REQUIRE(P.size() > 20000);
+  // The README's tight bounding box of the temple, grown by 5 mm for the base and noise.
+  Vec3 lo(-0.023121 - 0.005, -0.038009 - 0.005, -0.091940 - 0.005), hi(0.078626 + 0.005, 0.121636 + 0.005, -0.017395 + 0.005);
+  std::size_t inside = 0, facing = 0;
+  for (const auto& p : P) {
+    Vec3 x(p.x, p.y, p.z);
+    if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all()) ++inside;
+    // Normal points towards at least one camera of the arc.
+    bool f = false;
+    for (const auto& v : arc.views) f |= Vec3(p.nx, p.ny, p.nz).dot(v.centre() - x) > 0;
+    facing += f;
+  }
+  CHECK(static_cast<double>(inside) / P.size() > 0.95);
+  CHECK(facing == P.size());
+}
