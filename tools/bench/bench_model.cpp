@@ -61,6 +61,8 @@ Row run(const std::string& folder, const std::string& par, bool dense) {
   if (const char* e = std::getenv("BENCH_RATIO")) cfg.match.ratio = std::strtof(e, nullptr);
   if (const char* e = std::getenv("BENCH_FEATURES")) cfg.tracker.max_features = std::atoi(e);
   if (const char* e = std::getenv("BENCH_MINDIST")) cfg.tracker.min_distance = std::atof(e);
+  if (const char* e = std::getenv("BENCH_HUBER")) cfg.sfm.huber_px = std::atof(e);
+  if (const char* e = std::getenv("BENCH_MAXREPROJ")) cfg.sfm.max_reproj_px = std::atof(e);
   if (const char* e = std::getenv("BENCH_PNP")) cfg.sfm.min_pnp_inliers = std::atoi(e);
   cfg.dense_enabled = dense;
   std::vector<std::uint8_t> buf(64u << 20);
