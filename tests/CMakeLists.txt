@@ -26,6 +26,7 @@ add_test(NAME cli:bad_option COMMAND magpie run --console carrier-pigeon)
 set_tests_properties(cli:bad_option PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli:stdio_eof_ends_run COMMAND sh -c "printf 'version\\nstatus\\n' | $<TARGET_FILE:magpie> run --out ${CMAKE_BINARY_DIR}/test-tmp/cli-stdio | grep -c '^ok' | grep -qx 2")
 # The pty console driven by pyserial, a client nobody here wrote.
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test-tmp)
 add_test(NAME cli:pty_pyserial_client COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/console/magpie_console.py
          --spawn $<TARGET_FILE:magpie> -c version -c status -c "arm home" -c "wait arm")
 set_tests_properties(cli:pty_pyserial_client PROPERTIES WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/test-tmp)
