@@ -1,6 +1,7 @@
 #include "algo/model/bundle_adjust.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -46,156 +47,260 @@ Cost evaluate(std::span<const BaCamera> cams, std::span<const Vec3> pts, std::sp
 
 }  // namespace
 
-Result<BaReport> bundle_adjust(std::span<BaCamera> cams, std::span<Vec3> points, std::span<const BaObs> obs,
-                               const Intrinsics& K, const BaOptions& opt, std::pmr::memory_resource* mr) {
-  BaReport rep;
-  const std::size_t ncam = cams.size(), npt = points.size(), nobs = obs.size();
-  // Variable camera index (-1 = fixed).
-  std::pmr::vector<int> var(ncam, -1, mr);
-  int nv = 0;
-  for (std::size_t i = 0; i < ncam; ++i)
-    if (!cams[i].fixed) var[i] = nv++;
-  rep.cameras_free = nv;
-  rep.observations = static_cast<int>(nobs);
+// Work per chunk between deadline checks: about 0.1-0.3 ms each on this machine.
+constexpr std::size_t kObsChunk = 4096;
+constexpr std::size_t kPointChunk = 1024;
+constexpr long kSchurBlocksPerChunk = 6000;  // 6x6 block products in the Schur complement
+
+BundleAdjuster::BundleAdjuster(std::span<BaCamera> cams, std::span<Vec3> points, std::span<const BaObs> obs,
+                               const Intrinsics& K, const BaOptions& opt, std::pmr::memory_resource* mr)
+    : cams_(cams), pts_(points), obs_(obs), K_(K), opt_(opt),
+      var_(cams.size(), -1, mr), pstart_(points.size() + 1, 0, mr), pidx_(obs.size(), 0, mr),
+      U_(mr), bc_(mr), V_(points.size(), mr), Vinv_(points.size(), mr), bp_(points.size(), mr),
+      W_(obs.size(), mr), valid_(obs.size(), 0, mr), S_(mr), rhs_(mr), dc_(mr),
+      cams_new_(cams.begin(), cams.end(), mr), pts_new_(points.begin(), points.end(), mr) {
+  for (std::size_t i = 0; i < cams.size(); ++i)
+    if (!cams[i].fixed) var_[i] = nv_++;
+  rep_.cameras_free = nv_;
+  rep_.observations = static_cast<int>(obs.size());
   // Observations grouped by point (CSR).
-  std::pmr::vector<int> pstart(npt + 1, 0, mr), pidx(nobs, 0, mr);
-  for (const BaObs& o : obs) ++pstart[static_cast<std::size_t>(o.point) + 1];
-  for (std::size_t j = 0; j < npt; ++j) pstart[j + 1] += pstart[j];
-  {
-    std::pmr::vector<int> fill(pstart.begin(), pstart.end() - 1, mr);
-    for (std::size_t k = 0; k < nobs; ++k) pidx[static_cast<std::size_t>(fill[static_cast<std::size_t>(obs[k].point)]++)] = static_cast<int>(k);
-  }
+  for (const BaObs& o : obs) ++pstart_[static_cast<std::size_t>(o.point) + 1];
+  for (std::size_t j = 0; j < points.size(); ++j) pstart_[j + 1] += pstart_[j];
+  std::pmr::vector<int> fill(pstart_.begin(), pstart_.end() - 1, mr);
+  for (std::size_t k = 0; k < obs.size(); ++k)
+    pidx_[static_cast<std::size_t>(fill[static_cast<std::size_t>(obs[k].point)]++)] = static_cast<int>(k);
+  const std::size_t n = static_cast<std::size_t>(6 * nv_);
+  U_.resize(static_cast<std::size_t>(nv_));
+  bc_.resize(static_cast<std::size_t>(nv_));
+  S_.resize(n * n);
+  rhs_.resize(n);
+  dc_.resize(n);
+}
 
-  // Linearisation buffers.
-  std::pmr::vector<Mat6> U(static_cast<std::size_t>(nv), mr);
-  std::pmr::vector<Vec6> bc(static_cast<std::size_t>(nv), mr);
-  std::pmr::vector<Mat3> V(npt, mr);
-  std::pmr::vector<Vec3> bp(npt, mr);
-  std::pmr::vector<Mat63> W(nobs, mr);
-  std::pmr::vector<std::uint8_t> valid(nobs, 0, mr);
-  const std::size_t n = static_cast<std::size_t>(6 * nv);
-  std::pmr::vector<double> sbuf(n * n, mr), rbuf(n, mr);
-  std::pmr::vector<Mat3> Vinv(npt, mr);
-  std::pmr::vector<Vec3> dp(npt, mr);
-  std::pmr::vector<BaCamera> cams_new(cams.begin(), cams.end(), mr);
-  std::pmr::vector<Vec3> pts_new(points.begin(), points.end(), mr);
-
-  auto linearise = [&]() {
-    for (auto& u : U) u.setZero();
-    for (auto& b : bc) b.setZero();
-    for (auto& v : V) v.setZero();
-    for (auto& b : bp) b.setZero();
-    for (std::size_t k = 0; k < nobs; ++k) {
-      const BaObs& o = obs[k];
-      const BaCamera& cam = cams[static_cast<std::size_t>(o.cam)];
-      const Vec3& X = points[static_cast<std::size_t>(o.point)];
-      Vec3 RX = cam.R * X;
-      Vec3 p = RX + cam.t;
-      valid[k] = p.z() > 1e-9;
-      if (!valid[k]) continue;
-      double iz = 1.0 / p.z();
-      Vec2 r(K.fx * p.x() * iz + K.cx - o.uv.x(), K.fy * p.y() * iz + K.cy - o.uv.y());
-      double rn = r.norm();
-      double w = rn <= opt.huber_px ? 1.0 : opt.huber_px / rn;
-      Mat23 Jproj;
-      Jproj << K.fx * iz, 0, -K.fx * p.x() * iz * iz, 0, K.fy * iz, -K.fy * p.y() * iz * iz;
-      Mat23 Jp = Jproj * cam.R;
-      std::size_t j = static_cast<std::size_t>(o.point);
-      V[j].noalias() += w * Jp.transpose() * Jp;
-      bp[j].noalias() -= w * Jp.transpose() * r;
-      int ci = var[static_cast<std::size_t>(o.cam)];
-      if (ci < 0) continue;
-      Mat26 Jc;
-      Jc.leftCols<3>() = -Jproj * skew(RX);
-      Jc.rightCols<3>() = Jproj;
-      U[static_cast<std::size_t>(ci)].noalias() += w * Jc.transpose() * Jc;
-      bc[static_cast<std::size_t>(ci)].noalias() -= w * Jc.transpose() * r;
-      W[k].noalias() = w * Jc.transpose() * Jp;
+StepState BundleAdjuster::step(const Budget& budget) {
+  do {
+    if (!chunk()) {
+      phase_ = Phase::done;
+      rep_.iterations = it_;
+      rep_.rms_after = cost_n_ ? std::sqrt(cost_plain_ / cost_n_) : 0;
+      return StepState::done;
     }
-  };
+  } while (!budget.expired());
+  return StepState::running;
+}
 
-  Cost cost = evaluate(cams, points, obs, K, opt.huber_px);
-  rep.rms_before = cost.n ? std::sqrt(cost.plain / cost.n) : 0;
-  double lambda = 1e-4;
-  linearise();
-  int it = 0;
-  for (; it < opt.max_iterations; ++it) {
-    // Reduced camera system S dc = r.
-    Eigen::Map<Eigen::MatrixXd> S(sbuf.data(), static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n));
-    Eigen::Map<Eigen::VectorXd> rhs(rbuf.data(), static_cast<Eigen::Index>(n));
-    S.setZero();
-    for (int c = 0; c < nv; ++c) {
-      Mat6 Ud = U[static_cast<std::size_t>(c)];
-      for (int d = 0; d < 6; ++d) Ud(d, d) += lambda * Ud(d, d) + 1e-9;
-      S.block<6, 6>(6 * c, 6 * c) = Ud;
-      rhs.segment<6>(6 * c) = bc[static_cast<std::size_t>(c)];
+void BundleAdjuster::begin_iteration() {
+  phase_ = Phase::schur;
+  pos_ = 0;
+}
+
+bool BundleAdjuster::chunk() {
+  const std::size_t nobs = obs_.size(), npt = pts_.size();
+  const Eigen::Index n = 6 * nv_;
+  Eigen::Map<Eigen::MatrixXd> S(S_.data(), n, n);
+  Eigen::Map<Eigen::VectorXd> rhs(rhs_.data(), n), dc(dc_.data(), n);
+  switch (phase_) {
+    case Phase::cost0:
+    case Phase::cost_new: {
+      const bool first = phase_ == Phase::cost0;
+      if (pos_ == 0) new_robust_ = new_plain_ = 0, new_n_ = 0;
+      std::span<const BaCamera> cams = first ? std::span<const BaCamera>(cams_) : std::span<const BaCamera>(cams_new_);
+      std::span<const Vec3> pts = first ? std::span<const Vec3>(pts_) : std::span<const Vec3>(pts_new_);
+      Cost c = evaluate(cams, pts, obs_.subspan(pos_, std::min(kObsChunk, nobs - pos_)), K_, opt_.huber_px);
+      new_robust_ += c.robust;
+      new_plain_ += c.plain;
+      new_n_ += c.n;
+      pos_ = std::min(nobs, pos_ + kObsChunk);
+      if (pos_ < nobs) return true;
+      pos_ = 0;
+      if (first) {
+        cost_robust_ = new_robust_, cost_plain_ = new_plain_, cost_n_ = new_n_;
+        rep_.rms_before = cost_n_ ? std::sqrt(cost_plain_ / cost_n_) : 0;
+        if (opt_.max_iterations <= 0) return false;
+        phase_ = Phase::linearise;
+      } else {
+        phase_ = Phase::decide;
+      }
+      return true;
     }
-    for (std::size_t j = 0; j < npt; ++j) {
-      Mat3 Vd = V[j];
-      for (int d = 0; d < 3; ++d) Vd(d, d) += lambda * Vd(d, d) + 1e-12;
-      Vinv[j] = Vd.inverse();
-      for (int a = pstart[j]; a < pstart[j + 1]; ++a) {
-        std::size_t ka = static_cast<std::size_t>(pidx[static_cast<std::size_t>(a)]);
-        int ca = var[static_cast<std::size_t>(obs[ka].cam)];
-        if (ca < 0 || !valid[ka]) continue;
-        Mat63 Y = W[ka] * Vinv[j];
-        rhs.segment<6>(6 * ca).noalias() -= Y * bp[j];
-        for (int b = pstart[j]; b < pstart[j + 1]; ++b) {
-          std::size_t kb = static_cast<std::size_t>(pidx[static_cast<std::size_t>(b)]);
-          int cb = var[static_cast<std::size_t>(obs[kb].cam)];
-          if (cb < ca || !valid[kb]) continue;  // upper triangle only
-          S.block<6, 6>(6 * ca, 6 * cb).noalias() -= Y * W[kb].transpose();
+    case Phase::linearise: {
+      if (pos_ == 0) {
+        for (auto& u : U_) u.setZero();
+        for (auto& b : bc_) b.setZero();
+        for (auto& v : V_) v.setZero();
+        for (auto& b : bp_) b.setZero();
+      }
+      const std::size_t end = std::min(nobs, pos_ + kObsChunk);
+      for (std::size_t k = pos_; k < end; ++k) {
+        const BaObs& o = obs_[k];
+        const BaCamera& cam = cams_[static_cast<std::size_t>(o.cam)];
+        const Vec3& X = pts_[static_cast<std::size_t>(o.point)];
+        Vec3 RX = cam.R * X;
+        Vec3 p = RX + cam.t;
+        valid_[k] = p.z() > 1e-9;
+        if (!valid_[k]) continue;
+        double iz = 1.0 / p.z();
+        Vec2 r(K_.fx * p.x() * iz + K_.cx - o.uv.x(), K_.fy * p.y() * iz + K_.cy - o.uv.y());
+        double rn = r.norm();
+        double w = rn <= opt_.huber_px ? 1.0 : opt_.huber_px / rn;
+        Mat23 Jproj;
+        Jproj << K_.fx * iz, 0, -K_.fx * p.x() * iz * iz, 0, K_.fy * iz, -K_.fy * p.y() * iz * iz;
+        Mat23 Jp = Jproj * cam.R;
+        std::size_t j = static_cast<std::size_t>(o.point);
+        V_[j].noalias() += w * Jp.transpose() * Jp;
+        bp_[j].noalias() -= w * Jp.transpose() * r;
+        int ci = var_[static_cast<std::size_t>(o.cam)];
+        if (ci < 0) continue;
+        Mat26 Jc;
+        Jc.leftCols<3>() = -Jproj * skew(RX);
+        Jc.rightCols<3>() = Jproj;
+        U_[static_cast<std::size_t>(ci)].noalias() += w * Jc.transpose() * Jc;
+        bc_[static_cast<std::size_t>(ci)].noalias() -= w * Jc.transpose() * r;
+        W_[k].noalias() = w * Jc.transpose() * Jp;
+      }
+      pos_ = end;
+      if (pos_ == nobs) begin_iteration();
+      return true;
+    }
+    case Phase::schur: {
+      // Reduced camera system S dc = rhs (upper block triangle of S).
+      if (pos_ == 0) {
+        S.setZero();
+        for (int c = 0; c < nv_; ++c) {
+          Mat6 Ud = U_[static_cast<std::size_t>(c)];
+          for (int d = 0; d < 6; ++d) Ud(d, d) += lambda_ * Ud(d, d) + 1e-9;
+          S.block<6, 6>(6 * c, 6 * c) = Ud;
+          rhs.segment<6>(6 * c) = bc_[static_cast<std::size_t>(c)];
         }
       }
-    }
-    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>, Eigen::Upper> llt(S);
-    if (llt.info() != Eigen::Success) {
-      lambda *= 10;
-      continue;
-    }
-    Eigen::VectorXd dc = n ? Eigen::VectorXd(llt.solve(rhs)) : Eigen::VectorXd();
-    // Back-substitute the points and apply the step to copies.
-    for (std::size_t j = 0; j < npt; ++j) {
-      Vec3 b = bp[j];
-      for (int a = pstart[j]; a < pstart[j + 1]; ++a) {
-        std::size_t ka = static_cast<std::size_t>(pidx[static_cast<std::size_t>(a)]);
-        int ca = var[static_cast<std::size_t>(obs[ka].cam)];
-        if (ca < 0 || !valid[ka]) continue;
-        b.noalias() -= W[ka].transpose() * dc.segment<6>(6 * ca);
+      long work = 0;
+      std::size_t j = pos_;
+      for (; j < npt && work < kSchurBlocksPerChunk; ++j) {
+        Mat3 Vd = V_[j];
+        for (int d = 0; d < 3; ++d) Vd(d, d) += lambda_ * Vd(d, d) + 1e-12;
+        Vinv_[j] = Vd.inverse();
+        const int b0 = pstart_[j], b1 = pstart_[j + 1];
+        work += static_cast<long>(b1 - b0) * (b1 - b0 + 1) / 2 + 1;
+        for (int a = b0; a < b1; ++a) {
+          std::size_t ka = static_cast<std::size_t>(pidx_[static_cast<std::size_t>(a)]);
+          int ca = var_[static_cast<std::size_t>(obs_[ka].cam)];
+          if (ca < 0 || !valid_[ka]) continue;
+          Mat63 Y = W_[ka] * Vinv_[j];
+          rhs.segment<6>(6 * ca).noalias() -= Y * bp_[j];
+          for (int b = b0; b < b1; ++b) {
+            std::size_t kb = static_cast<std::size_t>(pidx_[static_cast<std::size_t>(b)]);
+            int cb = var_[static_cast<std::size_t>(obs_[kb].cam)];
+            if (cb < ca || !valid_[kb]) continue;  // upper triangle only
+            S.block<6, 6>(6 * ca, 6 * cb).noalias() -= Y * W_[kb].transpose();
+          }
+        }
       }
-      dp[j] = Vinv[j] * b;
-      pts_new[j] = points[j] + dp[j];
-    }
-    for (std::size_t i = 0; i < ncam; ++i) {
-      cams_new[i] = cams[i];
-      int c = var[i];
-      if (c < 0) continue;
-      Vec3 w = dc.segment<3>(6 * c);
-      double ang = w.norm();
-      Mat3 dR = ang > 1e-15 ? Mat3(Eigen::AngleAxisd(ang, w / ang)) : Mat3::Identity();
-      cams_new[i].R = dR * cams[i].R;
-      cams_new[i].t = cams[i].t + dc.segment<3>(6 * c + 3);
-    }
-    Cost nc = evaluate(cams_new, pts_new, obs, K, opt.huber_px);
-    if (nc.n >= cost.n && nc.robust < cost.robust) {
-      double gain = (cost.robust - nc.robust) / std::max(cost.robust, 1e-300);
-      std::copy(cams_new.begin(), cams_new.end(), cams.begin());
-      std::copy(pts_new.begin(), pts_new.end(), points.begin());
-      cost = nc;
-      lambda = std::max(lambda / 3, 1e-9);
-      if (gain < opt.rel_tolerance) {
-        ++it;
-        break;
+      pos_ = j;
+      if (pos_ == npt) {
+        phase_ = Phase::factor;
+        pos_ = 0;
+        factor_ok_ = true;
       }
-      linearise();
-    } else {
-      lambda *= 4;
-      if (lambda > 1e8) break;
+      return true;
     }
+    case Phase::factor: {
+      // Right-looking block Cholesky S = U^T U, one 6-wide block row per chunk (in place, upper).
+      if (pos_ < static_cast<std::size_t>(nv_)) {
+        const Eigen::Index r = static_cast<Eigen::Index>(6 * pos_), m = n - r - 6;
+        Eigen::LLT<Mat6, Eigen::Upper> llt(S.block<6, 6>(r, r));
+        if (llt.info() != Eigen::Success) {
+          factor_ok_ = false;
+          pos_ = static_cast<std::size_t>(nv_);
+        } else {
+          const Mat6 Ukk = llt.matrixU();
+          S.block<6, 6>(r, r) = Ukk;
+          if (m > 0) {
+            auto row = S.block(r, r + 6, 6, m);
+            Ukk.transpose().triangularView<Eigen::Lower>().solveInPlace(row);
+            S.block(r + 6, r + 6, m, m).selfadjointView<Eigen::Upper>().rankUpdate(row.transpose(), -1.0);
+          }
+          ++pos_;
+        }
+      }
+      if (pos_ < static_cast<std::size_t>(nv_)) return true;
+      pos_ = 0;
+      if (!factor_ok_) {
+        lambda_ *= 10;
+        if (++it_ >= opt_.max_iterations) return false;
+        begin_iteration();
+        return true;
+      }
+      phase_ = Phase::solve;
+      return true;
+    }
+    case Phase::solve: {
+      dc = rhs;
+      if (n > 0) {
+        S.triangularView<Eigen::Upper>().transpose().solveInPlace(dc);
+        S.triangularView<Eigen::Upper>().solveInPlace(dc);
+      }
+      for (std::size_t i = 0; i < cams_.size(); ++i) {
+        cams_new_[i] = cams_[i];
+        int c = var_[i];
+        if (c < 0) continue;
+        Vec3 w = dc.segment<3>(6 * c);
+        double ang = w.norm();
+        Mat3 dR = ang > 1e-15 ? Mat3(Eigen::AngleAxisd(ang, w / ang)) : Mat3::Identity();
+        cams_new_[i].R = dR * cams_[i].R;
+        cams_new_[i].t = cams_[i].t + dc.segment<3>(6 * c + 3);
+      }
+      phase_ = Phase::backsub;
+      pos_ = 0;
+      return true;
+    }
+    case Phase::backsub: {
+      const std::size_t end = std::min(npt, pos_ + kPointChunk);
+      for (std::size_t j = pos_; j < end; ++j) {
+        Vec3 b = bp_[j];
+        for (int a = pstart_[j]; a < pstart_[j + 1]; ++a) {
+          std::size_t ka = static_cast<std::size_t>(pidx_[static_cast<std::size_t>(a)]);
+          int ca = var_[static_cast<std::size_t>(obs_[ka].cam)];
+          if (ca < 0 || !valid_[ka]) continue;
+          b.noalias() -= W_[ka].transpose() * dc.segment<6>(6 * ca);
+        }
+        pts_new_[j] = pts_[j] + Vinv_[j] * b;
+      }
+      pos_ = end;
+      if (pos_ == npt) {
+        phase_ = Phase::cost_new;
+        pos_ = 0;
+      }
+      return true;
+    }
+    case Phase::decide: {
+      ++it_;
+      if (new_n_ >= cost_n_ && new_robust_ < cost_robust_) {
+        double gain = (cost_robust_ - new_robust_) / std::max(cost_robust_, 1e-300);
+        std::copy(cams_new_.begin(), cams_new_.end(), cams_.begin());
+        std::copy(pts_new_.begin(), pts_new_.end(), pts_.begin());
+        cost_robust_ = new_robust_, cost_plain_ = new_plain_, cost_n_ = new_n_;
+        lambda_ = std::max(lambda_ / 3, 1e-9);
+        if (gain < opt_.rel_tolerance || it_ >= opt_.max_iterations) return false;
+        phase_ = Phase::linearise;
+        pos_ = 0;
+        return true;
+      }
+      lambda_ *= 4;
+      if (lambda_ > 1e8 || it_ >= opt_.max_iterations) return false;
+      begin_iteration();
+      return true;
+    }
+    case Phase::done:
+      return false;
   }
-  rep.iterations = it;
-  rep.rms_after = cost.n ? std::sqrt(cost.plain / cost.n) : 0;
-  return rep;
+  return false;
+}
+
+Result<BaReport> bundle_adjust(std::span<BaCamera> cams, std::span<Vec3> points, std::span<const BaObs> obs,
+                               const Intrinsics& K, const BaOptions& opt, std::pmr::memory_resource* mr) {
+  BundleAdjuster ba(cams, points, obs, K, opt, mr);
+  ba.step(Budget::unlimited());
+  return ba.report();
 }
 
 }  // namespace magpie::model

@@ -2,9 +2,15 @@
 // points, minimising Huber-robust pixel reprojection error. The normal equations are reduced to
 // the cameras by the Schur complement (points are eliminated block by block), so the dense solve
 // is 6 x cameras wide; all buffers come from the given memory resource.
+// BundleAdjuster is the resumable form: step(budget) works in chunks (observations for the
+// linearisation and the cost, points for the Schur complement and back-substitution, one 6-wide
+// block column for the Cholesky factorisation) and checks the deadline between chunks, so one
+// adjustment of 134 cameras never holds the background slot for more than a chunk.
 #pragma once
 #include <memory_resource>
 #include <span>
+
+#include "algo/core/budget.hpp"
 
 #include "algo/core/geometry.hpp"
 #include "algo/core/result.hpp"
@@ -45,6 +51,46 @@ inline bool project(const Intrinsics& K, const Mat3& R, const Vec3& t, const Vec
   return true;
 }
 
+class BundleAdjuster {
+ public:
+  // The spans are adjusted in place when the adjustment finishes (accepted steps are copied in
+  // as they are accepted). They and `mr` must outlive the adjuster; buffers come from `mr`.
+  BundleAdjuster(std::span<BaCamera> cams, std::span<Vec3> points, std::span<const BaObs> obs, const Intrinsics& K,
+                 const BaOptions& opt, std::pmr::memory_resource* mr);
+  StepState step(const Budget& budget);
+  const BaReport& report() const { return rep_; }
+
+ private:
+  enum class Phase { cost0, linearise, schur, factor, solve, backsub, cost_new, decide, done };
+  bool chunk();  // one chunk of the current phase; false when the adjustment is finished
+  void begin_iteration();
+
+  std::span<BaCamera> cams_;
+  std::span<Vec3> pts_;
+  std::span<const BaObs> obs_;
+  Intrinsics K_;
+  BaOptions opt_;
+  BaReport rep_;
+  Phase phase_ = Phase::cost0;
+  std::size_t pos_ = 0;  // progress inside the phase (observation, point or block column)
+  int nv_ = 0, it_ = 0;
+  double lambda_ = 1e-4;
+  double cost_robust_ = 0, cost_plain_ = 0, new_robust_ = 0, new_plain_ = 0;
+  int cost_n_ = 0, new_n_ = 0;
+  bool factor_ok_ = true;
+  std::pmr::vector<int> var_, pstart_, pidx_;
+  std::pmr::vector<Eigen::Matrix<double, 6, 6>> U_;
+  std::pmr::vector<Eigen::Matrix<double, 6, 1>> bc_;
+  std::pmr::vector<Mat3> V_, Vinv_;
+  std::pmr::vector<Vec3> bp_;
+  std::pmr::vector<Eigen::Matrix<double, 6, 3>> W_;
+  std::pmr::vector<std::uint8_t> valid_;
+  std::pmr::vector<double> S_, rhs_, dc_;
+  std::pmr::vector<BaCamera> cams_new_;
+  std::pmr::vector<Vec3> pts_new_;
+};
+
+// Runs a BundleAdjuster to the end in one call.
 Result<BaReport> bundle_adjust(std::span<BaCamera> cams, std::span<Vec3> points, std::span<const BaObs> obs,
                                const Intrinsics& K, const BaOptions& opt, std::pmr::memory_resource* mr);
 

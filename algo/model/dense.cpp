@@ -1,6 +1,7 @@
 #include "algo/model/dense.hpp"
 
 #include <cmath>
+#include <cstring>
 #include <opencv2/imgproc.hpp>
 #include <unordered_map>
 
@@ -17,192 +18,227 @@ inline float bilinear(const cv::Mat& g, float x, float y) {
   return (1 - ay) * ((1 - ax) * r0[0] + ax * r0[1]) + ay * ((1 - ax) * r1[0] + ax * r1[1]);
 }
 
-struct Key {
-  std::size_t operator()(const cv::Point2f& p) const {
-    std::uint32_t a, b;
-    std::memcpy(&a, &p.x, 4);
-    std::memcpy(&b, &p.y, 4);
-    return (static_cast<std::size_t>(a) << 32) ^ b;
-  }
-};
-
 }  // namespace
 
-Status densify_pair(const DensePairInput& in, const Intrinsics& K, const DenseParams& p,
-                    std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st) {
-  if (!in.a || !in.b || in.pa.size() != in.pb.size() || in.pa.size() != in.X.size())
-    return Error::make(Err::bad_argument, "dense pair: inconsistent input");
-  if (in.pa.size() < 3) return ok_status();
+std::size_t DensePair::Key::operator()(const cv::Point2f& q) const {
+  std::uint32_t a, b;
+  std::memcpy(&a, &q.x, 4);
+  std::memcpy(&b, &q.y, 4);
+  return (static_cast<std::size_t>(a) << 32) ^ b;
+}
+
+DensePair::DensePair(const DensePairInput& in, const Intrinsics& K, const DenseParams& p) : in_(in), K_(K), p_(p) {
+  if (!in.a || !in.b || in.pa.size() != in.pb.size() || in.pa.size() != in.X.size()) {
+    error_ = Error::make(Err::bad_argument, "dense pair: inconsistent input");
+    failed_ = true;
+    return;
+  }
+  if (in.pa.size() < 3) return;
   const cv::Mat& ga = in.a->gray;
-  const cv::Mat& gb = in.b->gray;
-  const int h = p.half_window, W = 2 * h + 1, S = p.search_px;
-  const int margin = h + S + 3;
   try {
     cv::Subdiv2D sub(cv::Rect(0, 0, ga.cols, ga.rows));
-    std::unordered_map<cv::Point2f, int, Key> index;
     for (std::size_t i = 0; i < in.pa.size(); ++i) {
       cv::Point2f q = in.pa[i];
       if (q.x <= 0 || q.y <= 0 || q.x >= ga.cols - 1 || q.y >= ga.rows - 1) continue;
-      if (index.count(q)) continue;
-      index.emplace(q, static_cast<int>(i));
+      if (index_.count(q)) continue;
+      index_.emplace(q, static_cast<int>(i));
       sub.insert(q);
     }
-    std::vector<cv::Vec6f> tris;
-    sub.getTriangleList(tris);
+    sub.getTriangleList(tris_);
+  } catch (const cv::Exception& e) {
+    error_ = Error::make(Err::internal, "dense pair: %s", e.what());
+    failed_ = true;
+    return;
+  }
+  // Fundamental matrix b <- a: l_b = F x_a.
+  Mat3 Rr = in.cb.R * in.ca.R.transpose();
+  Vec3 tr = in.cb.t - Rr * in.ca.t;
+  Mat3 tx;
+  tx << 0, -tr.z(), tr.y(), tr.z(), 0, -tr.x(), -tr.y(), tr.x(), 0;
+  Mat3 Kinv;
+  Kinv << 1 / K.fx, 0, -K.cx / K.fx, 0, 1 / K.fy, -K.cy / K.fy, 0, 0, 1;
+  F_ = Kinv.transpose() * tx * Rr * Kinv;
+  Ca_ = camera_centre(in.ca);
+  const int W = 2 * p.half_window + 1;
+  tpl_.resize(static_cast<std::size_t>(W * W));
+}
 
-    // Fundamental matrix b <- a: l_b = F x_a.
-    Mat3 Rr = in.cb.R * in.ca.R.transpose();
-    Vec3 tr = in.cb.t - Rr * in.ca.t;
-    Mat3 tx;
-    tx << 0, -tr.z(), tr.y(), tr.z(), 0, -tr.x(), -tr.y(), tr.x(), 0;
-    Mat3 Kinv;
-    Kinv << 1 / K.fx, 0, -K.cx / K.fx, 0, 1 / K.fy, -K.cy / K.fy, 0, 0, 1;
-    Mat3 F = Kinv.transpose() * tx * Rr * Kinv;
-    Vec3 Ca = camera_centre(in.ca);
-    const BaCamera* cams[2] = {&in.ca, &in.cb};
-
-    std::vector<float> tpl(static_cast<std::size_t>(W * W));
-    st.triangles += static_cast<int>(tris.size());
-    for (const cv::Vec6f& t : tris) {
-      cv::Point2f v[3] = {{t[0], t[1]}, {t[2], t[3]}, {t[4], t[5]}};
-      int id[3];
-      bool real = true;
-      for (int k = 0; k < 3; ++k) {
-        auto it = index.find(v[k]);
-        if (it == index.end()) {
-          real = false;
+StepState DensePair::step(const Budget& budget, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st) {
+  if (failed_) return StepState::failed;
+  if (!counted_) {
+    st.triangles += static_cast<int>(tris_.size());
+    counted_ = true;
+  }
+  try {
+    while (next_ < tris_.size()) {
+      // A few triangles between deadline checks (a triangle is at most ~45 px on a side).
+      for (int k = 0; k < 8 && next_ < tris_.size(); ++k) {
+        fill_triangle(tris_[next_++], out, st);
+        if (st.full) {
+          next_ = tris_.size();
           break;
         }
-        id[k] = it->second;
       }
-      if (!real) continue;
-      bool too_long = false;
-      for (int k = 0; k < 3; ++k) {
-        cv::Point2f e = v[k] - v[(k + 1) % 3];
-        too_long |= std::sqrt(e.dot(e)) > p.max_edge_px;
-      }
-      if (too_long) continue;
-      const Vec3& X0 = in.X[static_cast<std::size_t>(id[0])];
-      const Vec3& X1 = in.X[static_cast<std::size_t>(id[1])];
-      const Vec3& X2 = in.X[static_cast<std::size_t>(id[2])];
-      Vec3 n = (X1 - X0).cross(X2 - X0);
-      if (n.norm() < 1e-15) continue;
-      n.normalize();
-      Vec3 view = (Ca - X0).normalized();
-      if (n.dot(view) < 0) n = -n;  // orient towards the camera that sees it
-      if (angle_between_deg(n, view) > p.max_grazing_deg) continue;
-      ++st.triangles_used;
-
-      cv::Point2f src[3] = {v[0], v[1], v[2]};
-      cv::Point2f dst[3] = {in.pb[static_cast<std::size_t>(id[0])], in.pb[static_cast<std::size_t>(id[1])],
-                            in.pb[static_cast<std::size_t>(id[2])]};
-      cv::Matx23d A = cv::getAffineTransform(src, dst);
-      // Barycentric rasterisation over the bounding box.
-      int x0 = std::max(margin, static_cast<int>(std::ceil(std::min({v[0].x, v[1].x, v[2].x}))));
-      int x1 = std::min(ga.cols - margin, static_cast<int>(std::floor(std::max({v[0].x, v[1].x, v[2].x}))));
-      int y0 = std::max(margin, static_cast<int>(std::ceil(std::min({v[0].y, v[1].y, v[2].y}))));
-      int y1 = std::min(ga.rows - margin, static_cast<int>(std::floor(std::max({v[0].y, v[1].y, v[2].y}))));
-      x0 += (p.stride - x0 % p.stride) % p.stride;
-      y0 += (p.stride - y0 % p.stride) % p.stride;
-      double den = (v[1].y - v[2].y) * (v[0].x - v[2].x) + (v[2].x - v[1].x) * (v[0].y - v[2].y);
-      if (std::abs(den) < 1e-9) continue;
-      for (int y = y0; y <= y1; y += p.stride)
-        for (int x = x0; x <= x1; x += p.stride) {
-          double l0 = ((v[1].y - v[2].y) * (x - v[2].x) + (v[2].x - v[1].x) * (y - v[2].y)) / den;
-          double l1 = ((v[2].y - v[0].y) * (x - v[2].x) + (v[0].x - v[2].x) * (y - v[2].y)) / den;
-          if (l0 < 0 || l1 < 0 || l0 + l1 > 1) continue;
-          ++st.pixels;
-          // Template from view a, zero-mean.
-          double sum = 0, sum2 = 0;
-          for (int dy = -h, k = 0; dy <= h; ++dy) {
-            const std::uint8_t* row = ga.ptr<std::uint8_t>(y + dy);
-            for (int dx = -h; dx <= h; ++dx, ++k) {
-              float g = row[x + dx];
-              tpl[static_cast<std::size_t>(k)] = g;
-              sum += g;
-              sum2 += double(g) * g;
-            }
-          }
-          double mean = sum / (W * W), var = sum2 / (W * W) - mean * mean;
-          if (var < p.min_texture * p.min_texture) {
-            ++st.rej_texture;
-            continue;
-          }
-          double tnorm = std::sqrt(var * W * W);
-          // Affine prediction, snapped onto the epipolar line.
-          Vec3 l = F * Vec3(x, y, 1);
-          double ln = std::hypot(l.x(), l.y());
-          if (ln < 1e-12) continue;
-          l /= ln;
-          Vec2 q(A(0, 0) * x + A(0, 1) * y + A(0, 2), A(1, 0) * x + A(1, 1) * y + A(1, 2));
-          q -= (l.x() * q.x() + l.y() * q.y() + l.z()) * Vec2(l.x(), l.y());
-          Vec2 d(-l.y(), l.x());
-          if (q.x() < margin || q.y() < margin || q.x() >= gb.cols - margin || q.y() >= gb.rows - margin) {
-            ++st.rej_edge;
-            continue;
-          }
-          double best = -2, nccs[16];
-          int bk = 0;
-          for (int s = -S; s <= S; ++s) {
-            Vec2 c = q + s * d;
-            double sb = 0, sb2 = 0, sab = 0;
-            for (int dy = -h, k = 0; dy <= h; ++dy)
-              for (int dx = -h; dx <= h; ++dx, ++k) {
-                float g = bilinear(gb, static_cast<float>(c.x() + A(0, 0) * dx + A(0, 1) * dy),
-                                   static_cast<float>(c.y() + A(1, 0) * dx + A(1, 1) * dy));
-                sb += g;
-                sb2 += double(g) * g;
-                sab += double(g) * tpl[static_cast<std::size_t>(k)];
-              }
-            double vb = sb2 - sb * sb / (W * W);
-            double ncc = vb > 1e-6 ? (sab - sum * sb / (W * W)) / (tnorm * std::sqrt(vb)) : -1;
-            nccs[s + S] = ncc;
-            if (ncc > best) best = ncc, bk = s;
-          }
-          if (best < p.min_ncc) {
-            ++st.rej_ncc;
-            continue;
-          }
-          if (bk == -S || bk == S) {
-            ++st.rej_edge;
-            continue;
-          }
-          double cm = nccs[bk + S - 1], c0 = nccs[bk + S], cp = nccs[bk + S + 1];
-          double curv = cm - 2 * c0 + cp;
-          double sub_s = bk + (curv < 0 ? 0.5 * (cm - cp) / curv : 0.0);
-          Vec2 m = q + sub_s * d;
-          Vec3 rays[2] = {pixel_ray(K, x, y), pixel_ray(K, m.x(), m.y())};
-          Vec3 X;
-          if (!triangulate_dlt(rays, cams, 2, X)) continue;
-          double depth = (in.ca.R * X + in.ca.t).z();
-          if (depth <= 0 || std::abs(n.dot(X - X0)) > p.plane_tol * depth) {
-            ++st.rej_plane;
-            continue;
-          }
-          if (out.size() >= out.capacity()) {
-            st.full = true;
-            return ok_status();
-          }
-          const std::uint8_t* c = in.a->rgb.ptr<std::uint8_t>(y) + 3 * x;
-          pc::OrientedPoint op;
-          op.x = static_cast<float>(X.x());
-          op.y = static_cast<float>(X.y());
-          op.z = static_cast<float>(X.z());
-          op.nx = static_cast<float>(n.x());
-          op.ny = static_cast<float>(n.y());
-          op.nz = static_cast<float>(n.z());
-          op.r = c[0];
-          op.g = c[1];
-          op.b = c[2];
-          op.has_color = true;
-          out.push_back(op);
-          ++st.accepted;
-        }
+      if (budget.expired()) break;
     }
-    return ok_status();
   } catch (const cv::Exception& e) {
-    return Error::make(Err::internal, "dense pair: %s", e.what());
+    error_ = Error::make(Err::internal, "dense pair: %s", e.what());
+    failed_ = true;
+    return StepState::failed;
   }
+  return next_ < tris_.size() ? StepState::running : StepState::done;
+}
+
+void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st) {
+  const cv::Mat& ga = in_.a->gray;
+  const cv::Mat& gb = in_.b->gray;
+  const int h = p_.half_window, W = 2 * h + 1, S = p_.search_px;
+  const int margin = h + S + 3;
+  const BaCamera* cams[2] = {&in_.ca, &in_.cb};
+    cv::Point2f v[3] = {{t[0], t[1]}, {t[2], t[3]}, {t[4], t[5]}};
+    int id[3];
+    bool real = true;
+    for (int k = 0; k < 3; ++k) {
+      auto it = index_.find(v[k]);
+      if (it == index_.end()) {
+        real = false;
+        break;
+      }
+      id[k] = it->second;
+    }
+    if (!real) return;
+    bool too_long = false;
+    for (int k = 0; k < 3; ++k) {
+      cv::Point2f e = v[k] - v[(k + 1) % 3];
+      too_long |= std::sqrt(e.dot(e)) > p_.max_edge_px;
+    }
+    if (too_long) return;
+    const Vec3& X0 = in_.X[static_cast<std::size_t>(id[0])];
+    const Vec3& X1 = in_.X[static_cast<std::size_t>(id[1])];
+    const Vec3& X2 = in_.X[static_cast<std::size_t>(id[2])];
+    Vec3 n = (X1 - X0).cross(X2 - X0);
+    if (n.norm() < 1e-15) return;
+    n.normalize();
+    Vec3 view = (Ca_ - X0).normalized();
+    if (n.dot(view) < 0) n = -n;  // orient towards the camera that sees it
+    if (angle_between_deg(n, view) > p_.max_grazing_deg) return;
+    ++st.triangles_used;
+
+    cv::Point2f src[3] = {v[0], v[1], v[2]};
+    cv::Point2f dst[3] = {in_.pb[static_cast<std::size_t>(id[0])], in_.pb[static_cast<std::size_t>(id[1])],
+                          in_.pb[static_cast<std::size_t>(id[2])]};
+    cv::Matx23d A = cv::getAffineTransform(src, dst);
+    // Barycentric rasterisation over the bounding box.
+    int x0 = std::max(margin, static_cast<int>(std::ceil(std::min({v[0].x, v[1].x, v[2].x}))));
+    int x1 = std::min(ga.cols - margin, static_cast<int>(std::floor(std::max({v[0].x, v[1].x, v[2].x}))));
+    int y0 = std::max(margin, static_cast<int>(std::ceil(std::min({v[0].y, v[1].y, v[2].y}))));
+    int y1 = std::min(ga.rows - margin, static_cast<int>(std::floor(std::max({v[0].y, v[1].y, v[2].y}))));
+    x0 += (p_.stride - x0 % p_.stride) % p_.stride;
+    y0 += (p_.stride - y0 % p_.stride) % p_.stride;
+    double den = (v[1].y - v[2].y) * (v[0].x - v[2].x) + (v[2].x - v[1].x) * (v[0].y - v[2].y);
+    if (std::abs(den) < 1e-9) return;
+    for (int y = y0; y <= y1; y += p_.stride)
+      for (int x = x0; x <= x1; x += p_.stride) {
+        double l0 = ((v[1].y - v[2].y) * (x - v[2].x) + (v[2].x - v[1].x) * (y - v[2].y)) / den;
+        double l1 = ((v[2].y - v[0].y) * (x - v[2].x) + (v[0].x - v[2].x) * (y - v[2].y)) / den;
+        if (l0 < 0 || l1 < 0 || l0 + l1 > 1) continue;
+        ++st.pixels;
+        // Template from view a, zero-mean.
+        double sum = 0, sum2 = 0;
+        for (int dy = -h, k = 0; dy <= h; ++dy) {
+          const std::uint8_t* row = ga.ptr<std::uint8_t>(y + dy);
+          for (int dx = -h; dx <= h; ++dx, ++k) {
+            float g = row[x + dx];
+            tpl_[static_cast<std::size_t>(k)] = g;
+            sum += g;
+            sum2 += double(g) * g;
+          }
+        }
+        double mean = sum / (W * W), var = sum2 / (W * W) - mean * mean;
+        if (var < p_.min_texture * p_.min_texture) {
+          ++st.rej_texture;
+          continue;
+        }
+        double tnorm = std::sqrt(var * W * W);
+        // Affine prediction, snapped onto the epipolar line.
+        Vec3 l = F_ * Vec3(x, y, 1);
+        double ln = std::hypot(l.x(), l.y());
+        if (ln < 1e-12) continue;
+        l /= ln;
+        Vec2 q(A(0, 0) * x + A(0, 1) * y + A(0, 2), A(1, 0) * x + A(1, 1) * y + A(1, 2));
+        q -= (l.x() * q.x() + l.y() * q.y() + l.z()) * Vec2(l.x(), l.y());
+        Vec2 d(-l.y(), l.x());
+        if (q.x() < margin || q.y() < margin || q.x() >= gb.cols - margin || q.y() >= gb.rows - margin) {
+          ++st.rej_edge;
+          continue;
+        }
+        double best = -2, nccs[16];
+        int bk = 0;
+        for (int s = -S; s <= S; ++s) {
+          Vec2 c = q + s * d;
+          double sb = 0, sb2 = 0, sab = 0;
+          for (int dy = -h, k = 0; dy <= h; ++dy)
+            for (int dx = -h; dx <= h; ++dx, ++k) {
+              float g = bilinear(gb, static_cast<float>(c.x() + A(0, 0) * dx + A(0, 1) * dy),
+                                 static_cast<float>(c.y() + A(1, 0) * dx + A(1, 1) * dy));
+              sb += g;
+              sb2 += double(g) * g;
+              sab += double(g) * tpl_[static_cast<std::size_t>(k)];
+            }
+          double vb = sb2 - sb * sb / (W * W);
+          double ncc = vb > 1e-6 ? (sab - sum * sb / (W * W)) / (tnorm * std::sqrt(vb)) : -1;
+          nccs[s + S] = ncc;
+          if (ncc > best) best = ncc, bk = s;
+        }
+        if (best < p_.min_ncc) {
+          ++st.rej_ncc;
+          continue;
+        }
+        if (bk == -S || bk == S) {
+          ++st.rej_edge;
+          continue;
+        }
+        double cm = nccs[bk + S - 1], c0 = nccs[bk + S], cp = nccs[bk + S + 1];
+        double curv = cm - 2 * c0 + cp;
+        double sub_s = bk + (curv < 0 ? 0.5 * (cm - cp) / curv : 0.0);
+        Vec2 m = q + sub_s * d;
+        Vec3 rays[2] = {pixel_ray(K_, x, y), pixel_ray(K_, m.x(), m.y())};
+        Vec3 X;
+        if (!triangulate_dlt(rays, cams, 2, X)) continue;
+        double depth = (in_.ca.R * X + in_.ca.t).z();
+        if (depth <= 0 || std::abs(n.dot(X - X0)) > p_.plane_tol * depth) {
+          ++st.rej_plane;
+          continue;
+        }
+        if (out.size() >= out.capacity()) {
+          st.full = true;
+          return;
+        }
+        // The colour image may be stored smaller than the grey one (the firmware keeps it at a
+        // quarter of the size): sample it at the same relative position.
+        const cv::Mat& rgb = in_.a->rgb;
+        const std::uint8_t* c = rgb.ptr<std::uint8_t>(y * rgb.rows / ga.rows) + 3 * (x * rgb.cols / ga.cols);
+        pc::OrientedPoint op;
+        op.x = static_cast<float>(X.x());
+        op.y = static_cast<float>(X.y());
+        op.z = static_cast<float>(X.z());
+        op.nx = static_cast<float>(n.x());
+        op.ny = static_cast<float>(n.y());
+        op.nz = static_cast<float>(n.z());
+        op.r = c[0];
+        op.g = c[1];
+        op.b = c[2];
+        op.has_color = true;
+        out.push_back(op);
+        ++st.accepted;
+      }
+}
+
+Status densify_pair(const DensePairInput& in, const Intrinsics& K, const DenseParams& p,
+                    std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st) {
+  DensePair pair(in, K, p);
+  if (pair.step(Budget::unlimited(), out, st) == StepState::failed) return pair.error();
+  return ok_status();
 }
 
 }  // namespace magpie::model

@@ -9,7 +9,10 @@
 // search, or the point leaves its triangle's plane.
 #pragma once
 #include <memory_resource>
+#include <unordered_map>
 #include <vector>
+
+#include "algo/core/budget.hpp"
 
 #include "algo/core/result.hpp"
 #include "algo/model/bundle_adjust.hpp"
@@ -44,7 +47,35 @@ struct DenseStats {
   bool full = false;  // `out` reached its capacity (fixed memory): the pair was cut short
 };
 
+// One pair in resumable form: the constructor triangulates the features (Subdiv2D), step()
+// fills triangles until the budget's deadline (checked every few triangles).
 // Appends to `out` up to its reserved capacity, never beyond (it must not grow in the arena).
+class DensePair {
+ public:
+  DensePair(const DensePairInput& in, const Intrinsics& K, const DenseParams& p);
+  StepState step(const Budget& budget, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st);
+  const Error& error() const { return error_; }
+
+ private:
+  void fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st);
+  struct Key {
+    std::size_t operator()(const cv::Point2f& q) const;
+  };
+
+  const DensePairInput& in_;
+  Intrinsics K_;
+  DenseParams p_;
+  Error error_;
+  bool failed_ = false, counted_ = false;
+  std::unordered_map<cv::Point2f, int, Key> index_;
+  std::vector<cv::Vec6f> tris_;
+  std::size_t next_ = 0;
+  Mat3 F_;
+  Vec3 Ca_;
+  std::vector<float> tpl_;
+};
+
+// Runs a DensePair to the end in one call.
 Status densify_pair(const DensePairInput& in, const Intrinsics& K, const DenseParams& p,
                     std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st);
 

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <new>
 
-#include "algo/model/scratch_scope.hpp"
 #include "algo/model/triangulate.hpp"
 
 namespace magpie::model {
@@ -28,6 +27,17 @@ ModelJob::ModelJob(const FrameSource& src, Arena& arena, ModelConfig cfg)
     : src_(src), arena_(arena), mr_(arena), cfg_(std::move(cfg)), tracker_(cfg_.tracker, cfg_.K), points_(&mr_) {
   sum_.frames = src_.count();
   sum_.arena_capacity = arena_.capacity();
+  capture_open_ = cfg_.streaming;
+  cap_ = cfg_.streaming ? std::max(cfg_.max_frames, 2) : std::max(src_.count(), 1);
+}
+
+Status ModelJob::add_pose(const Mat3& R, const Vec3& t) {
+  if (!capture_open_) return Error::make(Err::busy, "capture has ended");
+  if (static_cast<int>(cfg_.given_R.size()) >= cap_)
+    return Error::make(Err::out_of_range, "more than %d frames", cap_);
+  cfg_.given_R.push_back(R);
+  cfg_.given_t.push_back(t);
+  return ok_status();
 }
 
 bool ModelJob::registered(int f) const {
@@ -60,13 +70,21 @@ void ModelJob::fail(const Error& e) {
 StepState ModelJob::step(const Budget& budget) {
   if (stage_ == Stage::done) return StepState::done;
   if (stage_ == Stage::failed) return StepState::failed;
+  waiting_ = false;
   try {
     do {
       Stage s = stage_;
       std::uint64_t t0 = budget.now ? budget.now(budget.ctx) : 0;
-      unit();
-      if (budget.now) sum_.stage_us[static_cast<int>(s)] += static_cast<double>(budget.now(budget.ctx) - t0);
-    } while (stage_ != Stage::done && stage_ != Stage::failed && !budget.expired());
+      unit(budget);
+      if (budget.now) {
+        const std::uint64_t t1 = budget.now(budget.ctx);
+        sum_.stage_us[static_cast<int>(s)] += static_cast<double>(t1 - t0);
+        if (t1 > budget.deadline_us && static_cast<double>(t1 - budget.deadline_us) > sum_.max_late_us) {
+          sum_.max_late_us = static_cast<double>(t1 - budget.deadline_us);
+          sum_.max_late_stage = s;
+        }
+      }
+    } while (stage_ != Stage::done && stage_ != Stage::failed && !waiting_ && !budget.expired());
   } catch (const std::bad_alloc&) {
     fail(Error::make(Err::pool_exhausted, "%s", mr_.last_failure()[0] ? mr_.last_failure() : "out of memory"));
   }
@@ -75,29 +93,46 @@ StepState ModelJob::step(const Budget& budget) {
   return stage_ == Stage::done ? StepState::done : StepState::running;
 }
 
-void ModelJob::unit() {
+void ModelJob::unit(const Budget& budget) {
   const int N = frames();
   switch (stage_) {
     case Stage::track: {
-      if (N < 2) return fail(Error::make(Err::too_few_views, "%d images given, at least 2 needed", N));
-      if (features_.empty()) features_.reserve(static_cast<std::size_t>(N));
+      // Sequential frames: match each new frame with its predecessors as soon as it is tracked.
+      if (cfg_.tracker.sequential && todo_next_ < todo_.size()) {
+        auto [a, b] = todo_[todo_next_++];
+        auto m = match_pair(a, features_[static_cast<std::size_t>(a)], b, features_[static_cast<std::size_t>(b)], cfg_.K, cfg_.match);
+        if (!m) return fail(m.error());
+        matched_[cell(a, b)] = matched_[cell(b, a)] = 1;
+        if (!m->feats.empty()) {
+          sum_.matches += static_cast<int>(m->feats.size());
+          ++sum_.pairs_matched;
+          matches_.push_back(std::move(*m));
+        }
+        return;
+      }
+      if (features_.empty()) {
+        features_.reserve(static_cast<std::size_t>(cap_));
+        matched_.assign(static_cast<std::size_t>(cap_) * static_cast<std::size_t>(cap_), 0);
+      }
       int i = static_cast<int>(features_.size());
+      if (i >= src_.count()) {
+        if (capture_open_) {
+          waiting_ = true;
+          return;
+        }
+        return finish_tracking();
+      }
+      if (i >= cap_) return fail(Error::make(Err::out_of_range, "more than %d frames", cap_));
       auto fr = src_.load(i);
       if (!fr) return fail(fr.error());
       features_.emplace_back(&mr_);
       Status s = tracker_.add_frame(fr->gray, features_.back());
       if (!s) return fail(s.error());
       sum_.features += features_.back().size();
-      if (static_cast<int>(features_.size()) == N) {
-        std::vector<int> n;
-        for (const auto& f : features_) n.push_back(f.size());
-        std::nth_element(n.begin(), n.begin() + N / 2, n.end());
-        sum_.median_features = n[static_cast<std::size_t>(N / 2)];
-        if (sum_.median_features < cfg_.min_features)
-          return fail(Error::make(Err::no_texture, "median %d features per frame (need %d) over %d frames",
-                                  sum_.median_features, cfg_.min_features, N));
-        start_match();
-      }
+      sum_.frames = static_cast<int>(features_.size());
+      if (cfg_.tracker.sequential)
+        for (int k = cfg_.match_window; k >= 1; --k)
+          if (i - k >= 0) todo_.emplace_back(i - k, i);
       return;
     }
     case Stage::match:
@@ -132,7 +167,7 @@ void ModelJob::unit() {
         auto [a, b] = todo_[todo_next_++];
         auto m = match_pair(a, features_[static_cast<std::size_t>(a)], b, features_[static_cast<std::size_t>(b)], cfg_.K, cfg_.match);
         if (!m) return fail(m.error());
-        matched_[static_cast<std::size_t>(a * N + b)] = matched_[static_cast<std::size_t>(b * N + a)] = 1;
+        matched_[cell(a, b)] = matched_[cell(b, a)] = 1;
         if (!m->feats.empty()) {
           sum_.matches += static_cast<int>(m->feats.size());
           if (stage_ == Stage::match) ++sum_.pairs_matched; else ++sum_.loop_pairs;
@@ -181,7 +216,7 @@ void ModelJob::unit() {
       return;
     }
     case Stage::sfm: {
-      StepState s = sfm1_->step();
+      StepState s = sfm1_->step(budget);
       if (s == StepState::failed) return fail(sfm1_->error());
       if (s == StepState::done) {
         sum_.registered = sfm1_->stats().registered;
@@ -195,7 +230,7 @@ void ModelJob::unit() {
       return;
     }
     case Stage::refine: {
-      StepState s = sfm2_->step();
+      StepState s = sfm2_->step(budget);
       if (s == StepState::failed) return fail(sfm2_->error());
       if (s == StepState::done) {
         sum_.registered = sfm2_->stats().registered;
@@ -206,7 +241,7 @@ void ModelJob::unit() {
       return;
     }
     case Stage::dense: {
-      if (todo_next_ >= todo_.size()) {
+      if (!dense_pair_ && todo_next_ >= todo_.size()) {
         if (cfg_.crop) {
           auto far = [&](const pc::OrientedPoint& q) {
             return (Vec3(q.x, q.y, q.z) - cfg_.crop_centre).norm() > cfg_.crop_radius;
@@ -217,34 +252,14 @@ void ModelJob::unit() {
         stage_ = Stage::done;
         return;
       }
-      auto [a, b] = todo_[todo_next_++];
-      ScratchScope scratch(&mr_);  // the pair's correspondences; points_ is reserved, never grows
-      auto fa = src_.load(a);
-      if (!fa) return fail(fa.error());
-      auto fb = src_.load(b);
-      if (!fb) return fail(fb.error());
-      const Sfm& S = sfm();
-      const Tracks& T = S.tracks();
-      DensePairInput in;
-      in.a = &*fa;
-      in.b = &*fb;
-      in.ca = S.camera(a);
-      in.cb = S.camera(b);
-      for (int t = 0; t < T.count(); ++t) {
-        if (!S.has_point(t)) continue;
-        const Observation *oa = nullptr, *ob = nullptr;
-        for (const Observation* o = T.begin(t); o != T.end(t); ++o) {
-          if (!S.obs_ok(static_cast<std::size_t>(o - T.obs.data()))) continue;
-          if (o->frame == a) oa = o;
-          if (o->frame == b) ob = o;
-        }
-        if (!oa || !ob) continue;
-        in.pa.emplace_back(oa->x, oa->y);
-        in.pb.emplace_back(ob->x, ob->y);
-        in.X.push_back(S.point(t));
-      }
-      Status s = densify_pair(in, cfg_.K, cfg_.dense, points_, sum_.dense);
-      if (!s) return fail(s.error());
+      if (!dense_pair_) return begin_dense_pair();
+      const StepState ds = dense_pair_->step(budget, points_, sum_.dense);
+      if (ds == StepState::failed) return fail(dense_pair_->error());
+      if (ds == StepState::running) return;
+      dense_pair_.reset();
+      dense_in_.reset();
+      dense_a_.reset();
+      dense_b_.reset();
       ++sum_.dense_pairs;
       sum_.dense_points = static_cast<long>(points_.size());
       return;
@@ -255,19 +270,62 @@ void ModelJob::unit() {
   }
 }
 
+void ModelJob::finish_tracking() {
+  const int N = static_cast<int>(features_.size());
+  sum_.frames = N;
+  if (N < 2) return fail(Error::make(Err::too_few_views, "%d images given, at least 2 needed", N));
+  std::vector<int> n;
+  for (const auto& f : features_) n.push_back(f.size());
+  std::nth_element(n.begin(), n.begin() + N / 2, n.end());
+  sum_.median_features = n[static_cast<std::size_t>(N / 2)];
+  if (sum_.median_features < cfg_.min_features)
+    return fail(Error::make(Err::no_texture, "median %d features per frame (need %d) over %d frames",
+                            sum_.median_features, cfg_.min_features, N));
+  start_match();
+}
+
 void ModelJob::start_match() {
   const int N = frames();
-  matched_.assign(static_cast<std::size_t>(N * N), 0);
-  todo_.clear();
-  todo_next_ = 0;
   if (cfg_.tracker.sequential) {
-    for (int a = 0; a < N; ++a)
-      for (int k = 1; k <= cfg_.match_window && a + k < N; ++k) todo_.emplace_back(a, a + k);
+    // The window pairs were queued while tracking; the rest of the queue is matched here.
   } else {
+    todo_.clear();
+    todo_next_ = 0;
     similarity_.assign(static_cast<std::size_t>(N * N), 0);
     retrieve_row_ = 0;
   }
   stage_ = Stage::match;
+}
+
+void ModelJob::begin_dense_pair() {
+  auto [a, b] = todo_[todo_next_++];
+  auto fa = src_.load(a);
+  if (!fa) return fail(fa.error());
+  auto fb = src_.load(b);
+  if (!fb) return fail(fb.error());
+  dense_a_.emplace(std::move(*fa));
+  dense_b_.emplace(std::move(*fb));
+  const Sfm& S = sfm();
+  const Tracks& T = S.tracks();
+  DensePairInput& in = dense_in_.emplace();
+  in.a = &*dense_a_;
+  in.b = &*dense_b_;
+  in.ca = S.camera(a);
+  in.cb = S.camera(b);
+  for (int t = 0; t < T.count(); ++t) {
+    if (!S.has_point(t)) continue;
+    const Observation *oa = nullptr, *ob = nullptr;
+    for (const Observation* o = T.begin(t); o != T.end(t); ++o) {
+      if (!S.obs_ok(static_cast<std::size_t>(o - T.obs.data()))) continue;
+      if (o->frame == a) oa = o;
+      if (o->frame == b) ob = o;
+    }
+    if (!oa || !ob) continue;
+    in.pa.emplace_back(oa->x, oa->y);
+    in.pb.emplace_back(ob->x, ob->y);
+    in.X.push_back(S.point(t));
+  }
+  dense_pair_.emplace(in, cfg_.K, cfg_.dense);
 }
 
 void ModelJob::start_loop() {
@@ -281,7 +339,7 @@ void ModelJob::start_loop() {
   std::vector<C> cand;
   for (int a = 0; a < N; ++a)
     for (int b = a + 1; b < N; ++b) {
-      if (!sfm1_->registered(a) || !sfm1_->registered(b) || matched_[static_cast<std::size_t>(a * N + b)]) continue;
+      if (!sfm1_->registered(a) || !sfm1_->registered(b) || matched_[cell(a, b)]) continue;
       Vec3 za = sfm1_->camera(a).R.row(2).transpose(), zb = sfm1_->camera(b).R.row(2).transpose();
       double ang = angle_between_deg(za, zb);
       if (ang < cfg_.loop_max_deg) cand.push_back({a, b, ang});

@@ -56,6 +56,11 @@ struct ModelConfig {
   bool crop = false;
   Vec3 crop_centre = Vec3::Zero();
   double crop_radius = 0.15;
+  // Frames arriving while the job runs (the firmware's capture): the source grows, frames are
+  // tracked (and, when sequential, matched to their predecessors) as they come, and the job
+  // goes on past tracking only after end_capture(). max_frames bounds the source's growth.
+  bool streaming = false;
+  int max_frames = 0;
 };
 
 enum class Stage { track, match, tracks, sfm, loop, refine, dense, done, failed };
@@ -75,6 +80,10 @@ struct ModelSummary {
   long dense_points = 0;
   DenseStats dense;
   double stage_us[kStages] = {};  // measured with the budget's clock (0 when it has none)
+  // Worst lateness of a step() return past its deadline, and the stage it happened in: the
+  // background slot's contract is to give the tick back within a few ms.
+  double max_late_us = 0;
+  Stage max_late_stage = Stage::track;
   std::size_t arena_high_water = 0, arena_capacity = 0;
 };
 
@@ -83,6 +92,12 @@ class ModelJob {
   ModelJob(const FrameSource& src, Arena& arena, ModelConfig cfg);
 
   StepState step(const Budget& budget);
+  // Streaming (cfg.streaming): the pose prior of the frame just added to the source, and the
+  // end of the capture. Poses must come in frame order, one per frame.
+  Status add_pose(const Mat3& R, const Vec3& t);
+  void end_capture() { capture_open_ = false; }
+  bool capture_open() const { return capture_open_; }
+  bool waiting() const { return waiting_; }  // last step() ran out of frames, not of time
   Stage stage() const { return stage_; }
   double progress() const;  // 0..1, rough
   const Error& error() const { return error_; }
@@ -94,7 +109,10 @@ class ModelJob {
   std::span<const pc::OrientedPoint> points() const { return {points_.data(), points_.size()}; }
 
  private:
-  void unit();  // one unit of the current stage; may change stage_ or fail
+  void unit(const Budget& budget);  // one unit of the current stage; may change stage_ or fail
+  void finish_tracking();
+  void begin_dense_pair();
+  std::size_t cell(int a, int b) const { return static_cast<std::size_t>(a * cap_ + b); }
   void fail(const Error& e);
   void start_match();
   void start_loop();
@@ -119,6 +137,13 @@ class ModelJob {
   std::optional<Tracks> tracks1_, tracks2_;
   std::optional<Sfm> sfm1_, sfm2_;
   std::pmr::vector<pc::OrientedPoint> points_;
+  int cap_ = 0;                 // frames the pair tables are sized for
+  bool capture_open_ = false;
+  bool waiting_ = false;
+  // The dense pair in hand (its frames and correspondences are outside the arena).
+  std::optional<Frame> dense_a_, dense_b_;
+  std::optional<DensePairInput> dense_in_;
+  std::optional<DensePair> dense_pair_;
 };
 
 }  // namespace magpie::model

@@ -48,131 +48,160 @@ void Sfm::set_poses(const std::vector<Mat3>& R, const std::vector<Vec3>& t, cons
   if (fixed_frame_ >= 0) cams_[static_cast<std::size_t>(fixed_frame_)].fixed = true;
 }
 
-StepState Sfm::step() {
+StepState Sfm::step(const Budget& budget) {
+  const auto idle = [&] { return ops_.empty() && !adjusting_; };
+  do {
+    if (phase_ == Phase::failed) return StepState::failed;
+    if (phase_ == Phase::done && idle()) return StepState::done;
+    unit(budget);
+  } while (!budget.expired());
+  if (phase_ == Phase::failed) return StepState::failed;
+  return phase_ == Phase::done && idle() ? StepState::done : StepState::running;
+}
+
+void Sfm::unit(const Budget& budget) {
+  if (adjusting_) {
+    if (adjusting_->ba->step(budget) == StepState::done) end_adjust();
+    return;
+  }
+  if (!ops_.empty()) {
+    switch (ops_.front()) {
+      case Op::adjust_short: begin_adjust(p_.ba_iterations); break;
+      case Op::adjust_final: begin_adjust(p_.final_ba_iterations); break;
+      case Op::filter: filter_observations(); break;
+      case Op::triangulate_all: {
+        // A chunk of tracks per unit: 134 views give tens of thousands of tracks.
+        const std::size_t count = static_cast<std::size_t>(tracks_.count());
+        const std::size_t end = std::min(count, op_pos_ + 2000);
+        for (std::size_t t = op_pos_; t < end; ++t)
+          if (!has_X_[t]) triangulate(static_cast<int>(t));
+        op_pos_ = end;
+        if (op_pos_ < count) return;
+        op_pos_ = 0;
+        break;
+      }
+    }
+    ops_.erase(ops_.begin());
+    return;
+  }
   switch (phase_) {
     case Phase::start:
       if (mode_ != PoseMode::none) {
-        triangulate_tracks_of(-1, true);
+        push(Op::triangulate_all);
         phase_ = Phase::final_ba;
-        return StepState::running;
+        return;
       }
-      if (!initialise()) {
-        phase_ = Phase::failed;
-        return StepState::failed;
+      if (cand_.empty()) {
+        if (!start_candidates()) phase_ = Phase::failed;
+        return;
       }
-      phase_ = Phase::grow;
-      return StepState::running;
+      if (cand_next_ < cand_.size()) {
+        try_candidate(cand_[cand_next_++]);
+        return;
+      }
+      phase_ = finish_initialise() ? Phase::grow : Phase::failed;
+      return;
     case Phase::grow:
       if (!register_next()) phase_ = Phase::final_ba;
-      return StepState::running;
+      return;
     case Phase::final_ba:
-      filter_observations();
-      adjust(p_.final_ba_iterations);
-      filter_observations();
-      triangulate_tracks_of(-1, true);
-      adjust(p_.final_ba_iterations);
-      filter_observations();
-      phase_ = Phase::done;
-      return StepState::done;
+      for (Op op : {Op::filter, Op::adjust_final, Op::filter, Op::triangulate_all, Op::adjust_final, Op::filter}) push(op);
+      phase_ = Phase::done;  // finished once the queue above has drained
+      return;
     case Phase::done:
-      return StepState::done;
     case Phase::failed:
-      return StepState::failed;
+      return;
   }
-  return StepState::failed;
 }
 
-bool Sfm::initialise() {
+bool Sfm::start_candidates() {
   const int N = frames_;
   std::vector<int> common(static_cast<std::size_t>(N * N), 0);
   for (int t = 0; t < tracks_.count(); ++t)
     for (const Observation* a = tracks_.begin(t); a != tracks_.end(t); ++a)
       for (const Observation* b = a + 1; b != tracks_.end(t); ++b) ++common[static_cast<std::size_t>(a->frame * N + b->frame)];
-  struct Cand {
-    int a, b, n;
-  };
-  std::vector<Cand> cand;
   int best_n = 0, best_a = -1, best_b = -1;
   for (int a = 0; a < N; ++a)
     for (int b = a + 1; b < N; ++b) {
       int n = common[static_cast<std::size_t>(a * N + b)];
       if (n > best_n) best_n = n, best_a = a, best_b = b;
-      if (n >= p_.min_init_inliers) cand.push_back({a, b, n});
+      if (n >= p_.min_init_inliers) cand_.push_back({a, b, n});
     }
-  if (cand.empty()) {
+  if (cand_.empty()) {
     error_ = Error::make(Err::no_texture, "no view pair shares %d tracks (best: views %d-%d share %d)",
                          p_.min_init_inliers, best_a, best_b, best_n);
     return false;
   }
-  std::sort(cand.begin(), cand.end(), [](const Cand& x, const Cand& y) { return x.n > y.n; });
-  if (cand.size() > 40) cand.resize(40);
+  std::sort(cand_.begin(), cand_.end(), [](const StartCandidate& x, const StartCandidate& y) { return x.n > y.n; });
+  if (cand_.size() > 40) cand_.resize(40);
+  return true;
+}
 
+void Sfm::try_candidate(const StartCandidate& c) {
   cv::Matx33d Km(K_.fx, 0, K_.cx, 0, K_.fy, K_.cy, 0, 0, 1);
-  double best_score = -1;
-  Mat3 bestR = Mat3::Identity();
-  Vec3 bestt = Vec3::Zero();
-  for (const Cand& c : cand) {
-    std::vector<cv::Point2d> pa, pb;
-    for (int t = 0; t < tracks_.count(); ++t) {
-      const Observation *oa = nullptr, *ob = nullptr;
-      for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o) {
-        if (o->frame == c.a) oa = o;
-        if (o->frame == c.b) ob = o;
-      }
-      if (oa && ob) {
-        pa.emplace_back(oa->x, oa->y);
-        pb.emplace_back(ob->x, ob->y);
-      }
+  std::vector<cv::Point2d> pa, pb;
+  for (int t = 0; t < tracks_.count(); ++t) {
+    const Observation *oa = nullptr, *ob = nullptr;
+    for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o) {
+      if (o->frame == c.a) oa = o;
+      if (o->frame == c.b) ob = o;
     }
-    try {
-      std::vector<std::uint8_t> mask;
-      cv::Mat E = cv::findEssentialMat(pa, pb, Km, cv::RANSAC, 0.999, 1.0, mask);
-      if (E.rows != 3) continue;
-      cv::Mat Rm, tm;
-      int n = cv::recoverPose(E, pa, pb, Km, Rm, tm, mask);
-      if (n < p_.min_init_inliers) continue;
-      BaCamera ca, cb;
-      cv::cv2eigen(Rm, cb.R);
-      cv::cv2eigen(tm, cb.t);
-      Vec3 cbc = -cb.R.transpose() * cb.t;
-      std::vector<double> ang;
-      for (std::size_t i = 0; i < pa.size(); ++i) {
-        if (!mask[i]) continue;
-        Vec3 X;
-        if (!dlt({ray(K_, pa[i].x, pa[i].y), ray(K_, pb[i].x, pb[i].y)}, {&ca, &cb}, X)) continue;
-        ang.push_back(angle_deg(X, X - cbc));
-      }
-      if (ang.size() < static_cast<std::size_t>(p_.min_init_inliers)) continue;
-      std::nth_element(ang.begin(), ang.begin() + static_cast<long>(ang.size() / 2), ang.end());
-      double med = ang[ang.size() / 2];
-      if (med < p_.min_init_angle_deg) continue;
-      double score = n * std::min(1.0, med / 6.0);
-      if (score > best_score) {
-        best_score = score;
-        stats_.init_a = c.a;
-        stats_.init_b = c.b;
-        stats_.init_inliers = n;
-        stats_.init_angle_deg = med;
-        bestR = cb.R;
-        bestt = cb.t;
-      }
-    } catch (const cv::Exception&) {
-      continue;  // a degenerate pair is simply not a start candidate
+    if (oa && ob) {
+      pa.emplace_back(oa->x, oa->y);
+      pb.emplace_back(ob->x, ob->y);
     }
   }
-  if (best_score < 0) {
+  try {
+    std::vector<std::uint8_t> mask;
+    cv::Mat E = cv::findEssentialMat(pa, pb, Km, cv::RANSAC, 0.999, 1.0, mask);
+    if (E.rows != 3) return;
+    cv::Mat Rm, tm;
+    int n = cv::recoverPose(E, pa, pb, Km, Rm, tm, mask);
+    if (n < p_.min_init_inliers) return;
+    BaCamera ca, cb;
+    cv::cv2eigen(Rm, cb.R);
+    cv::cv2eigen(tm, cb.t);
+    Vec3 cbc = -cb.R.transpose() * cb.t;
+    std::vector<double> ang;
+    for (std::size_t i = 0; i < pa.size(); ++i) {
+      if (!mask[i]) continue;
+      Vec3 X;
+      if (!dlt({ray(K_, pa[i].x, pa[i].y), ray(K_, pb[i].x, pb[i].y)}, {&ca, &cb}, X)) continue;
+      ang.push_back(angle_deg(X, X - cbc));
+    }
+    if (ang.size() < static_cast<std::size_t>(p_.min_init_inliers)) return;
+    std::nth_element(ang.begin(), ang.begin() + static_cast<long>(ang.size() / 2), ang.end());
+    double med = ang[ang.size() / 2];
+    if (med < p_.min_init_angle_deg) return;
+    double score = n * std::min(1.0, med / 6.0);
+    if (score > best_score_) {
+      best_score_ = score;
+      stats_.init_a = c.a;
+      stats_.init_b = c.b;
+      stats_.init_inliers = n;
+      stats_.init_angle_deg = med;
+      bestR_ = cb.R;
+      bestt_ = cb.t;
+    }
+  } catch (const cv::Exception&) {
+    // a degenerate pair is simply not a start candidate
+  }
+}
+
+bool Sfm::finish_initialise() {
+  if (best_score_ < 0) {
     error_ = Error::make(Err::too_few_views, "no start pair with %d inliers and %.1f deg parallax among %zu candidates",
-                         p_.min_init_inliers, p_.min_init_angle_deg, cand.size());
+                         p_.min_init_inliers, p_.min_init_angle_deg, cand_.size());
     return false;
   }
   std::size_t a = static_cast<std::size_t>(stats_.init_a), b = static_cast<std::size_t>(stats_.init_b);
   cams_[a] = BaCamera{Mat3::Identity(), Vec3::Zero(), true};
-  cams_[b] = BaCamera{bestR, bestt, false};
+  cams_[b] = BaCamera{bestR_, bestt_, false};
   registered_[a] = registered_[b] = 1;
   fixed_frame_ = stats_.init_a;
-  triangulate_tracks_of(stats_.init_b, false);
-  adjust(p_.ba_iterations);
-  filter_observations();
+  triangulate_tracks_of(stats_.init_b);
+  push(Op::adjust_short);
+  push(Op::filter);
   last_ba_registered_ = 2;
   return true;
 }
@@ -240,27 +269,24 @@ bool Sfm::register_next() {
   std::vector<std::uint8_t> is_in(obj.size(), 0);
   for (int k : inl) is_in[static_cast<std::size_t>(k)] = 1;
   for (std::size_t k = 0; k < which.size(); ++k) obs_ok_[which[k]] = is_in[k];
-  triangulate_tracks_of(best, false);
+  triangulate_tracks_of(best);
 
   int reg = 0;
   for (std::uint8_t r : registered_) reg += r;
   if (reg >= last_ba_registered_ * p_.global_ba_growth || reg - last_ba_registered_ >= 4) {
-    adjust(p_.ba_iterations);
-    filter_observations();
+    push(Op::adjust_short);
+    push(Op::filter);
     last_ba_registered_ = reg;
   }
   return true;
 }
 
-void Sfm::triangulate_tracks_of(int frame, bool all) {
+void Sfm::triangulate_tracks_of(int frame) {
   for (int t = 0; t < tracks_.count(); ++t) {
     if (has_X_[static_cast<std::size_t>(t)]) continue;
-    if (!all) {
-      bool in = false;
-      for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o) in |= o->frame == frame;
-      if (!in) continue;
-    }
-    triangulate(t);
+    bool in = false;
+    for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o) in |= o->frame == frame;
+    if (in) triangulate(t);
   }
 }
 
@@ -308,17 +334,15 @@ bool Sfm::triangulate(int t) {
   return true;
 }
 
-void Sfm::adjust(int iterations) {
-  ScratchScope scope(mr_);
-  std::pmr::vector<int> cam_of(static_cast<std::size_t>(frames_), -1, mr_), pt_of(X_.size(), -1, mr_);
-  std::pmr::vector<BaCamera> cams(mr_);
-  std::pmr::vector<Vec3> pts(mr_);
-  std::pmr::vector<BaObs> obs(mr_);
-  cams.reserve(static_cast<std::size_t>(frames_));
+void Sfm::begin_adjust(int iterations) {
+  Adjusting& A = adjusting_.emplace(mr_);
+  A.cam_of.assign(static_cast<std::size_t>(frames_), -1);
+  A.pt_of.assign(X_.size(), -1);
+  A.cams.reserve(static_cast<std::size_t>(frames_));
   for (int f = 0; f < frames_; ++f)
     if (registered_[static_cast<std::size_t>(f)]) {
-      cam_of[static_cast<std::size_t>(f)] = static_cast<int>(cams.size());
-      cams.push_back(cams_[static_cast<std::size_t>(f)]);
+      A.cam_of[static_cast<std::size_t>(f)] = static_cast<int>(A.cams.size());
+      A.cams.push_back(cams_[static_cast<std::size_t>(f)]);
     }
   std::size_t npts = 0, nobs = 0;
   for (int t = 0; t < tracks_.count(); ++t)
@@ -326,40 +350,44 @@ void Sfm::adjust(int iterations) {
       ++npts;
       nobs += static_cast<std::size_t>(tracks_.length(t));
     }
-  pts.reserve(npts);
-  obs.reserve(nobs);
+  A.pts.reserve(npts);
+  A.obs.reserve(nobs);
   for (int t = 0; t < tracks_.count(); ++t) {
     std::size_t ti = static_cast<std::size_t>(t);
     if (!has_X_[ti]) continue;
-    int pi = static_cast<int>(pts.size());
+    int pi = static_cast<int>(A.pts.size());
     int n = 0;
     for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o) {
       std::size_t k = static_cast<std::size_t>(o - tracks_.obs.data());
-      int c = cam_of[static_cast<std::size_t>(o->frame)];
+      int c = A.cam_of[static_cast<std::size_t>(o->frame)];
       if (c < 0 || !obs_ok_[k]) continue;
-      obs.push_back({c, pi, Vec2(o->x, o->y)});
+      A.obs.push_back({c, pi, Vec2(o->x, o->y)});
       ++n;
     }
     if (n == 0) continue;
-    pt_of[ti] = pi;
-    pts.push_back(X_[ti]);
+    A.pt_of[ti] = pi;
+    A.pts.push_back(X_[ti]);
   }
   BaOptions opt;
   opt.max_iterations = iterations;
   opt.huber_px = p_.huber_px;
-  auto rep = bundle_adjust(cams, pts, obs, K_, opt, mr_);
-  if (!rep) return;
+  A.ba.emplace(A.cams, A.pts, A.obs, K_, opt, mr_);
+}
+
+void Sfm::end_adjust() {
+  Adjusting& A = *adjusting_;
   for (int f = 0; f < frames_; ++f)
-    if (cam_of[static_cast<std::size_t>(f)] >= 0) {
+    if (A.cam_of[static_cast<std::size_t>(f)] >= 0) {
       bool fixed = cams_[static_cast<std::size_t>(f)].fixed;
-      cams_[static_cast<std::size_t>(f)] = cams[static_cast<std::size_t>(cam_of[static_cast<std::size_t>(f)])];
+      cams_[static_cast<std::size_t>(f)] = A.cams[static_cast<std::size_t>(A.cam_of[static_cast<std::size_t>(f)])];
       cams_[static_cast<std::size_t>(f)].fixed = fixed;
     }
   for (std::size_t t = 0; t < X_.size(); ++t)
-    if (pt_of[t] >= 0) X_[t] = pts[static_cast<std::size_t>(pt_of[t])];
+    if (A.pt_of[t] >= 0) X_[t] = A.pts[static_cast<std::size_t>(A.pt_of[t])];
   ++stats_.ba_runs;
-  stats_.rms_px = rep->rms_after;
-  stats_.observations_used = rep->observations;
+  stats_.rms_px = A.ba->report().rms_after;
+  stats_.observations_used = A.ba->report().observations;
+  adjusting_.reset();
 }
 
 void Sfm::filter_observations() {

@@ -4,14 +4,19 @@
 //                 Huber bundle adjustment on a geometric schedule, outlier filtering.
 //  --poses prior: given poses are metric initial values; triangulate, then adjust everything.
 //  --poses known: given poses are kept; only the points are triangulated and adjusted.
-// Each call of step() does one unit (start, one view, one adjustment) so a job can spread it
-// over ticks.
+// step(budget) works until the budget's deadline in small units (one start-pair candidate,
+// one view registered, a chunk of tracks triangulated, a chunk of a bundle adjustment) so a
+// job can spread it over ticks.
 #pragma once
 #include <memory_resource>
+#include <optional>
 #include <vector>
+
+#include <opencv2/core.hpp>
 
 #include "algo/core/budget.hpp"
 #include "algo/model/bundle_adjust.hpp"
+#include "algo/model/scratch_scope.hpp"
 #include "algo/model/track_builder.hpp"
 
 namespace magpie::model {
@@ -50,7 +55,7 @@ class Sfm {
 
   // One unit of work. done when every view that can be registered is, failed with an Error
   // (too_few_views / no_texture with the measured cause) when no start pair exists.
-  StepState step();
+  StepState step(const Budget& budget);
   const Error& error() const { return error_; }
 
   bool registered(int f) const { return registered_[static_cast<std::size_t>(f)] != 0; }
@@ -63,12 +68,42 @@ class Sfm {
 
  private:
   enum class Phase { start, grow, final_ba, done, failed };
-  bool initialise();
+  // Work queued behind the current unit, done in order before the phase goes on.
+  enum class Op { adjust_short, adjust_final, filter, triangulate_all };
+  // A bundle adjustment in progress: its problem lives in scratch memory of the arena until it
+  // finishes (nothing else allocates from the arena meanwhile: SfM runs after capture).
+  struct Adjusting {
+    explicit Adjusting(std::pmr::memory_resource* mr) : scope(mr), cam_of(mr), pt_of(mr), cams(mr), pts(mr), obs(mr) {}
+    ScratchScope scope;  // first member: rewinds the arena after everything below is gone
+    std::pmr::vector<int> cam_of, pt_of;
+    std::pmr::vector<BaCamera> cams;
+    std::pmr::vector<Vec3> pts;
+    std::pmr::vector<BaObs> obs;
+    std::optional<BundleAdjuster> ba;
+  };
+  struct StartCandidate {
+    int a, b, n;
+  };
+  void unit(const Budget& budget);
+  bool start_candidates();
+  void try_candidate(const StartCandidate& c);
+  bool finish_initialise();
   bool register_next();
-  void triangulate_tracks_of(int frame, bool all);
+  void triangulate_tracks_of(int frame);
   bool triangulate(int t);
-  void adjust(int iterations);
+  void begin_adjust(int iterations);
+  void end_adjust();
   void filter_observations();
+  void push(Op op) { ops_.push_back(op); }
+
+  std::vector<Op> ops_;
+  std::size_t op_pos_ = 0;   // progress inside the front op (tracks triangulated)
+  std::optional<Adjusting> adjusting_;
+  std::vector<StartCandidate> cand_;
+  std::size_t cand_next_ = 0;
+  double best_score_ = -1;
+  Mat3 bestR_ = Mat3::Identity();
+  Vec3 bestt_ = Vec3::Zero();
 
   const Tracks& tracks_;
   int frames_;

@@ -41,7 +41,7 @@ struct Row {
   double rms = 0;
 };
 
-Row run(const std::string& folder, const std::string& par, bool dense) {
+Row run(const std::string& folder, const std::string& par, bool dense, double slice_ms) {
   Row row;
   row.name = folder;
   std::string dir = data_dir() + "/middlebury/" + folder;
@@ -69,9 +69,18 @@ Row run(const std::string& folder, const std::string& par, bool dense) {
   Arena arena("modeling", buf.data(), buf.size());
   cv::setRNGSeed(1);
   ModelJob job(src, arena, cfg);
-  Budget b{now_us, nullptr, ~0ull};
   auto t0 = std::chrono::steady_clock::now();
-  StepState st = job.step(b);
+  StepState st = StepState::running;
+  long slices = 0;
+  if (slice_ms > 0) {
+    // The firmware's way: short slices; the worst lateness past a deadline is the figure.
+    while (st == StepState::running) {
+      st = job.step(Budget{now_us, nullptr, now_us(nullptr) + static_cast<std::uint64_t>(slice_ms * 1000)});
+      ++slices;
+    }
+  } else {
+    st = job.step(Budget{now_us, nullptr, ~0ull});
+  }
   row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   row.ran = true;
   row.views = static_cast<int>(views->size());
@@ -80,6 +89,9 @@ Row run(const std::string& folder, const std::string& par, bool dense) {
   for (int i = 0; i <= static_cast<int>(Stage::refine); ++i) row.sfm_seconds += s.stage_us[i] * 1e-6;
   std::fprintf(stderr, "[%s] stages(s):", folder.c_str());
   for (int i = 0; i < kStages - 2; ++i) std::fprintf(stderr, " %s %.3f", stage_name(static_cast<Stage>(i)), s.stage_us[i] * 1e-6);
+  if (slice_ms > 0)
+    std::fprintf(stderr, " | %ld slices of %.1f ms, worst lateness %.2f ms in %s", slices, slice_ms, s.max_late_us * 1e-3,
+                 stage_name(s.max_late_stage));
   std::fprintf(stderr, " | features %ld (median %d) tracks %d sparse %d pairs %d loop %d matches %d\n", s.features,
                s.median_features, s.tracks, s.sparse_points, s.pairs_matched, s.loop_pairs, s.matches);
   if (st != StepState::done) {
@@ -114,17 +126,20 @@ Row run(const std::string& folder, const std::string& par, bool dense) {
 
 int main(int argc, char** argv) {
   cv::setNumThreads(1);  // the one-core figure
-  // Options: --sparse-only (poses, no dense points), --only templeRing|templeSparseRing.
+  // Options: --sparse-only (poses, no dense points), --only templeRing|templeSparseRing,
+  // --slice-ms MS (step in slices as the firmware does; prints the worst lateness).
   bool dense = true;
   std::string only;
+  double slice_ms = 0;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--sparse-only") dense = false;
     if (a == "--only" && i + 1 < argc) only = argv[++i];
+    if (a == "--slice-ms" && i + 1 < argc) slice_ms = std::atof(argv[++i]);
   }
   std::vector<Row> rows;
-  if (only.empty() || only == "templeRing") rows.push_back(run("templeRing", "templeR_par.txt", dense));
-  if (only.empty() || only == "templeSparseRing") rows.push_back(run("templeSparseRing", "templeSR_par.txt", dense));
+  if (only.empty() || only == "templeRing") rows.push_back(run("templeRing", "templeR_par.txt", dense, slice_ms));
+  if (only.empty() || only == "templeSparseRing") rows.push_back(run("templeSparseRing", "templeSR_par.txt", dense, slice_ms));
   std::printf("\nbench_model  (issue 4; --poses none, K from the par file, 1 thread)\n");
   std::printf("%-17s %9s %10s %10s %8s %8s %9s %8s %6s\n", "dataset", "reg", "rot med", "centre", "time", "sfm", "points", "arena", "rms");
   for (const Row& r : rows) {
