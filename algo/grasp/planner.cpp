@@ -131,22 +131,27 @@ void GraspPlanner::generate(std::int32_t a) {
   const Vec3 u = x.unitOrthogonal(), v = x.cross(u);
   const double rho = std::hypot(g.pad_length / 2, g.pad_width / 2) + 0.5 * m.h;
   const double x_lo = t_last - max_w - m.h, x_hi = max_w + m.h;
-  const Vec3 e0 = p + x_lo * x, e1 = p + x_hi * x;
-  const Eigen::Vector3i c0 = m.cell_of(e0.cwiseMin(e1) - Vec3::Constant(rho));
-  const Eigen::Vector3i c1 = m.cell_of(e0.cwiseMax(e1) + Vec3::Constant(rho));
+  // Walk the C cells rather than the dense grid: a cell whose bounding sphere misses the
+  // cylinder holds nothing to gather (a diagonal line's grid box is ~20k cells; the C cells
+  // are a few hundred). min/max/count below do not depend on the gathering order.
   std::size_t nl = 0;
-  for (int iz = std::max(0, c0.z()); iz <= std::min(m.nz - 1, c1.z()); ++iz)
-    for (int iy = std::max(0, c0.y()); iy <= std::min(m.ny - 1, c1.y()); ++iy)
-      for (int ix = std::max(0, c0.x()); ix <= std::min(m.nx - 1, c1.x()); ++ix) {
-        const std::int32_t vi = m.at(ix, iy, iz);
-        if (vi < 0) continue;
-        const Vec3 q = m.voxels[vi].p.cast<double>() - p;
-        const double xl = q.dot(x);
-        if (xl < x_lo || xl > x_hi) continue;
-        const double qu = q.dot(u), qv = q.dot(v);
-        if (qu * qu + qv * qv > rho * rho) continue;
-        local_[nl++] = {static_cast<float>(xl), static_cast<float>(qu), static_cast<float>(qv), vi};
-      }
+  const Hierarchy& h = *h_;
+  for (const Cell& c : h.c) {
+    const Vec3 qc = c.centre.cast<double>() - p;
+    const double xc = qc.dot(x), r = c.radius + 1e-6;
+    if (xc < x_lo - r || xc > x_hi + r) continue;
+    const double uc = qc.dot(u), vc = qc.dot(v);
+    if (std::sqrt(uc * uc + vc * vc) > rho + r) continue;
+    for (std::int32_t i = c.a_first; i < c.a_first + c.a_count; ++i) {
+      const std::int32_t vi = h.order[i];
+      const Vec3 q = m.voxels[vi].p.cast<double>() - p;
+      const double xl = q.dot(x);
+      if (xl < x_lo || xl > x_hi) continue;
+      const double qu = q.dot(u), qv = q.dot(v);
+      if (qu * qu + qv * qv > rho * rho) continue;
+      local_[nl++] = {static_cast<float>(xl), static_cast<float>(qu), static_cast<float>(qv), vi};
+    }
+  }
 
   const double pad_area = g.pad_length * g.pad_width;
   const double voxel_area = m.h * m.h;

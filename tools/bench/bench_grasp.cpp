@@ -1,8 +1,14 @@
-// Grasp planning benchmark, the paper's Fig. 4 columns (voxels, candidates, time with the
+// Grasp planning benchmark, the paper's Fig. 4 columns (voxels A/B/C, candidates, time with the
 // hierarchy, time exhaustive, ratio) plus the optimality gap, the planning arena's high-water
-// and the emulator's verdict on the top grasp against the TRUE mesh. Times are this thread's
-// CPU time (one core), model building included, PLY/OBJ loading excluded.
+// and the emulator's verdict on the top grasp against the TRUE mesh; then the targets
+// with met / MISSED. Times are this thread's CPU time (one core), medians over --runs runs,
+// model building (voxels, fill, hierarchy) included, PLY/OBJ loading and sampling excluded.
+//
+//   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge]
+// --only and --mode exist for profiling one object under callgrind or perf.
+#include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <memory>
 #include <string>
@@ -25,20 +31,28 @@ std::uint64_t cpu_us() {
   return static_cast<std::uint64_t>(ts.tv_sec) * 1000000u + static_cast<std::uint64_t>(ts.tv_nsec) / 1000u;
 }
 
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
 struct Run {
-  double ms = 0;
+  double ms = 0;       // median total
+  double model_ms = 0; // median of the model-building part (voxels, fill, hierarchy)
   std::size_t high_water = 0;
-  std::unique_ptr<grasp::PlanJob> job = std::make_unique<grasp::PlanJob>();
+  std::unique_ptr<grasp::PlanJob> job;
   std::vector<unsigned char> mem;
   bool ok = false;
 };
 
 void plan(Run& r, const std::vector<pc::OrientedPoint>& pts, double mass, bool exhaustive, double manip_ref,
-          int repeats) {
+          int runs) {
   const auto& bd = emu::kEmulatorBoard;
   r.mem.assign(bd.memory.arenas[3].bytes, 0);  // "planning"
-  double best = 1e30;
-  for (int k = 0; k < repeats; ++k) {
+  std::vector<double> total, model;
+  for (int k = 0; k < runs; ++k) {
     Arena arena("planning", r.mem.data(), r.mem.size());
     grasp::PlanRequest req;
     req.voxel.voxel = bd.voxel_size;
@@ -53,12 +67,15 @@ void plan(Run& r, const std::vector<pc::OrientedPoint>& pts, double mass, bool e
       std::printf("  error: %s\n", s.message());
       return;
     }
+    const std::uint64_t t1 = cpu_us();
     while (r.job->step(Budget::unlimited()) == StepState::running) {
     }
-    best = std::min(best, (cpu_us() - t0) / 1000.0);
-    r.high_water = arena.high_water();
+    total.push_back((cpu_us() - t0) / 1000.0);
+    model.push_back((t1 - t0) / 1000.0);
+    r.high_water = std::max(r.high_water, arena.high_water());
   }
-  r.ms = best;
+  r.ms = median(total);
+  r.model_ms = median(model);
   r.ok = true;
 }
 
@@ -66,11 +83,36 @@ struct Object {
   std::string name;
   mesh::Mesh mesh;
   double mass;
+  bool ycb;
 };
+
+std::string verdict_of(const Object& o, const grasp::SampleParams& sp, std::span<const grasp::Grasp> gs) {
+  if (gs.empty()) return "no grasp";
+  Eigen::Vector3f lo = o.mesh.vertices[0], hi = o.mesh.vertices[0];
+  for (const auto& v : o.mesh.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+  Pose3 obj = Pose3::Identity();
+  obj.translation() = sp.at - Vec3(0.5 * (lo.x() + hi.x()), 0.5 * (lo.y() + hi.y()), lo.z());
+  emu::HandPose hp{gs[0].center, gs[0].approach, gs[0].closing};
+  const emu::GraspVerdict v = emu::judge_grasp(o.mesh, obj, hp, emu::kEmulatorBoard.gripper, o.mass);
+  return std::string(v.holds ? "holds" : "FAILS") + " (" + emu::grasp_reason_name(v.reason) + ")";
+}
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+  int runs = 5;
+  std::string only, mode = "both";
+  bool judge = true;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
+    else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) only = argv[++i];
+    else if (!std::strcmp(argv[i], "--mode") && i + 1 < argc) mode = argv[++i];
+    else if (!std::strcmp(argv[i], "--no-judge")) judge = false;
+    else {
+      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge]\n");
+      return 2;
+    }
+  }
   const auto& bd = emu::kEmulatorBoard;
   const double manip_ref = grasp::reference_manipulability(bd.arm);
   std::vector<Object> objects;
@@ -78,52 +120,83 @@ int main() {
                           {"006_mustard_bottle", "0.603"}, {"010_potted_meat_can", "0.370"},
                           {"011_banana", "0.066"},      {"013_apple", "0.068"},
                           {"035_power_drill", "0.895"}};
+  auto wanted = [&](const std::string& name) { return only.empty() || name.find(only) != std::string::npos; };
   for (const auto& y : ycb) {
+    if (!wanted(y[0])) continue;
     const std::string path = std::string(MAGPIE_SOURCE_DIR) + "/../shared/data/ycb/" + y[0] + "/textured.obj";
     auto m = mesh::load_obj(path);
     if (!m) {
       std::printf("SKIPPED %s: %s\n", y[0], m.error().text);
       continue;
     }
-    objects.push_back({y[0], std::move(*m), std::atof(y[1])});
+    objects.push_back({y[0], std::move(*m), std::atof(y[1]), true});
   }
   for (const char* b : {"box", "can", "bottle"}) {
+    if (!wanted(std::string("builtin:") + b)) continue;
     auto m = mesh::make_builtin(b, 1);
-    if (m) objects.push_back({std::string("builtin:") + b, std::move(*m), 0.3});
+    if (m) objects.push_back({std::string("builtin:") + b, std::move(*m), 0.3, false});
   }
-  objects.push_back({"builtin:wide_box_200mm", mesh::make_box(Eigen::Vector3f(0.2f, 0.2f, 0.1f), 1, false), 1.0});
+  if (wanted("builtin:wide_box_200mm"))
+    objects.push_back({"builtin:wide_box_200mm", mesh::make_box(Eigen::Vector3f(0.2f, 0.2f, 0.1f), 1, false), 1.0, false});
 
-  std::printf("| object | A | B | C | candidates | hier ms | exh ms | ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  const bool do_h = mode != "exh", do_e = mode != "hier";
+  std::printf("| object | A | B | C | candidates | verified hier / exh | hier ms (model) | exh ms | ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  double worst_h = 0, worst_ratio = 1e30, worst_gap = 0;
+  std::size_t worst_arena = 0;
+  int ycb_total = 0, ycb_hold = 0;
+  bool wide_ok = true;
   for (const Object& o : objects) {
     grasp::SampleParams sp;
     sp.at = Vec3(0.8, 0.0, 0.4);
     sp.seed = 11;
     const auto pts = grasp::sample_mesh(o.mesh, sp);
     Run h, e;
-    plan(h, pts, o.mass, false, manip_ref, 3);
-    plan(e, pts, o.mass, true, manip_ref, 1);
-    if (!h.ok || !e.ok) continue;
-    const auto gh = h.job->planner().grasps(), ge = e.job->planner().grasps();
+    if (do_h) plan(h, pts, o.mass, false, manip_ref, runs);
+    if (do_e) plan(e, pts, o.mass, true, manip_ref, std::max(1, runs / 2 + 1));
+    const Run& any = do_h ? h : e;
+    if (!any.ok) continue;
+    const auto gh = do_h ? h.job->planner().grasps() : std::span<const grasp::Grasp>{};
+    const auto ge = do_e ? e.job->planner().grasps() : std::span<const grasp::Grasp>{};
     const double fh = gh.empty() ? 0 : gh[0].F, fe = ge.empty() ? 0 : ge[0].F;
-    std::string verdict = "no grasp";
-    if (!gh.empty()) {
-      Eigen::Vector3f lo = o.mesh.vertices[0], hi = o.mesh.vertices[0];
-      for (const auto& v : o.mesh.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
-      Pose3 obj = Pose3::Identity();
-      obj.translation() = sp.at - Vec3(0.5 * (lo.x() + hi.x()), 0.5 * (lo.y() + hi.y()), lo.z());
-      emu::HandPose hp{gh[0].center, gh[0].approach, gh[0].closing};
-      const emu::GraspVerdict v = emu::judge_grasp(o.mesh, obj, hp, bd.gripper, o.mass);
-      verdict = std::string(v.holds ? "holds" : "FAILS") + " (" + emu::grasp_reason_name(v.reason) + ")";
-    }
-    const auto& mdl = h.job->model();
-    const auto& hi = h.job->hierarchy();
-    std::printf("| %s | %zu | %d | %d | %d / %d | %.1f | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n", o.name.c_str(),
-                mdl.voxels.size(), hi.kept_b, hi.kept_c, h.job->planner().stats().candidates,
-                e.job->planner().stats().candidates, h.ms, e.ms, h.ms > 0 ? e.ms / h.ms : 0.0, fh, fe,
-                fe > 0 ? 100.0 * (fh - fe) / fe : 0.0, std::max(h.high_water, e.high_water) / 1024, verdict.c_str());
+    const std::string verdict = judge && do_h ? verdict_of(o, sp, gh) : "-";
+    const double ratio = h.ms > 0 && do_e ? e.ms / h.ms : 0.0;
+    const double gap = fe > 0 && do_h ? 100.0 * (fh - fe) / fe : 0.0;
+    const auto& mdl = any.job->model();
+    const auto& hi = any.job->hierarchy();
+    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %.1f (%.1f) | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
+                o.name.c_str(), mdl.voxels.size(), hi.kept_b, hi.kept_c, any.job->planner().stats().candidates,
+                do_h ? h.job->planner().stats().verified : 0, do_e ? e.job->planner().stats().verified : 0, h.ms,
+                h.model_ms, e.ms, ratio, fh, fe, gap, std::max(h.high_water, e.high_water) / 1024, verdict.c_str());
     std::fflush(stdout);
+    const bool wide = o.name == "builtin:wide_box_200mm";
+    if (wide) {
+      wide_ok = gh.empty() && ge.empty();
+      continue;  // nothing to search: its time and ratio say nothing about the hierarchy
+    }
+    worst_h = std::max(worst_h, h.ms);
+    if (do_e && do_h) worst_ratio = std::min(worst_ratio, ratio);
+    worst_gap = std::max(worst_gap, gap);
+    worst_arena = std::max({worst_arena, h.high_water, e.high_water});
+    if (o.ycb) {
+      ++ycb_total;
+      ycb_hold += verdict.rfind("holds", 0) == 0;
+    }
   }
-  std::printf("\ncandidates = hierarchical / exhaustive geometric candidates; times: best of 3 (hier), 1 (exh)\n");
+  std::printf("\nmedians of %d (hier) / %d (exh) runs; 'verified' = candidates that reached collision + IK\n", runs,
+              std::max(1, runs / 2 + 1));
+  auto met = [](bool b) { return b ? "met" : "MISSED"; };
+  std::printf("targets (the wide box excluded from time and ratio):\n");
+  if (do_h) std::printf("  hierarchical <= 20 ms per object: worst %.1f ms  %s\n", worst_h, met(worst_h <= 20));
+  if (do_h && do_e) {
+    std::printf("  exhaustive / hierarchical >= 7: worst %.1f  %s\n", worst_ratio, met(worst_ratio >= 7));
+    std::printf("  hierarchical best F within 1%% of exhaustive: worst %.2f%%  %s\n", worst_gap, met(worst_gap <= 1));
+  }
+  std::printf("  planning arena <= 16 MiB: worst %.1f MiB  %s\n", worst_arena / 1048576.0,
+              met(worst_arena <= (16u << 20)));
+  if (judge && do_h)
+    std::printf("  top grasp holds on the true mesh: %d / %d YCB objects  %s\n", ycb_hold, ycb_total,
+                met(ycb_hold == ycb_total));
+  std::printf("  untouchably wide box gets no grasp: %s\n", met(wide_ok));
   return 0;
 }
