@@ -28,7 +28,8 @@ test: all
 	cd $(BUILD) && ctest -j$(JOBS) --output-on-failure --timeout 600
 
 run: all
-	./$(BUILD)/magpie run --script tools/demo.script --out $(BUILD)/run-out
+	rm -rf $(BUILD)/run-out
+	./$(BUILD)/magpie run --script tools/mission.script --out $(BUILD)/run-out
 
 bench: all
 	@for b in $(BUILD)/tools/bench/bench_*; do echo "== $$b"; $$b || exit 1; done

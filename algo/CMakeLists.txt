@@ -26,3 +26,8 @@ foreach(mod ${MAGPIE_MODULES})
     add_subdirectory(${mod})
   endif()
 endforeach()
+
+# Capture viewpoints for modeling: needs algo/grasp (solve_ik), so it comes after the modules.
+add_library(magpie_algo_capture STATIC capture/capture_plan.cpp)
+target_link_libraries(magpie_algo_capture PUBLIC magpie_algo_grasp magpie_algo_kinematics magpie_algo_core)
+set_property(GLOBAL APPEND PROPERTY MAGPIE_ALGO_LIBS magpie_algo_capture)

@@ -9,6 +9,8 @@
 #include "firmware/checksum_job.hpp"
 #include "firmware/console.hpp"
 #include "firmware/memory.hpp"
+#include "firmware/mission.hpp"
+#include "firmware/model_job.hpp"
 #include "firmware/scheduler.hpp"
 #include "hal/board.hpp"
 
@@ -54,6 +56,7 @@ class Firmware {
   Status command_base(double v, double w, double seconds);
   Status start_job(BackgroundJob* job);
   ChecksumJob& checksum_job() { return checksum_; }
+  ModelingJob& modeling() { return modeling_; }
   WaitState& wait_state() { return wait_; }
   bool job_running() const { return scheduler_.job() != nullptr; }
   void set_telemetry(std::uint32_t hz) { telem_hz_ = hz; }
@@ -66,6 +69,8 @@ class Firmware {
   void task_console();
   void task_telemetry();
   void task_heartbeat();
+  void task_mission() { mission_.tick(); }
+  Mission& mission() { return mission_; }
 
  private:
   static void on_realtime(void* ctx, char c, Console& origin);
@@ -78,6 +83,7 @@ class Firmware {
   std::optional<Console> consoles_[kMaxConsoles];
   int console_count_ = 0;
   ChecksumJob checksum_;
+  ModelingJob modeling_{memory_};
   WaitState wait_;
   bool estop_ = false;
   std::uint64_t base_until_us_ = 0;
@@ -89,6 +95,7 @@ class Firmware {
   std::uint64_t telem_next_us_ = 0;
   std::uint64_t last_overrun_report_us_[kMaxTasks] = {};
   std::uint64_t heartbeats_ = 0;
+  Mission mission_{*this};  // last: it refers to the board and the memory map above
 };
 
 // The constant task table and the core command table.

@@ -19,6 +19,8 @@ constexpr TaskSpec kTasks[] = {
     {"console", 100, 800, 4, &call<&Firmware::task_console>},
     {"telemetry", 20, 200, 5, &call<&Firmware::task_telemetry>},
     {"heartbeat", 1, 20, 6, &call<&Firmware::task_heartbeat>},
+    // The mission executive: a state-machine step (IK, frames, models and plans are in its job).
+    {"mission", 50, 300, 7, &call<&Firmware::task_mission>},
 };
 
 }  // namespace

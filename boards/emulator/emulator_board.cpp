@@ -13,8 +13,10 @@ EmulatorBoard::EmulatorBoard(const EmulatorOptions& opt)
       wheels_(kEmulatorBoard.base, opt.seed),
       camera_(kEmulatorBoard.camera, frame_buffer_.data(), clock_),
       storage_(opt.storage_root),
-      world_(kEmulatorBoard) {
+      world_(kEmulatorBoard),
+      view_(std::make_unique<WorldRender>(kEmulatorBoard.camera)) {
   arm_.reset(kEmulatorBoard.arm_home);
+  camera_.set_renderer(&EmulatorBoard::on_render, this);
   clock_.set_stepper(&EmulatorBoard::on_step, this);
   clock_.set_realtime(opt.realtime);
   // The built-in default scene needs no external data; a failure here is a bug in it, and
@@ -24,8 +26,14 @@ EmulatorBoard::EmulatorBoard(const EmulatorOptions& opt)
 
 Status EmulatorBoard::load_scene(const Scene& scene) {
   MAGPIE_TRY(world_.load(scene));
+  MAGPIE_TRY(view_->load(world_));
   wheels_.reset(scene.robot_start);
   clear_faults();
+  // The robot is given the environment map: written where the firmware reads it at start,
+  // before the scene's own faults (a storage cut-off) apply. A failed write does not stop the
+  // world: the mission then reports the missing site map by name.
+  const std::string site = site_to_json(scene);
+  site_write_ = storage_.write_atomic("site.json", site.data(), site.size());
   apply_faults(scene.faults);
   return {};
 }
@@ -53,6 +61,14 @@ void EmulatorBoard::clear_faults() {
 void EmulatorBoard::set_storage_cutoff(long bytes) {
   storage_.set_cutoff(bytes);
   faults_.storage_cutoff_bytes = bytes;
+}
+
+bool EmulatorBoard::on_render(void* ctx, std::uint8_t* rgb, std::uint64_t now_us) {
+  auto* b = static_cast<EmulatorBoard*>(ctx);
+  if (!b->world_.loaded()) return false;
+  // The camera sees from where the arm really is on the base's TRUE pose (not odometry).
+  const Pose3 cam = b->world_.camera_to_world(b->arm_.state().q, b->wheels_.true_pose());
+  return b->view_->render(b->world_, cam, rgb, b->opt_.seed * 1000003u + now_us);
 }
 
 void EmulatorBoard::on_step(void* ctx, std::uint64_t, double dt) { static_cast<EmulatorBoard*>(ctx)->step_physics(dt); }

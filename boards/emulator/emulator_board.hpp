@@ -8,6 +8,7 @@
 #include "boards/emulator/devices.hpp"
 #include "boards/emulator/scene.hpp"
 #include "boards/emulator/world.hpp"
+#include "boards/emulator/world_render.hpp"
 #include "hal/board.hpp"
 #include "hal/drivers/posix_storage.hpp"
 
@@ -56,11 +57,14 @@ class EmulatorBoard : public hal::Board {
   void set_storage_cutoff(long bytes);
   void set_can_silent_node(int node) { faults_.can_silent_node = node; }
   const EmulatorFaults& faults() const { return faults_; }
+  // Whether the scene's site map reached storage at the last load_scene().
+  const Status& site_write() const { return site_write_; }
   // Fault list for `status` and `fault list` ("none" when nothing is injected).
   void describe_faults(char* out, std::size_t n) const;
 
  private:
   static void on_step(void* ctx, std::uint64_t now_us, double dt);
+  static bool on_render(void* ctx, std::uint8_t* rgb, std::uint64_t now_us);
   void step_physics(double dt);
 
   EmulatorOptions opt_;
@@ -72,7 +76,9 @@ class EmulatorBoard : public hal::Board {
   EmuCamera camera_;
   hal::PosixStorage storage_;
   World world_;
+  std::unique_ptr<WorldRender> view_;  // built once; its buffers are reused every frame
   EmulatorFaults faults_;
+  Status site_write_;
 };
 
 }  // namespace magpie::emu

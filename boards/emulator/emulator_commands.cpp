@@ -73,9 +73,19 @@ Status cmd_fault(void* ctx, const fw::Args& a, fw::Reply& out, fw::Pending&) {
 }
 
 Status cmd_world(void* ctx, const fw::Args& a, fw::Reply& out, fw::Pending&) {
-  if (a.n != 1 || a[0] != "status") return Error::make(Err::bad_argument, "usage: world status");
   EmulatorBoard& b = board_of(ctx);
   const World& w = b.world();
+  if (a.n == 2 && a[0] == "expect") {
+    // The emulator's verdict from the TRUE world, for scripts: ok only if the object is in
+    // the named state (e.g. with_person after a handover).
+    if (!w.loaded()) return Error::make(Err::not_found, "no world loaded");
+    const char* now = object_state_name(w.object_state());
+    if (a[1] != now)
+      return Error::make(Err::not_found, "world: object is %s, expected %.*s", now, static_cast<int>(a[1].size()), a[1].data());
+    out.summary("world object=%s as expected", now);
+    return {};
+  }
+  if (a.n != 1 || a[0] != "status") return Error::make(Err::bad_argument, "usage: world status | world expect STATE");
   if (!w.loaded()) return Error::make(Err::not_found, "no world loaded");
   char d[240];
   w.describe(d, sizeof d);
@@ -134,7 +144,7 @@ Status cmd_camera(void* ctx, const fw::Args& a, fw::Reply& out, fw::Pending&) {
 
 constexpr fw::Command kEmulatorCommands[] = {
     {"fault", "fault list|clear|inject KIND [ARG]", "emulator: inject, list or clear device faults", &cmd_fault},
-    {"world", "world status", "emulator: the true object pose, whether it is held, the true base pose", &cmd_world},
+    {"world", "world status | expect STATE", "emulator: the true object pose, whether it is held, the true base pose", &cmd_world},
     {"scene", "scene load FILE|default | scene show", "emulator: load a scene file or print the current scene", &cmd_scene},
     {"camera", "camera snapshot FILE.png", "save one wrist-camera frame under --out", &cmd_camera},
 };

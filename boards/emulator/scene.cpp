@@ -20,7 +20,9 @@ Scene default_scene() {
   s.object.mesh = "builtin:box";
   s.object.x = -0.15;
   s.object.y = 0.0;
-  s.object.yaw = 0.0;
+  // Side-on to the robot: its 60 mm faces look left and right, where the capture arc sees
+  // them, so the faces the hand closes on are both modeled.
+  s.object.yaw = kPi / 2;
   s.person.position = Vec2(-1.2, 1.5);
   s.robot_start = Pose2{0.0, 0.0, 0.0};
   return s;
@@ -250,6 +252,31 @@ std::string scene_to_json(const Scene& s) {
       .key("camera_black").value(f.camera_black).key("joint_freeze").value(f.joint_freeze).key("arm_fault").value(f.arm_fault)
       .key("grasp_slip_after_s").value(f.grasp_slip_after_s).key("storage_cutoff_bytes").value(static_cast<long long>(f.storage_cutoff_bytes))
       .key("can_silent_node").value(f.can_silent_node).end_object();
+  w.end_object();
+  out += '\n';
+  return out;
+}
+
+// The map the robot is given: the floor plan, the desk and the person -- nothing about the
+// object (the mission is told only where it stands).
+std::string site_to_json(const Scene& s) {
+  std::string out;
+  json::Writer w(out);
+  auto box = [&w](const FloorBox& b) {
+    const double c[2] = {b.center.x(), b.center.y()}, z[2] = {b.size.x(), b.size.y()};
+    w.begin_object().key("center").numbers(c, 2).key("size").numbers(z, 2).key("yaw").value(b.yaw).key("height").value(b.height).end_object();
+  };
+  w.begin_object().key("walls").begin_array();
+  for (const Wall& wall : s.walls) {
+    const double a[2] = {wall.a.x(), wall.a.y()}, b[2] = {wall.b.x(), wall.b.y()};
+    w.begin_object().key("a").numbers(a, 2).key("b").numbers(b, 2).key("thickness").value(wall.thickness).end_object();
+  }
+  w.end_array().key("boxes").begin_array();
+  for (const FloorBox& b : s.obstacles) box(b);
+  w.end_array().key("desk");
+  box(s.desk.box);
+  const double pp[2] = {s.person.position.x(), s.person.position.y()};
+  w.key("person").begin_object().key("position").numbers(pp, 2).key("hand_height").value(s.person.hand_height).end_object();
   w.end_object();
   out += '\n';
   return out;

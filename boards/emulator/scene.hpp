@@ -77,6 +77,8 @@ Scene default_scene();
 Result<Scene> parse_scene(const json::Value& doc, const std::string& base_dir);
 Result<Scene> load_scene(const std::string& path);
 std::string scene_to_json(const Scene& s);
+// The site map the firmware is given (firmware/site.hpp layout): walls, obstacles, desk, person.
+std::string site_to_json(const Scene& s);
 
 // Resolves SceneObject::mesh against the scene's folder (builtin names pass through).
 std::string resolve_mesh_path(const Scene& s);

@@ -1,0 +1,557 @@
+#include "firmware/mission.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+
+#include "algo/nav/potential_field.hpp"
+#include "firmware/firmware.hpp"
+
+namespace magpie::fw {
+
+const char* mission_state_name(MissionState s) {
+  switch (s) {
+    case MissionState::idle: return "idle";
+    case MissionState::prepare: return "prepare";
+    case MissionState::drive_standoff: return "drive_standoff";
+    case MissionState::capture: return "capture";
+    case MissionState::model: return "model";
+    case MissionState::plan: return "plan";
+    case MissionState::stow: return "stow";
+    case MissionState::drive_grasp: return "drive_grasp";
+    case MissionState::pregrasp: return "pregrasp";
+    case MissionState::approach: return "approach";
+    case MissionState::close: return "close";
+    case MissionState::lift: return "lift";
+    case MissionState::verify: return "verify";
+    case MissionState::carry: return "carry";
+    case MissionState::handover: return "handover";
+    case MissionState::store: return "store";
+    case MissionState::done: return "done";
+    case MissionState::failed: return "failed";
+    case MissionState::aborted: return "aborted";
+  }
+  return "?";
+}
+
+namespace {
+
+// Per-state time limits [s of board time]. Modeling and planning are CPU-bound background
+// work: their limits are generous because simulated time only advances one tick per slice.
+double timeout_of(MissionState s) {
+  switch (s) {
+    case MissionState::prepare: return 10;
+    case MissionState::drive_standoff: return 90;
+    case MissionState::capture: return 240;
+    case MissionState::model: return 900;
+    case MissionState::plan: return 300;
+    case MissionState::stow: return 20;
+    case MissionState::drive_grasp: return 60;
+    case MissionState::pregrasp: return 30;
+    case MissionState::approach: return 30;
+    case MissionState::close: return 6;
+    case MissionState::lift: return 15;
+    case MissionState::verify: return 2;
+    case MissionState::carry: return 150;
+    case MissionState::handover: return 40;
+    case MissionState::store: return 30;
+    default: return 1e9;
+  }
+}
+
+constexpr double kArmTolerance = 0.01;    // [rad] per joint: arrived
+constexpr double kSettleS = 0.3;          // camera still before a frame
+constexpr double kGripForce = 30;         // [N] per finger
+constexpr double kMinHeldWidth = 0.002;   // [m] jaws not closed on nothing
+constexpr double kHandoverDistance = 0.85;  // base centre to the person [m]
+constexpr double kHoldForPersonS = 1.0;   // the person takes hold before the jaws open
+constexpr int kFrameRetries = 3;
+
+}  // namespace
+
+Mission::Mission(Firmware& fw) : fw_(fw), work_(fw.board(), fw.memory()) {}
+
+std::uint64_t Mission::now() const { return fw_.board().clock().now_us(); }
+double Mission::in_state_s() const { return static_cast<double>(now() - state_start_us_) * 1e-6; }
+
+void Mission::enter(MissionState s) {
+  const std::uint64_t t = now();
+  state_us_[static_cast<int>(state_)] += t - state_start_us_;
+  state_ = s;
+  state_start_us_ = t;
+  entered_ = false;
+  step_ = 0;
+  if (!finished()) fw_.emit("mission %s t=%.3f", mission_state_name(s), static_cast<double>(t) * 1e-6);
+}
+
+void Mission::fail(Err code, const char* fmt, ...) {
+  Error e;
+  e.code = code;
+  va_list ap;
+  va_start(ap, fmt);
+  std::vsnprintf(e.text, sizeof e.text, fmt, ap);
+  va_end(ap);
+  error_ = e;
+  const MissionState where = state_;
+  (void)fw_.command_base(0, 0, 0.1);
+  fw_.board().arm().stop();
+  if (fw_.scheduler().job() == &work_) fw_.scheduler().set_job(nullptr);
+  enter(MissionState::failed);
+  fw_.emit("mission failed in=%s error:%d %s", mission_state_name(where), static_cast<int>(code), e.text);
+}
+
+bool Mission::timed_out(double seconds, const char* what) {
+  if (in_state_s() <= seconds) return false;
+  fail(Err::timeout, "%s: %s not done within %.0f s", mission_state_name(state_), what, seconds);
+  return true;
+}
+
+Status Mission::start(const Vec3& object) {
+  if (active()) return Error::make(Err::busy, "mission already running (state %s)", mission_state_name(state_));
+  if (fw_.estopped()) return Error::make(Err::estopped, "emergency stop active (send ~ or resume)");
+  if (fw_.job_running()) return Error::make(Err::busy, "job '%s' is still running", fw_.scheduler().job()->name());
+  if (!object.allFinite()) return Error::make(Err::bad_argument, "object position not finite");
+  object_ = object;
+  work_.set_object(object);
+  work_.begin_mission();
+  error_ = Error{};
+  for (auto& t : state_us_) t = 0;
+  started_us_ = now();
+  state_ = MissionState::idle;
+  state_start_us_ = started_us_;
+  paused_ = false;
+  fw_.emit("mission start object=%.3f,%.3f,%.3f", object.x(), object.y(), object.z());
+  enter(MissionState::prepare);
+  return {};
+}
+
+void Mission::abort(const char* why) {
+  if (!active()) return;
+  (void)fw_.command_base(0, 0, 0.1);
+  fw_.board().arm().stop();
+  if (fw_.scheduler().job() == &work_) fw_.scheduler().set_job(nullptr);
+  error_ = Error::make(Err::ok, "aborted (%s)", why);
+  const MissionState where = state_;
+  enter(MissionState::aborted);
+  fw_.emit("mission aborted in=%s (%s)", mission_state_name(where), why);
+}
+
+// ---- helpers --------------------------------------------------------------------------------
+bool Mission::command_arm(const JointVector& q, const char* what) {
+  if (Status s = fw_.board().arm().set_target(q); !s) {
+    fail(s.code(), "%s: arm refused %s target: %s", mission_state_name(state_), what, s.message());
+    return false;
+  }
+  arm_goal_ = q;
+  return true;
+}
+
+bool Mission::arm_at(const JointVector& q) {
+  const hal::ArmState a = fw_.board().arm().state();
+  if (a.moving) return false;
+  for (int i = 0; i < kArmJoints; ++i)
+    if (std::abs(a.q[i] - q[i]) > kArmTolerance) return false;
+  return true;
+}
+
+bool Mission::holding() const {
+  const hal::GripperState g = fw_.board().gripper().state();
+  return g.contact[0] && g.contact[1] && g.width > kMinHeldWidth;
+}
+
+bool Mission::drive_to(const Pose2& goal, double final_clearance) {
+  const hal::Odometry o = fw_.board().wheels().odometry();
+  if (o.bumper) {
+    fail(Err::hardware, "%s: base bumped into something at %.3f,%.3f", mission_state_name(state_), o.pose.x, o.pose.y);
+    return false;
+  }
+  nav::FieldParams p;
+  p.robot_radius = fw_.board().desc().base.radius;
+  // A goal close to an obstacle (the desk) must not be pushed away by that obstacle.
+  p.influence = std::clamp(final_clearance - 0.01, 0.03, 0.45);
+  p.goal_tolerance = 0.02;
+  p.yaw_tolerance = 0.02;
+  const nav::DriveCommand c = nav::potential_field_step(work_.site().map, p, o.pose, goal);
+  if (c.arrived) {
+    (void)fw_.command_base(0, 0, 0.1);  // odometry keeps its last speed once the wheels stop
+    return true;
+  }
+  if (Status s = fw_.command_base(c.v, c.w, 0.3); !s) {
+    fail(s.code(), "%s: base refused (%.3f, %.3f): %s", mission_state_name(state_), c.v, c.w, s.message());
+    return false;
+  }
+  return false;
+}
+
+// Starts `k` once per state (step_ 0 -> 1); true once it finished well.
+bool Mission::job_finished(const char* what) {
+  if (!work_.done()) return false;
+  if (!work_.result().ok()) {
+    fail(work_.result().code(), "%s", work_.result().message());
+    return false;
+  }
+  if (work_.detail()[0]) fw_.emit("mission %s %s", what, work_.detail());
+  return true;
+}
+
+// ---- the task -------------------------------------------------------------------------------
+void Mission::tick() {
+  if (!active()) return;
+  // A lost object first: a falling object may then touch the arm, and the drop is the cause.
+  const bool carrying = state_ == MissionState::lift || state_ == MissionState::verify ||
+                        state_ == MissionState::carry || (state_ == MissionState::handover && step_ < 3);
+  if (carrying && !holding()) {
+    const hal::GripperState g = fw_.board().gripper().state();
+    fail(Err::hardware, "%s: object dropped (slipped out of the hand): contact %d,%d width %.1f mm",
+         mission_state_name(state_), g.contact[0] ? 1 : 0, g.contact[1] ? 1 : 0, g.width * 1000);
+    return;
+  }
+  const hal::ArmState a = fw_.board().arm().state();
+  if (a.collision) {
+    fail(Err::hardware, "%s: arm collision", mission_state_name(state_));
+    return;
+  }
+  if (a.fault) {
+    fail(Err::hardware, "%s: arm drive fault", mission_state_name(state_));
+    return;
+  }
+  if (fw_.estopped()) {
+    if (!paused_) {
+      paused_ = true;
+      paused_at_us_ = now();
+      fw_.emit("mission paused in=%s (estop; ~ resumes)", mission_state_name(state_));
+    }
+    return;
+  }
+  if (paused_) {
+    // The pause does not count against the state's timeout; motion is commanded again.
+    const std::uint64_t p = now() - paused_at_us_;
+    state_start_us_ += p;
+    mark_us_ += p;
+    paused_ = false;
+    entered_ = false;
+    fw_.emit("mission resumed in=%s", mission_state_name(state_));
+  }
+  if (timed_out(timeout_of(state_), mission_state_name(state_))) return;
+  step_state();
+}
+
+void Mission::step_state() {
+  hal::Board& b = fw_.board();
+  auto start_work = [&](MissionWork::Kind k) {
+    if (step_ != 0) return true;
+    if (fw_.job_running()) return false;  // another job holds the slot: wait (the timeout applies)
+    work_.request(k);
+    if (!fw_.start_job(&work_).ok()) return false;
+    step_ = 1;
+    return true;
+  };
+  switch (state_) {
+    case MissionState::prepare:
+      if (!start_work(MissionWork::Kind::prepare)) return;
+      if (job_finished("prepare")) enter(MissionState::drive_standoff);
+      return;
+    case MissionState::drive_standoff: {
+      if (!entered_) {
+        // Arm folded while the base moves.
+        if (!command_arm(b.desc().arm_home, "home")) return;
+        entered_ = true;
+      }
+      const double clearance = work_.site().map.clearance(Vec2(work_.standoff().x, work_.standoff().y)) - b.desc().base.radius;
+      if (drive_to(work_.standoff(), clearance) && arm_at(b.desc().arm_home)) enter(MissionState::capture);
+      return;
+    }
+    case MissionState::capture:
+      step_capture();
+      return;
+    case MissionState::model:
+      if (!start_work(MissionWork::Kind::model)) return;
+      if (job_finished("model")) enter(MissionState::plan);
+      return;
+    case MissionState::plan:
+      if (!start_work(work_.reused() ? MissionWork::Kind::load_library : MissionWork::Kind::plan)) return;
+      if (job_finished(work_.reused() ? "library" : "plan")) enter(MissionState::stow);
+      return;
+    case MissionState::stow:
+      if (!entered_) {
+        if (!command_arm(b.desc().arm_home, "home")) return;
+        entered_ = true;
+      }
+      if (arm_at(b.desc().arm_home)) enter(MissionState::drive_grasp);
+      return;
+    case MissionState::drive_grasp: {
+      const Pose2 goal = work_.grasps()[0].base;
+      if (step_ == 0) {
+        if (drive_to(goal, 0.02)) step_ = 10;
+        return;
+      }
+      // Arrived: solve the arm for where the base really is (odometry, not the plan).
+      if (step_ == 10) {
+        if (fw_.job_running()) return;
+        work_.request(MissionWork::Kind::motions);
+        if (fw_.start_job(&work_).ok()) step_ = 11;
+        return;
+      }
+      if (job_finished("motions")) enter(MissionState::pregrasp);
+      return;
+    }
+    case MissionState::pregrasp: {
+      const GraspMotion& m = work_.motion();
+      if (!entered_) {
+        (void)b.gripper().command(b.gripper().model().max_opening, 0);
+        step_ = m.has_above ? 0 : 1;
+        if (!command_arm(m.has_above ? m.above : m.pre, "pre-grasp")) return;
+        entered_ = true;
+      }
+      if (!arm_at(arm_goal_) || b.gripper().state().moving) return;
+      if (step_ == 0) {
+        step_ = 1;
+        command_arm(m.pre, "pre-grasp");
+        return;
+      }
+      enter(MissionState::approach);
+      return;
+    }
+    case MissionState::approach: {
+      const GraspMotion& m = work_.motion();
+      if (!entered_) {
+        if (!command_arm(m.approach[static_cast<std::size_t>(std::min(step_, kApproachSteps - 1))], "approach")) return;
+        entered_ = true;
+      }
+      if (!arm_at(arm_goal_)) return;
+      if (++step_ < kApproachSteps) {
+        command_arm(m.approach[static_cast<std::size_t>(step_)], "approach");
+        return;
+      }
+      enter(MissionState::close);
+      return;
+    }
+    case MissionState::close: {
+      if (!entered_) {
+        if (Status s = b.gripper().command(0, kGripForce); !s) {
+          fail(s.code(), "close: gripper refused: %s", s.message());
+          return;
+        }
+        entered_ = true;
+      }
+      const hal::GripperState g = b.gripper().state();
+      if (g.contact[0] && g.contact[1] && g.force[0] > 0) {
+        enter(MissionState::lift);
+      } else if (!g.moving && in_state_s() > 0.5) {
+        fail(Err::infeasible, "close: the jaws closed on nothing (width %.1f mm, contact %d,%d)", g.width * 1000,
+             g.contact[0] ? 1 : 0, g.contact[1] ? 1 : 0);
+      }
+      return;
+    }
+    case MissionState::lift:
+      if (!entered_) {
+        if (!command_arm(work_.motion().lift, "lift")) return;
+        entered_ = true;
+      }
+      if (!holding()) {
+        fail(Err::hardware, "lift: object slipped out of the hand while lifting (contact lost)");
+        return;
+      }
+      if (arm_at(arm_goal_)) enter(MissionState::verify);
+      return;
+    case MissionState::verify: {
+      const hal::GripperState g = b.gripper().state();
+      if (holding()) {
+        fw_.emit("mission verify held width=%.1fmm force=%.1fN", g.width * 1000, g.force[0]);
+        enter(MissionState::carry);
+      } else {
+        fail(Err::hardware, "verify: object not in the hand after the lift (contact %d,%d width %.1f mm): dropped",
+             g.contact[0] ? 1 : 0, g.contact[1] ? 1 : 0, g.width * 1000);
+      }
+      return;
+    }
+    case MissionState::carry:
+      step_carry();
+      return;
+    case MissionState::handover:
+      step_handover();
+      return;
+    case MissionState::store:
+      if (work_.reused()) {
+        enter(MissionState::done);
+        fw_.emit("mission done reused=%s t=%.3f", work_.library_hit()->id, static_cast<double>(now() - started_us_) * 1e-6);
+        return;
+      }
+      if (!start_work(MissionWork::Kind::store)) return;
+      if (!work_.done()) return;
+      if (!work_.result().ok()) {
+        // The object is with the person: the mission did its job; the library keeps its
+        // previous entries (write_atomic) and the error is reported.
+        error_ = work_.result().error();
+        fw_.emit("mission warning library store failed: error:%d %s", static_cast<int>(error_.code), error_.text);
+      } else {
+        fw_.emit("mission store %s", work_.detail());
+      }
+      enter(MissionState::done);
+      fw_.emit("mission done stored=%s t=%.3f", work_.stored() ? work_.stored()->id : "none",
+               static_cast<double>(now() - started_us_) * 1e-6);
+      return;
+    default:
+      return;
+  }
+}
+
+void Mission::step_capture() {
+  const capture::CapturePlan& views = work_.views();
+  switch (step_) {
+    case 0:
+      if (fw_.job_running()) return;
+      work_.request(MissionWork::Kind::capture_plan);
+      if (fw_.start_job(&work_).ok()) step_ = 1;
+      return;
+    case 1:
+      if (!job_finished("capture_plan")) return;
+      step_ = 2;
+      mark_us_ = 0;  // view index
+      entered_ = false;
+      [[fallthrough]];
+    case 2: {  // move to the view
+      const int v = static_cast<int>(mark_us_);
+      if (!entered_) {
+        if (!command_arm(views.views[static_cast<std::size_t>(v)].q, "viewpoint")) return;
+        entered_ = true;
+      }
+      if (!arm_at(arm_goal_)) return;
+      step_ = 3;
+      arm_goal_settle_us_ = now();
+      return;
+    }
+    case 3:  // settle, then ask for the frame
+      if (static_cast<double>(now() - arm_goal_settle_us_) * 1e-6 < kSettleS || fw_.job_running()) return;
+      work_.request(MissionWork::Kind::capture_frame);
+      if (fw_.start_job(&work_).ok()) step_ = 4;
+      return;
+    case 4: {
+      if (!work_.done()) return;
+      const int v = static_cast<int>(mark_us_);
+      if (!work_.result().ok()) {
+        // A dropped frame is retried; anything else (black frames, no renderer) ends it.
+        if (work_.result().code() == Err::hardware && ++frame_retries_ <= kFrameRetries) {
+          fw_.emit("mission capture view=%d retry=%d (%s)", v, frame_retries_, work_.result().message());
+          step_ = 3;
+          return;
+        }
+        fail(work_.result().code(), "capture view %d: %s", v, work_.result().message());
+        return;
+      }
+      frame_retries_ = 0;
+      if (v == 0 && work_.detail()[0]) fw_.emit("mission capture %s", work_.detail());
+      if (v == 0 && work_.reused()) {
+        fw_.emit("mission library hit %s similarity=%.2f: modeling skipped", work_.library_hit()->id,
+                 work_.hit_similarity());
+        enter(MissionState::plan);
+        return;
+      }
+      if (v + 1 < views.count) {
+        mark_us_ = static_cast<std::uint64_t>(v + 1);
+        entered_ = false;
+        step_ = 2;
+        return;
+      }
+      fw_.emit("mission capture frames=%d", work_.frames());
+      enter(MissionState::model);
+      return;
+    }
+    default:
+      return;
+  }
+}
+
+void Mission::step_carry() {
+  hal::Board& b = fw_.board();
+  if (!holding()) {
+    const hal::GripperState g = b.gripper().state();
+    fail(Err::hardware, "carry: object dropped (slipped) on the way: contact %d,%d width %.1f mm", g.contact[0] ? 1 : 0,
+         g.contact[1] ? 1 : 0, g.width * 1000);
+    return;
+  }
+  switch (step_) {
+    case 0:
+      if (!command_arm(work_.motion().carry, "carry")) return;
+      step_ = 1;
+      return;
+    case 1:
+      if (!arm_at(arm_goal_)) return;
+      // Back away from the desk before turning.
+      if (!fw_.command_base(-0.2, 0, 1.0).ok()) return;
+      mark_us_ = now();
+      step_ = 2;
+      return;
+    case 2: {
+      if (static_cast<double>(now() - mark_us_) * 1e-6 < 1.3) return;
+      const Pose2 here = b.wheels().odometry().pose;
+      const Vec2 person = work_.site().person;
+      Vec2 dir = Vec2(here.x, here.y) - person;
+      if (dir.norm() < 1e-6) dir = Vec2(1, 0);
+      const Vec2 at = person + kHandoverDistance * dir.normalized();
+      handover_goal_ = Pose2{at.x(), at.y(), std::atan2(person.y() - at.y(), person.x() - at.x())};
+      step_ = 3;
+      return;
+    }
+    case 3: {
+      const double c = work_.site().map.clearance(Vec2(handover_goal_.x, handover_goal_.y)) - b.desc().base.radius;
+      if (drive_to(handover_goal_, c)) enter(MissionState::handover);
+      return;
+    }
+    default:
+      return;
+  }
+}
+
+void Mission::step_handover() {
+  hal::Board& b = fw_.board();
+  switch (step_) {
+    case 0:
+      if (!holding()) break;
+      if (!command_arm(work_.motion().handover, "handover")) return;
+      step_ = 1;
+      return;
+    case 1:
+      if (!holding()) break;
+      if (!arm_at(arm_goal_)) return;
+      mark_us_ = now();
+      step_ = 2;
+      fw_.emit("mission handover offered: waiting %.1f s for the person to take hold", kHoldForPersonS);
+      return;
+    case 2:
+      // No wrist force sensor on this robot: the person is given a fixed time to take hold.
+      if (!holding()) break;
+      if (static_cast<double>(now() - mark_us_) * 1e-6 < kHoldForPersonS) return;
+      (void)b.gripper().command(b.gripper().model().max_opening, 0);
+      mark_us_ = now();
+      step_ = 3;
+      return;
+    case 3: {
+      const hal::GripperState g = b.gripper().state();
+      if (g.contact[0] || g.contact[1] || g.moving) return;
+      if (!command_arm(b.desc().arm_home, "home")) return;
+      fw_.emit("mission handover released");
+      enter(MissionState::store);
+      return;
+    }
+    default:
+      return;
+  }
+  const hal::GripperState g = b.gripper().state();
+  fail(Err::hardware, "handover: object dropped before the person took it (contact %d,%d)", g.contact[0] ? 1 : 0,
+       g.contact[1] ? 1 : 0);
+}
+
+void Mission::describe(char* out, std::size_t n) const {
+  const double total = state_ == MissionState::idle ? 0 : static_cast<double>(now() - started_us_) * 1e-6;
+  char err[160];
+  if (error_.code == Err::ok && error_.text[0] == '\0') std::snprintf(err, sizeof err, "none");
+  else if (error_.code == Err::ok) std::snprintf(err, sizeof err, "%s", error_.text);
+  else std::snprintf(err, sizeof err, "error:%d %s", static_cast<int>(error_.code), error_.text);
+  std::snprintf(out, n, "state=%s%s t=%.3f views=%d frames=%d points=%zu grasps=%zu reused=%s last_error=%s",
+                mission_state_name(state_), paused_ ? "(paused)" : "", total, work_.views().count, work_.frames(),
+                work_.points(), work_.grasps().size(), work_.library_hit() ? work_.library_hit()->id : "no", err);
+}
+
+}  // namespace magpie::fw

@@ -1,0 +1,106 @@
+// The pick-and-carry mission: told only where an object stands, the robot drives to it, circles
+// it with the wrist camera, models it, plans a grasp, picks it up, carries it to the person,
+// hands it over and stores what it learnt in the object library.
+//
+// A state machine stepped by the "mission" control task (bounded work, no heap); everything
+// long or allocating (site map, capture frames, modeling, planning, library files) runs in the
+// mission's background job (mission_work.hpp). Every state has a timeout and a failure reason;
+// an emergency stop pauses it (timeouts frozen), `~` resumes it where it stopped.
+#pragma once
+#include <cstdint>
+
+#include "algo/core/geometry.hpp"
+#include "algo/core/result.hpp"
+#include "algo/core/robot_model.hpp"
+#include "firmware/command.hpp"
+#include "firmware/mission_work.hpp"
+
+namespace magpie::fw {
+
+class Firmware;
+
+enum class MissionState {
+  idle,
+  prepare,         // job: site map, library, standoff pose, capture plan
+  drive_standoff,  // potential field to the standoff pose facing the object
+  capture,         // arm through the capture plan, a frame per viewpoint
+  model,           // job: images + arm poses -> oriented points
+  plan,            // job: oriented points -> ranked grasps with base poses
+  stow,            // arm folded before the base moves
+  drive_grasp,     // to the chosen grasp's base pose
+  pregrasp,        // 10 cm back along the approach
+  approach,        // in to the grasp
+  close,
+  lift,
+  verify,
+  carry,           // arm to the carry pose, back off, drive to the person
+  handover,        // extend, let the person take hold, open
+  store,           // job: model + grasps into the library
+  done,
+  failed,
+  aborted,
+};
+const char* mission_state_name(MissionState s);
+constexpr int kMissionStates = static_cast<int>(MissionState::aborted) + 1;
+
+class Mission {
+ public:
+  explicit Mission(Firmware& fw);
+  CommandGroup commands();
+
+  Status start(const Vec3& object);
+  void abort(const char* why);
+  void tick();  // the "mission" task body
+
+  MissionState state() const { return state_; }
+  bool finished() const {
+    return state_ == MissionState::done || state_ == MissionState::failed || state_ == MissionState::aborted;
+  }
+  bool active() const { return state_ != MissionState::idle && !finished(); }
+  const Error& last_error() const { return error_; }
+  double state_seconds(MissionState s) const { return static_cast<double>(state_us_[static_cast<int>(s)]) * 1e-6; }
+  bool reused_library() const { return work_.reused(); }
+  MissionWork& work() { return work_; }
+  Firmware& firmware() { return fw_; }
+  ObjectLibrary& library() { return work_.library(); }
+  void describe(char* out, std::size_t n) const;
+
+ private:
+  void enter(MissionState s);
+  void fail(Err code, const char* fmt, ...) __attribute__((format(printf, 3, 4)));
+  std::uint64_t now() const;
+  double in_state_s() const;
+  bool timed_out(double seconds, const char* what);
+  // Motion helpers: return true when arrived; fail() the mission on a fault.
+  bool arm_at(const JointVector& q);
+  bool command_arm(const JointVector& q, const char* what);
+  bool drive_to(const Pose2& goal, double final_clearance);
+  bool job_finished(const char* what);
+  bool holding() const;
+  void step_state();
+  void step_capture();
+  void step_carry();
+  void step_handover();
+
+  Firmware& fw_;
+  MissionWork work_;
+  MissionState state_ = MissionState::idle;
+  Error error_;
+  Vec3 object_ = Vec3::Zero();
+  std::uint64_t started_us_ = 0;      // mission start
+  std::uint64_t state_start_us_ = 0;  // current state's start (shifted by pauses)
+  std::uint64_t state_us_[kMissionStates] = {};
+  bool entered_ = false;   // the state's entry action ran (again after a resume)
+  bool paused_ = false;
+  std::uint64_t paused_at_us_ = 0;
+  int step_ = 0;           // sub-step within a state (viewpoint, waypoint, phase)
+  std::uint64_t mark_us_ = 0;
+  JointVector arm_goal_{};
+  std::uint64_t arm_goal_settle_us_ = 0;
+  int frame_retries_ = 0;
+  Pose2 handover_goal_;
+  std::uint64_t wait_timeout_us_ = 0;  // `mission wait`
+  friend struct MissionCommands;
+};
+
+}  // namespace magpie::fw

@@ -1,0 +1,423 @@
+#include "firmware/mission_work.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+#include "algo/kinematics/forward.hpp"
+#include "firmware/memory.hpp"
+
+namespace magpie::fw {
+namespace {
+
+std::uint64_t stopwatch(const void* ctx) { return static_cast<const hal::Clock*>(ctx)->stopwatch_us(); }
+
+constexpr double kCropRadius = 0.14;   // points kept within this of the given position (xy) [m]
+constexpr double kCropAbove = 0.012;   // and this far above the desk top (desk points are noisy) [m]
+constexpr int kMinObjectPoints = 200;
+constexpr double kStandoffMargin = 0.04;  // footprint to nearest obstacle at the standoff [m]
+
+Pose3 camera_world_of(hal::Board& b, const JointVector& q, const Pose2& base) {
+  const hal::BoardDesc& d = b.desc();
+  return capture::arm_base_pose(d.arm, base) * kin::flange_pose(d.arm, q) * capture::camera_mount(d.camera);
+}
+
+}  // namespace
+
+// ---- frames ---------------------------------------------------------------------------------
+void CapturedFrames::reset(std::span<std::uint8_t> pixels, int width, int height, int capacity) {
+  pixels_ = pixels;
+  w_ = width;
+  h_ = height;
+  capacity_ = capacity;
+  count_ = 0;
+}
+
+Result<model::Frame> CapturedFrames::load(int index) const {
+  if (index < 0 || index >= count_) return Error::make(Err::out_of_range, "frame %d of %d captured", index, count_);
+  try {
+    model::Frame f;
+    auto* p = const_cast<std::uint8_t*>(pixels_.data()) + static_cast<std::size_t>(index) * frame_bytes();
+    f.rgb = cv::Mat(h_, w_, CV_8UC3, p);  // a view of the arena, no copy
+    cv::cvtColor(f.rgb, f.gray, cv::COLOR_RGB2GRAY);
+    return f;
+  } catch (const cv::Exception& e) {
+    return Error::make(Err::internal, "frame %d: %s", index, e.what());
+  }
+}
+
+// ---- requests -------------------------------------------------------------------------------
+void MissionWork::begin_mission() {
+  model_.reset();
+  plan_.reset();
+  hit_ = nullptr;
+  stored_ = nullptr;
+  hit_similarity_ = 0;
+  ngrasps_ = 0;
+  points_ = {};
+  views_ = capture::CapturePlan{};
+  frames_.reset({}, 0, 0, 0);
+  look_ = Appearance{};
+  camera_failures_ = 0;
+}
+
+void MissionWork::request(Kind k) {
+  kind_ = k;
+  done_ = false;
+  result_ = Status();
+  detail_[0] = '\0';
+  plan_started_ = false;
+}
+
+Result<Arena*> MissionWork::arena(const char* name) { return memory_.arena(name); }
+
+double MissionWork::progress() const {
+  if (kind_ == Kind::model && model_) return model_->progress();
+  return done_ ? 1.0 : 0.0;
+}
+
+bool MissionWork::step(std::uint32_t budget_us, const hal::Clock& clock) {
+  Budget b{&stopwatch, &clock, clock.stopwatch_us() + budget_us};
+  StepState s = StepState::done;
+  Status st;
+  switch (kind_) {
+    case Kind::none: break;
+    case Kind::prepare: st = do_prepare(); break;
+    case Kind::capture_plan: st = do_capture_plan(); break;
+    case Kind::capture_frame: st = do_capture_frame(); break;
+    case Kind::model: s = do_model(b); break;
+    case Kind::plan: s = do_plan(b); break;
+    case Kind::load_library: st = do_load_library(); break;
+    case Kind::motions: st = do_motions(); break;
+    case Kind::store: st = do_store(); break;
+  }
+  if (s == StepState::running) return false;
+  if (!st.ok()) result_ = st;
+  done_ = true;
+  return true;
+}
+
+// ---- prepare: the site, the library, the standoff -------------------------------------------
+Status MissionWork::do_prepare() {
+  auto text = board_.storage().read(kSiteFile);
+  if (!text)
+    return Error::make(Err::not_found, "site map: %s (the robot is given the map; none in storage)", text.error().text);
+  auto site = parse_site(*text);
+  if (!site) return site.error();
+  site_ = *site;
+  if (Status s = library_.load(board_.storage()); !s) {
+    // An unreadable library costs the reuse, not the mission.
+    std::snprintf(detail_, sizeof detail_, "library: %.140s", s.message());
+  }
+  // The standoff: nearest spot facing the object whose footprint clears every obstacle,
+  // searched on circles around the object, towards where the robot is now.
+  const Pose2 now = board_.wheels().odometry().pose;
+  const double radius = board_.desc().base.radius;
+  const double toward = std::atan2(now.y - object_.y(), now.x - object_.x());
+  bool found = false;
+  for (double d = 0.35; d <= 1.2 && !found; d += 0.01) {
+    for (int k = 0; k <= 36 && !found; ++k) {
+      const double a = toward + deg2rad(5.0 * ((k + 1) / 2) * (k % 2 ? 1 : -1));
+      const Vec2 p = object_.head<2>() + d * Vec2(std::cos(a), std::sin(a));
+      if (site_.map.clearance(p) >= radius + kStandoffMargin) {
+        standoff_ = Pose2{p.x(), p.y(), std::atan2(object_.y() - p.y(), object_.x() - p.x())};
+        found = true;
+      }
+    }
+  }
+  if (!found) return Error::make(Err::infeasible, "no standoff pose within 1.2 m of the object clears the obstacles");
+  if (manip_ref_ == 0) manip_ref_ = grasp::reference_manipulability(board_.desc().arm);
+  std::snprintf(detail_ + std::strlen(detail_), sizeof detail_ - std::strlen(detail_),
+                "%sstandoff=%.3f,%.3f,%.3f library=%d", detail_[0] ? " " : "", standoff_.x, standoff_.y,
+                standoff_.yaw, library_.count());
+  return {};
+}
+
+Status MissionWork::do_capture_plan() {
+  const hal::BoardDesc& d = board_.desc();
+  const Pose2 base = board_.wheels().odometry().pose;
+  auto plan = capture::plan_capture(d.arm, d.camera, base, object_, site_.desk.height, d.arm_home);
+  if (!plan) return plan.error();
+  views_ = *plan;
+  // Frames go to the head of the modeling arena; the model job takes the rest.
+  auto a = arena("modeling");
+  if (!a) return a.error();
+  model_.reset();
+  (*a)->reset();
+  const std::size_t bytes = static_cast<std::size_t>(d.camera.width) * d.camera.height * 3;
+  auto px = (*a)->alloc_array<std::uint8_t>(bytes * static_cast<std::size_t>(views_.count));
+  if (!px) return px.error();
+  frames_.reset(*px, d.camera.width, d.camera.height, views_.count);
+  std::snprintf(detail_, sizeof detail_, "views=%d unreachable=%d near_desk=%d", views_.count,
+                views_.rejected_unreachable, views_.rejected_desk);
+  return {};
+}
+
+Status MissionWork::do_capture_frame() {
+  if (frames_.count() >= frames_.capacity()) return Error::make(Err::internal, "capture: frame slots full");
+  auto f = board_.camera().capture();
+  if (!f) {
+    ++camera_failures_;
+    return Error::make(Err::hardware, "camera: %s (%s)", f.error().text, board_.camera().status_text());
+  }
+  if (f->blank)
+    return Error::make(Err::no_texture, "camera delivers blank frames (%s): nothing to model", board_.camera().status_text());
+  const hal::BoardDesc& d = board_.desc();
+  if (f->width != d.camera.width || f->height != d.camera.height)
+    return Error::make(Err::corrupt_data, "camera: frame %dx%d, expected %dx%d", f->width, f->height, d.camera.width,
+                       d.camera.height);
+  const int i = frames_.count();
+  std::memcpy(frames_.slot(i), f->rgb, frames_.frame_bytes());
+  // The pose prior is where the arm really is (measured joints), not where it was sent.
+  const Pose3 cam = camera_world_of(board_, board_.arm().state().q, board_.wheels().odometry().pose);
+  camera_world_[static_cast<std::size_t>(i)] = cam;
+  frames_.commit();
+  if (i == 0) {
+    // Appearance signature around the object's projection in the first view.
+    const Vec3 pc = cam.inverse(Eigen::Isometry) * object_;
+    if (pc.z() > 0.05) {
+      const double u = d.camera.fx * pc.x() / pc.z() + d.camera.cx, v = d.camera.fy * pc.y() / pc.z() + d.camera.cy;
+      const int half = std::clamp(static_cast<int>(d.camera.fx * 0.05 / pc.z()), 8, 200);
+      look_ = appearance_of(f->rgb, f->width, f->height, u, v, half);
+    }
+    hit_ = library_.match(object_, look_, &hit_similarity_);
+    std::snprintf(detail_, sizeof detail_, "signature pixels=%d library_match=%s similarity=%.2f", look_.pixels,
+                  hit_ ? hit_->id : "none", hit_similarity_);
+  }
+  return {};
+}
+
+// ---- model ----------------------------------------------------------------------------------
+StepState MissionWork::do_model(const Budget& b) {
+  if (!model_) {
+    auto a = arena("modeling");
+    if (!a) {
+      result_ = a.error();
+      return StepState::failed;
+    }
+    const hal::BoardDesc& d = board_.desc();
+    model::ModelConfig cfg;
+    cfg.K = model::Intrinsics{d.camera.fx, d.camera.fy, d.camera.cx, d.camera.cy};
+    cfg.poses = model::PoseMode::prior;
+    for (int i = 0; i < frames_.count(); ++i) {
+      const Pose3 cw = camera_world_[static_cast<std::size_t>(i)].inverse(Eigen::Isometry);  // world -> camera
+      cfg.given_R.push_back(cw.linear());
+      cfg.given_t.push_back(cw.translation());
+    }
+    cfg.max_points = 200000;
+    model_.emplace(frames_, **a, std::move(cfg));
+  }
+  const StepState s = model_->step(b);
+  if (s == StepState::running) return s;
+  const model::ModelSummary& m = model_->summary();
+  std::snprintf(detail_, sizeof detail_, "frames=%d registered=%d sparse=%d dense=%ld rms_px=%.2f", m.frames, m.registered,
+                m.sparse_points, m.dense_points, m.rms_px);
+  if (s == StepState::failed) {
+    result_ = Error::make(model_->error().code, "modeling: %s", model_->error().text);
+    return s;
+  }
+  if (Status c = crop_points(model_->points()); !c) {
+    result_ = c;
+    return StepState::failed;
+  }
+  return StepState::done;
+}
+
+Status MissionWork::crop_points(std::span<const pc::OrientedPoint> all) {
+  std::size_t keep = 0;
+  const double top = site_.desk.height + kCropAbove;
+  auto inside = [&](const pc::OrientedPoint& p) {
+    return p.z > top && std::hypot(p.x - object_.x(), p.y - object_.y()) < kCropRadius;
+  };
+  for (const auto& p : all) keep += inside(p) ? 1 : 0;
+  auto a = arena("modeling");
+  if (!a) return a.error();
+  auto out = (*a)->alloc_array<pc::OrientedPoint>(std::max<std::size_t>(keep, 1));
+  if (!out) return out.error();
+  std::size_t n = 0;
+  for (const auto& p : all)
+    if (inside(p)) (*out)[n++] = p;
+  points_ = out->subspan(0, n);
+  if (static_cast<int>(n) < kMinObjectPoints)
+    return Error::make(Err::no_texture, "modeling: %zu points on the object (of %zu), need %d", n, all.size(),
+                       kMinObjectPoints);
+  return {};
+}
+
+// ---- plan -----------------------------------------------------------------------------------
+StepState MissionWork::do_plan(const Budget& b) {
+  if (!plan_started_) {
+    plan_started_ = true;
+    auto a = arena("planning");
+    if (!a) {
+      result_ = a.error();
+      return StepState::failed;
+    }
+    (*a)->reset();
+    const hal::BoardDesc& d = board_.desc();
+    grasp::PlanRequest req;
+    req.voxel.voxel = d.voxel_size;
+    req.voxel.table_z = site_.desk.height;
+    req.default_scene = false;
+    // The planner's base poses stand in front of the desk's near (-x) edge, facing +x.
+    const nav::Rect& desk = site_.desk.rect;
+    req.scene.desk_edge_x = desk.center.x() - std::abs(std::cos(desk.yaw)) * desk.half.x() -
+                            std::abs(std::sin(desk.yaw)) * desk.half.y();
+    req.scene.floor_z = 0;
+    for (std::size_t i = 0; i < site_.map.rects() && req.scene.obstacle_count < 8; ++i) {
+      const nav::Rect& r = site_.map.rect(i);
+      if ((r.center - desk.center).norm() < 1e-9) continue;
+      req.scene.obstacles[static_cast<std::size_t>(req.scene.obstacle_count++)] = {r.center.x(), r.center.y(), r.half.norm()};
+    }
+    req.planner.manip_ref = manip_ref_;
+    req.planner.top_k = kMaxMissionGrasps;
+    plan_.emplace();
+    if (Status s = plan_->start(points_, req, {&d.arm, &d.gripper, &d.base}, **a); !s) {
+      result_ = Error::make(s.code(), "planning: %s", s.message());
+      return StepState::failed;
+    }
+  }
+  const StepState s = plan_->step(b);
+  if (s == StepState::running) return s;
+  const auto& pl = plan_->planner();
+  ngrasps_ = 0;
+  for (const grasp::Grasp& g : pl.grasps())
+    if (ngrasps_ < kMaxMissionGrasps) grasps_[static_cast<std::size_t>(ngrasps_++)] = g;
+  std::snprintf(detail_, sizeof detail_, "voxels=%zu candidates=%d grasps=%d best_F=%.3f", plan_->model().voxels.size(),
+                pl.stats().candidates, ngrasps_, ngrasps_ ? grasps_[0].F : 0.0);
+  if (s == StepState::failed || ngrasps_ == 0) {
+    result_ = Error::make(Err::infeasible, "planning: no grasp (%s)", pl.reason());
+    return StepState::failed;
+  }
+  return StepState::done;
+}
+
+// ---- library --------------------------------------------------------------------------------
+Status MissionWork::do_load_library() {
+  if (!hit_) return Error::make(Err::internal, "no library entry matched");
+  auto g = library_.load_grasps(board_.storage(), *hit_);
+  if (!g) return Error::make(g.error().code, "library %s: %s", hit_->id, g.error().text);
+  auto cloud = library_.load_model(board_.storage(), *hit_);
+  if (!cloud) return Error::make(cloud.error().code, "library %s: %s", hit_->id, cloud.error().text);
+  // Same object where it stood, give or take kMatchDistance: shift the world-frame grasps and
+  // their base poses by the offset; the arm's joints stay valid under that pure translation.
+  const Vec3 shift(object_.x() - hit_->position.x(), object_.y() - hit_->position.y(), 0);
+  ngrasps_ = 0;
+  for (grasp::Grasp gr : *g) {
+    if (ngrasps_ >= kMaxMissionGrasps) break;
+    gr.center += shift;
+    gr.base.x += shift.x();
+    gr.base.y += shift.y();
+    grasps_[static_cast<std::size_t>(ngrasps_++)] = gr;
+  }
+  auto a = arena("modeling");
+  if (!a) return a.error();
+  auto pts = (*a)->alloc_array<pc::OrientedPoint>(std::max<std::size_t>(cloud->points.size(), 1));
+  if (!pts) return pts.error();
+  std::copy(cloud->points.begin(), cloud->points.end(), pts->begin());
+  points_ = pts->subspan(0, cloud->points.size());
+  if (ngrasps_ == 0) return Error::make(Err::corrupt_data, "library %s holds no grasps", hit_->id);
+  std::snprintf(detail_, sizeof detail_, "reused %s points=%zu grasps=%d", hit_->id, points_.size(), ngrasps_);
+  return {};
+}
+
+// ---- arm postures for the chosen grasp -------------------------------------------------------
+Status MissionWork::do_motions() {
+  const hal::BoardDesc& d = board_.desc();
+  const Pose2 base = board_.wheels().odometry().pose;
+  const Pose3 arm_world = capture::arm_base_pose(d.arm, base);
+  const Pose3 world_arm = arm_world.inverse(Eigen::Isometry);
+  grasp::IkParams ik;
+  ik.max_iterations = 80;
+  char why[96] = "no grasps";
+  // The robot modeled the object from the side it stands on: a hand coming from the far side
+  // would pass through surfaces it never saw, so only grasps reaching in from the seen side or
+  // from above are tried.
+  const Vec2 seen = (object_.head<2>() - Vec2(base.x, base.y)).normalized();
+  for (int r = 0; r < ngrasps_; ++r) {
+    const grasp::Grasp& g = grasps_[static_cast<std::size_t>(r)];
+    if (g.approach.head<2>().dot(seen) < -0.1 && g.approach.z() > -0.8) {
+      std::snprintf(why, sizeof why, "grasp %d: reaches in from the unseen side", r + 1);
+      continue;
+    }
+    // The flange pose the planner solved, in the world, then in the arm frame of here.
+    const Pose3 flange_world = capture::arm_base_pose(d.arm, g.base) * kin::flange_pose(d.arm, g.joints);
+    const Pose3 grasp_arm = world_arm * flange_world;
+    const Vec3 approach_arm = world_arm.linear() * g.approach.normalized();
+    auto solve = [&](const Pose3& target, const JointVector& seed) {
+      const JointVector seeds[] = {seed, g.joints, d.arm_home};
+      return grasp::solve_ik(d.arm, target, seeds, ik);
+    };
+    auto q_grasp = solve(grasp_arm, g.joints);
+    if (!q_grasp) {
+      std::snprintf(why, sizeof why, "grasp %d: not reachable from the base pose reached", r + 1);
+      continue;
+    }
+    GraspMotion m;
+    m.grasp = g;
+    m.rank = r + 1;
+    Pose3 pre = grasp_arm;
+    pre.pretranslate(-0.10 * approach_arm);
+    auto q_pre = solve(pre, *q_grasp);
+    if (!q_pre) {
+      std::snprintf(why, sizeof why, "grasp %d: pre-grasp not reachable", r + 1);
+      continue;
+    }
+    m.pre = *q_pre;
+    bool ok = true;
+    for (int k = 0; k < kApproachSteps && ok; ++k) {
+      Pose3 wp = grasp_arm;
+      wp.pretranslate(-0.10 * (1.0 - static_cast<double>(k + 1) / kApproachSteps) * approach_arm);
+      auto q = solve(wp, k == 0 ? m.pre : m.approach[static_cast<std::size_t>(k - 1)]);
+      if (!q) ok = false;
+      else m.approach[static_cast<std::size_t>(k)] = *q;
+    }
+    Pose3 lift = grasp_arm;
+    lift.pretranslate(Vec3(0, 0, 0.10));
+    auto q_lift = ok ? solve(lift, *q_grasp) : Result<JointVector>(Error::make(Err::infeasible, "approach"));
+    if (!q_lift) {
+      std::snprintf(why, sizeof why, "grasp %d: approach or lift not reachable", r + 1);
+      continue;
+    }
+    m.lift = *q_lift;
+    Pose3 above = pre;
+    above.pretranslate(Vec3(0, 0, 0.10));
+    if (auto q = solve(above, m.pre)) {
+      m.above = *q;
+      m.has_above = true;
+    }
+    // Carry: the object drawn in towards the base at lift height; handover: raised so the
+    // object reaches the person's hand height and pushed forward. Fall back to the lift pose.
+    Pose3 carry = lift;
+    carry.translation().x() = std::min(carry.translation().x(), 0.32);
+    auto q_carry = solve(carry, m.lift);
+    m.carry = q_carry ? *q_carry : m.lift;
+    const double object_z = g.center.z() + 0.10;  // the object centre after the lift, world
+    Pose3 hand = lift;
+    hand.pretranslate(Vec3(0, 0, std::clamp(site_.person_hand_height - 0.15 - object_z, 0.0, 0.35)));
+    hand.translation().x() = std::max(hand.translation().x(), 0.45);
+    auto q_hand = solve(hand, m.lift);
+    m.handover = q_hand ? *q_hand : m.lift;
+    motion_ = m;
+    std::snprintf(detail_, sizeof detail_,
+                  "grasp rank=%d F=%.3f width=%.1fmm center=%.3f,%.3f,%.3f approach=%.2f,%.2f,%.2f closing=%.2f,%.2f,%.2f "
+                  "carry=%s handover=%s",
+                  m.rank, g.F, g.width * 1000, g.center.x(), g.center.y(), g.center.z(), g.approach.x(), g.approach.y(),
+                  g.approach.z(), g.closing.x(), g.closing.y(), g.closing.z(), q_carry ? "ik" : "lift", q_hand ? "ik" : "lift");
+    return {};
+  }
+  return Error::make(Err::infeasible, "no planned grasp reachable here (%s)", why);
+}
+
+Status MissionWork::do_store() {
+  auto e = library_.store(board_.storage(), object_, look_, points_, grasps(), board_.clock().now_us());
+  if (!e) return Error::make(e.error().code, "library: %s", e.error().text);
+  stored_ = *e;
+  std::snprintf(detail_, sizeof detail_, "stored %s points=%d grasps=%d", (*e)->id, (*e)->points, (*e)->grasps);
+  return {};
+}
+
+}  // namespace magpie::fw

@@ -1,0 +1,146 @@
+// The mission's background job: the parts of the mission that take long or allocate. The
+// mission task asks for one piece of work at a time (request()), the scheduler steps it with
+// what is left of each tick, and the task reads the result once done() says so.
+//   prepare       site map from Storage, the library index, the standoff pose
+//   capture_plan  viewpoints around the object from where the base really stands
+//   capture_frame one camera frame at the current viewpoint (+ its pose prior; the first one
+//                 also gives the appearance signature and the library look-up)
+//   model         ModelJob over the captured frames, arm poses as priors -> oriented points
+//                 (cropped to the object: above the desk, near the given position)
+//   plan          grasp::PlanJob on those points with the site's desk edge
+//   load_library  the matched entry's model and grasps (shifted to where the object is now)
+//   motions       IK of pre-grasp, approach, lift, carry and handover for the best grasp that
+//                 solves from where the base really stands
+//   store         model + grasps into the library
+// Memory: frames, the model job and the cropped points live in the "modeling" arena, the
+// planner in "planning"; each is reset when its work starts. OpenCV's temporaries and the
+// JSON/PLY text are outside the arenas (job context, never a control task).
+#pragma once
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <span>
+
+#include "algo/capture/capture_plan.hpp"
+#include "algo/core/arena.hpp"
+#include "algo/grasp/plan_job.hpp"
+#include "algo/model/model_job.hpp"
+#include "firmware/object_library.hpp"
+#include "firmware/scheduler.hpp"
+#include "firmware/site.hpp"
+#include "hal/board.hpp"
+
+namespace magpie::fw {
+
+class MemoryMap;
+
+// Frames captured by the mission, in the modeling arena; gray made on demand.
+class CapturedFrames final : public model::FrameSource {
+ public:
+  void reset(std::span<std::uint8_t> pixels, int width, int height, int capacity);
+  int count() const override { return count_; }
+  int capacity() const { return capacity_; }
+  Result<model::Frame> load(int index) const override;
+  std::uint8_t* slot(int index) { return pixels_.data() + static_cast<std::size_t>(index) * frame_bytes(); }
+  void commit() { ++count_; }
+  std::size_t frame_bytes() const { return static_cast<std::size_t>(w_) * h_ * 3; }
+
+ private:
+  std::span<std::uint8_t> pixels_;
+  int w_ = 0, h_ = 0, count_ = 0, capacity_ = 0;
+};
+
+constexpr int kMaxMissionGrasps = 16;
+constexpr int kApproachSteps = 4;
+
+// The arm postures of one grasp, solved for where the base really stands.
+struct GraspMotion {
+  grasp::Grasp grasp;
+  int rank = 0;
+  bool has_above = false;
+  JointVector above{};    // pre-grasp raised, to come down onto it
+  JointVector pre{};      // 10 cm back along the approach
+  std::array<JointVector, kApproachSteps> approach{};  // straight in; the last is the grasp
+  JointVector lift{};     // grasp + 10 cm up
+  JointVector carry{};    // lifted, drawn in over the base
+  JointVector handover{}; // raised and reaching forward towards the person
+};
+
+class MissionWork : public BackgroundJob {
+ public:
+  enum class Kind { none, prepare, capture_plan, capture_frame, model, plan, load_library, motions, store };
+
+  MissionWork(hal::Board& board, MemoryMap& memory) : board_(board), memory_(memory) {}
+  const char* name() const override { return "mission"; }
+  bool step(std::uint32_t budget_us, const hal::Clock& clock) override;
+
+  // Sets up one piece of work (the caller then hands this job to the scheduler).
+  void request(Kind k);
+  Kind kind() const { return kind_; }
+  bool done() const { return done_; }
+  const Status& result() const { return result_; }
+  double progress() const;
+
+  // Inputs
+  void set_object(const Vec3& p) { object_ = p; }
+  void begin_mission();  // forgets everything of the previous mission
+
+  // Results
+  const Site& site() const { return site_; }
+  const Pose2& standoff() const { return standoff_; }
+  const capture::CapturePlan& views() const { return views_; }
+  int frames() const { return frames_.count(); }
+  bool reused() const { return hit_ != nullptr; }
+  const LibraryEntry* library_hit() const { return hit_; }
+  double hit_similarity() const { return hit_similarity_; }
+  std::span<const grasp::Grasp> grasps() const { return {grasps_.data(), static_cast<std::size_t>(ngrasps_)}; }
+  std::size_t points() const { return points_.size(); }
+  const char* detail() const { return detail_; }  // one line about the last finished work
+  const LibraryEntry* stored() const { return stored_; }
+  const GraspMotion& motion() const { return motion_; }
+  ObjectLibrary& library() { return library_; }
+  const ObjectLibrary& library() const { return library_; }
+
+ private:
+  Status do_prepare();
+  Status do_capture_plan();
+  Status do_capture_frame();
+  StepState do_model(const Budget& b);
+  StepState do_plan(const Budget& b);
+  Status do_load_library();
+  Status do_motions();
+  Status do_store();
+  Status crop_points(std::span<const pc::OrientedPoint> all);
+  Result<Arena*> arena(const char* name);
+
+  hal::Board& board_;
+  MemoryMap& memory_;
+  Kind kind_ = Kind::none;
+  bool done_ = true;
+  Status result_;
+  char detail_[160] = {};
+
+  Vec3 object_ = Vec3::Zero();
+  Site site_;
+  Pose2 standoff_;
+  capture::CapturePlan views_;
+  CapturedFrames frames_;
+  std::array<Pose3, capture::kMaxViewpoints> camera_world_{};  // measured pose of each frame
+  Appearance look_;
+  ObjectLibrary library_;
+  const LibraryEntry* hit_ = nullptr;
+  double hit_similarity_ = 0;
+  const LibraryEntry* stored_ = nullptr;
+  int camera_failures_ = 0;
+
+  std::optional<model::ModelJob> model_;
+  std::optional<grasp::PlanJob> plan_;
+  bool plan_started_ = false;
+  double manip_ref_ = 0;
+  std::span<pc::OrientedPoint> points_;
+  std::array<grasp::Grasp, kMaxMissionGrasps> grasps_{};
+  int ngrasps_ = 0;
+  GraspMotion motion_;
+};
+
+}  // namespace magpie::fw

@@ -1,0 +1,127 @@
+// The pick-and-carry mission end to end on the emulator board: the firmware is told only
+// where the object stands; success is judged from the emulator's TRUE world (the person holds
+// the object), never from the firmware's own report.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+
+#include "tests/firmware/fixture.hpp"
+
+using magpie::test::Booted;
+using magpie::test::final_line;
+
+namespace {
+
+constexpr const char* kStart = "mission start 1.05 0 0.525";  // the default scene's box
+constexpr int kMissionTicks = 400000;                          // 2000 s of board time at most
+
+std::string fresh_storage(const char* name) {
+  const std::string d = std::string("test-tmp/") + name;
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+// Tasks that ran well past their budget. The stopwatch is the host's wall clock, and a shared
+// build host preempts us now and then for tens of microseconds: that much is not the firmware.
+constexpr std::uint32_t kHostNoiseUs = 150;
+std::uint32_t overruns(Booted& b) {
+  std::uint32_t n = 0;
+  for (std::size_t i = 0; i < b.fw.scheduler().tasks().size(); ++i) {
+    const auto& t = b.fw.scheduler().tasks()[i];
+    const auto& st = b.fw.scheduler().stats(i);
+    UNSCOPED_INFO("task " << t.name << " budget " << t.budget_us << " max " << st.max_us << " overruns " << st.overruns);
+    if (st.max_us > t.budget_us + kHostNoiseUs) ++n;
+  }
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("mission: pick-and-carry on the default scene, then the library is reused", "[mission]") {
+  Booted b(1, fresh_storage("mission-ok"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send("tasks reset");
+  b.port.take_output();
+  CHECK(final_line(b.send(kStart)).rfind("ok mission started", 0) == 0);
+  const std::string out = b.send("mission wait 1800", kMissionTicks);
+  INFO(out);
+  CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
+  // The truth: the person holds the object.
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+  // Modeling and planning ran as background work: no control task overran its budget.
+  CHECK(overruns(b) == 0);
+  CHECK(out.find("# mission model frames=") != std::string::npos);
+  CHECK(out.find("# mission plan voxels=") != std::string::npos);
+  CHECK(b.fw.mission().state_seconds(magpie::fw::MissionState::model) > 0);
+  CHECK(b.fw.mission().library().count() == 1);
+
+  // Same object, same place again: the library entry is found and modeling is skipped.
+  // Reloading rebuilds the renderer's assets in the console task (an overrun it reports).
+  CHECK(b.send("scene load default").find("ok scene loaded") != std::string::npos);
+  CHECK(final_line(b.send(kStart)).rfind("ok mission started", 0) == 0);
+  const std::string again = b.send("mission wait 1800", kMissionTicks);
+  INFO(again);
+  CHECK(final_line(again).rfind("ok mission state=done", 0) == 0);
+  CHECK(again.find("# mission library hit obj1") != std::string::npos);
+  CHECK(again.find("# mission model ") == std::string::npos);
+  CHECK(b.fw.mission().reused_library());
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+}
+
+TEST_CASE("mission: black camera frames end it with an error naming the camera", "[mission]") {
+  Booted b(1, fresh_storage("mission-black"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send("fault inject camera_black");
+  b.send(kStart);
+  const std::string out = final_line(b.send("mission wait 600", kMissionTicks));
+  INFO(out);
+  CHECK(out.rfind("error:13 mission failed", 0) == 0);
+  CHECK(out.find("camera") != std::string::npos);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::resting);
+}
+
+TEST_CASE("mission: an object out of the arm's reach ends it with an error", "[mission]") {
+  Booted b(1, fresh_storage("mission-unreachable"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send("mission start 1.05 0 1.6");  // floating 1.6 m up: no viewpoint is reachable
+  const std::string out = final_line(b.send("mission wait 600", kMissionTicks));
+  INFO(out);
+  CHECK(out.rfind("error:15 mission failed", 0) == 0);
+  CHECK(out.find("viewpoints reachable") != std::string::npos);
+}
+
+TEST_CASE("mission: a slipping grasp is detected as a drop", "[mission]") {
+  Booted b(1, fresh_storage("mission-slip"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send("fault inject grasp_slip 1.5");
+  b.send(kStart);
+  const std::string out = final_line(b.send("mission wait 1800", kMissionTicks));
+  INFO(out);
+  CHECK(out.rfind("error:11 mission failed", 0) == 0);
+  CHECK((out.find("dropped") != std::string::npos || out.find("slipped") != std::string::npos));
+  CHECK(b.board.world().object_state() != magpie::emu::ObjectState::with_person);
+}
+
+TEST_CASE("mission: estop pauses it and ~ resumes; abort ends it", "[mission]") {
+  Booted b(1, fresh_storage("mission-estop"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send(kStart);
+  for (int i = 0; i < 400; ++i) b.fw.tick();  // on the way to the standoff
+  b.port.push("!");
+  for (int i = 0; i < 200; ++i) b.fw.tick();
+  const std::string paused = b.send("mission status");
+  CHECK(paused.find("(paused)") != std::string::npos);
+  b.port.push("~");
+  for (int i = 0; i < 20; ++i) b.fw.tick();
+  const std::string resumed = b.send("mission status");
+  CHECK(resumed.find("(paused)") == std::string::npos);
+  CHECK(resumed.find("# mission resumed") != std::string::npos);
+  CHECK(final_line(b.send("mission abort")) == "ok mission aborted");
+  CHECK(final_line(b.send("mission status")).find("state=aborted") != std::string::npos);
+}
