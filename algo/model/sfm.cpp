@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <Eigen/Geometry>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
@@ -32,13 +33,19 @@ Sfm::Sfm(const Tracks& tracks, int frames, const Intrinsics& K, const SfmParams&
       tried_at_(static_cast<std::size_t>(frames), -1, mr),
       X_(static_cast<std::size_t>(tracks.count()), Vec3::Zero(), mr),
       has_X_(static_cast<std::size_t>(tracks.count()), 0, mr),
-      obs_ok_(tracks.obs.size(), 1, mr) {}
+      obs_ok_(tracks.obs.size(), 1, mr) {
+  gate_px_ = p.max_reproj_px;
+}
 
 void Sfm::set_poses(const std::vector<Mat3>& R, const std::vector<Vec3>& t, const std::vector<bool>& have, PoseMode mode) {
   mode_ = mode;
+  prior_centre_.assign(static_cast<std::size_t>(frames_), Vec3::Zero());
+  has_prior_.assign(static_cast<std::size_t>(frames_), 0);
   for (int f = 0; f < frames_; ++f) {
     std::size_t i = static_cast<std::size_t>(f);
     if (i >= have.size() || !have[i]) continue;
+    prior_centre_[i] = -R[i].transpose() * t[i];
+    has_prior_[i] = 1;
     cams_[i].R = R[i];
     cams_[i].t = t[i];
     cams_[i].fixed = mode == PoseMode::known;
@@ -69,6 +76,8 @@ void Sfm::unit(const Budget& budget) {
       case Op::adjust_short: begin_adjust(p_.ba_iterations); break;
       case Op::adjust_final: begin_adjust(p_.final_ba_iterations); break;
       case Op::filter: filter_observations(); break;
+      case Op::align_to_prior: align_to_prior(); break;
+      case Op::tighten_gate: gate_px_ = p_.max_reproj_px; break;
       case Op::triangulate_all: {
         // A chunk of tracks per unit: 134 views give tens of thousands of tracks.
         const std::size_t count = static_cast<std::size_t>(tracks_.count());
@@ -87,7 +96,12 @@ void Sfm::unit(const Budget& budget) {
   switch (phase_) {
     case Phase::start:
       if (mode_ != PoseMode::none) {
-        push(Op::triangulate_all);
+        if (mode_ == PoseMode::prior) {
+          gate_px_ = p_.prior_gate_px;
+          for (Op op : {Op::triangulate_all, Op::adjust_final, Op::tighten_gate}) push(op);
+        } else {
+          push(Op::triangulate_all);
+        }
         phase_ = Phase::final_ba;
         return;
       }
@@ -106,6 +120,7 @@ void Sfm::unit(const Budget& budget) {
       return;
     case Phase::final_ba:
       for (Op op : {Op::filter, Op::adjust_final, Op::filter, Op::triangulate_all, Op::adjust_final, Op::filter}) push(op);
+      if (mode_ == PoseMode::prior) push(Op::align_to_prior);
       phase_ = Phase::done;  // finished once the queue above has drained
       return;
     case Phase::done:
@@ -313,7 +328,7 @@ bool Sfm::triangulate(int t) {
     Vec2 uv;
     const Observation& o = tracks_.obs[idx[i]];
     bool okp = project(K_, cams[i]->R, cams[i]->t, X, uv) &&
-               (uv - Vec2(o.x, o.y)).norm() < p_.max_reproj_px;
+               (uv - Vec2(o.x, o.y)).norm() < gate_px_;
     obs_ok_[idx[i]] = okp;
     if (!okp) continue;
     ++good;
@@ -390,6 +405,37 @@ void Sfm::end_adjust() {
   adjusting_.reset();
 }
 
+// The adjustment fixes one camera and leaves the rest of the gauge (scale, and the fixed
+// camera's own prior error) free; the arm's priors are metric and unbiased in the world, so
+// the refined model is put back onto them by the similarity that best maps the refined camera
+// centres onto the prior centres (Umeyama).
+void Sfm::align_to_prior() {
+  std::vector<int> use;
+  for (int f = 0; f < frames_; ++f)
+    if (registered_[static_cast<std::size_t>(f)] && has_prior_[static_cast<std::size_t>(f)]) use.push_back(f);
+  if (use.size() < 3) return;
+  Eigen::Matrix3Xd src(3, static_cast<Eigen::Index>(use.size())), dst(3, static_cast<Eigen::Index>(use.size()));
+  for (std::size_t k = 0; k < use.size(); ++k) {
+    src.col(static_cast<Eigen::Index>(k)) = camera_centre(cams_[static_cast<std::size_t>(use[k])]);
+    dst.col(static_cast<Eigen::Index>(k)) = prior_centre_[static_cast<std::size_t>(use[k])];
+  }
+  const Eigen::Matrix4d T = Eigen::umeyama(src, dst, true);
+  const Mat3 sR = T.topLeftCorner<3, 3>();
+  const double scale = std::cbrt(sR.determinant());
+  if (!(scale > 0.5 && scale < 2.0)) return;  // not a correction but a failure: keep the adjustment
+  const Mat3 Rs = sR / scale;
+  const Vec3 ts = T.topRightCorner<3, 1>();
+  for (int f = 0; f < frames_; ++f) {
+    BaCamera& c = cams_[static_cast<std::size_t>(f)];
+    if (!registered_[static_cast<std::size_t>(f)]) continue;
+    const Vec3 centre = sR * camera_centre(c) + ts;
+    c.R = c.R * Rs.transpose();
+    c.t = -c.R * centre;
+  }
+  for (std::size_t t = 0; t < X_.size(); ++t)
+    if (has_X_[t]) X_[t] = sR * X_[t] + ts;
+}
+
 void Sfm::filter_observations() {
   int reg = 0, npts = 0;
   for (std::uint8_t r : registered_) reg += r;
@@ -402,7 +448,7 @@ void Sfm::filter_observations() {
       std::size_t f = static_cast<std::size_t>(o->frame);
       if (!registered_[f]) continue;
       Vec2 uv;
-      bool okp = project(K_, cams_[f].R, cams_[f].t, X_[ti], uv) && (uv - Vec2(o->x, o->y)).norm() < p_.max_reproj_px;
+      bool okp = project(K_, cams_[f].R, cams_[f].t, X_[ti], uv) && (uv - Vec2(o->x, o->y)).norm() < gate_px_;
       obs_ok_[k] = okp;
       good += okp;
     }

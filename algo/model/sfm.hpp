@@ -32,6 +32,7 @@ struct SfmParams {
   int final_ba_iterations = 40;
   double huber_px = 0.5;        // Huber knee: the corners are good to ~0.3 px, so beyond 0.5 px weigh down (measured: 0.207 -> 0.146 deg on templeRing)
   double global_ba_growth = 1.15;  // adjust everything when the model grew by this factor
+  double prior_gate_px = 12;    // --poses prior: first triangulation and adjustment accept this much (arm priors are off by mm and tenths of a degree)
 };
 
 enum class PoseMode { none, prior, known };
@@ -69,7 +70,7 @@ class Sfm {
  private:
   enum class Phase { start, grow, final_ba, done, failed };
   // Work queued behind the current unit, done in order before the phase goes on.
-  enum class Op { adjust_short, adjust_final, filter, triangulate_all };
+  enum class Op { adjust_short, adjust_final, filter, triangulate_all, align_to_prior, tighten_gate };
   // A bundle adjustment in progress: its problem lives in scratch memory of the arena until it
   // finishes (nothing else allocates from the arena meanwhile: SfM runs after capture).
   struct Adjusting {
@@ -94,9 +95,13 @@ class Sfm {
   void begin_adjust(int iterations);
   void end_adjust();
   void filter_observations();
+  void align_to_prior();
   void push(Op op) { ops_.push_back(op); }
 
   std::vector<Op> ops_;
+  double gate_px_ = 0;  // reprojection gate in use (p_.max_reproj_px, or looser on arm priors)
+  std::vector<Vec3> prior_centre_;  // camera centres of the prior poses (prior mode)
+  std::vector<std::uint8_t> has_prior_;
   std::size_t op_pos_ = 0;   // progress inside the front op (tracks triangulated)
   std::optional<Adjusting> adjusting_;
   std::vector<StartCandidate> cand_;

@@ -1,0 +1,177 @@
+#include "firmware/model_job.hpp"
+
+#include <cstdio>
+#include <cstring>
+#include <opencv2/imgproc.hpp>
+#include <string>
+
+#include "firmware/firmware.hpp"
+
+namespace magpie::fw {
+
+// ---- frame store ----------------------------------------------------------------------------
+Status FrameStore::reset(Arena& arena, int width, int height, int capacity) {
+  count_ = 0;
+  if (width <= 0 || height <= 0 || capacity <= 0)
+    return Error::make(Err::bad_argument, "frame store %dx%d x %d", width, height, capacity);
+  w_ = width;
+  h_ = height;
+  capacity_ = capacity;
+  auto g = arena.alloc_array<std::uint8_t>(static_cast<std::size_t>(w_) * h_ * capacity_);
+  if (!g) return g.error();
+  const std::size_t cw = static_cast<std::size_t>(w_ / kColourDiv), ch = static_cast<std::size_t>(h_ / kColourDiv);
+  auto c = arena.alloc_array<std::uint8_t>(cw * ch * 3 * static_cast<std::size_t>(capacity_));
+  if (!c) return c.error();
+  gray_ = *g;
+  colour_ = *c;
+  return ok_status();
+}
+
+Status FrameStore::add(const std::uint8_t* rgb, int width, int height) {
+  if (rgb == nullptr || width != w_ || height != h_)
+    return Error::make(Err::bad_argument, "frame %dx%d, the store holds %dx%d", width, height, w_, h_);
+  if (count_ >= capacity_) return Error::make(Err::pool_exhausted, "frame store full (%d frames)", capacity_);
+  try {
+    // Views of the arena: cvtColor and resize write into them without allocating.
+    cv::Mat src(h_, w_, CV_8UC3, const_cast<std::uint8_t*>(rgb));
+    cv::Mat gray(h_, w_, CV_8UC1, gray_.data() + static_cast<std::size_t>(count_) * w_ * h_);
+    cv::cvtColor(src, gray, cv::COLOR_RGB2GRAY);
+    const int cw = w_ / kColourDiv, ch = h_ / kColourDiv;
+    cv::Mat colour(ch, cw, CV_8UC3, colour_.data() + static_cast<std::size_t>(count_) * cw * ch * 3);
+    cv::resize(src, colour, colour.size(), 0, 0, cv::INTER_AREA);
+  } catch (const cv::Exception& e) {
+    return Error::make(Err::internal, "frame %d: %s", count_, e.what());
+  }
+  ++count_;
+  return ok_status();
+}
+
+Result<model::Frame> FrameStore::load(int index) const {
+  if (index < 0 || index >= count_) return Error::make(Err::out_of_range, "frame %d of %d stored", index, count_);
+  const int cw = w_ / kColourDiv, ch = h_ / kColourDiv;
+  model::Frame f;
+  f.gray = cv::Mat(h_, w_, CV_8UC1, const_cast<std::uint8_t*>(gray_.data()) + static_cast<std::size_t>(index) * w_ * h_);
+  f.rgb = cv::Mat(ch, cw, CV_8UC3, const_cast<std::uint8_t*>(colour_.data()) + static_cast<std::size_t>(index) * cw * ch * 3);
+  return f;
+}
+
+// ---- job ------------------------------------------------------------------------------------
+Status ModelingJob::start(const ModelingConfig& cfg) {
+  job_.reset();
+  state_ = StepState::running;
+  error_ = Error{};
+  auto a = memory_.arena("modeling");
+  if (!a) return a.error();
+  arena_ = *a;
+  arena_->reset();
+  MAGPIE_TRY(frames_.reset(*arena_, cfg.width, cfg.height, cfg.max_frames));
+  model::ModelConfig mc;
+  mc.K = cfg.K;
+  mc.poses = cfg.poses;
+  mc.tracker.sequential = true;  // the arm's capture is a stream: KLT between consecutive frames
+  mc.tracker.max_features = cfg.max_features;
+  mc.dense_enabled = cfg.dense;
+  mc.max_points = cfg.max_points;
+  mc.streaming = true;
+  mc.max_frames = cfg.max_frames;
+  mc.given_R.reserve(static_cast<std::size_t>(cfg.max_frames));
+  mc.given_t.reserve(static_cast<std::size_t>(cfg.max_frames));
+  job_.emplace(frames_, *arena_, std::move(mc));
+  return ok_status();
+}
+
+Status ModelingJob::add_frame(const std::uint8_t* rgb, int width, int height, const Mat3& R, const Vec3& t) {
+  if (!job_) return Error::make(Err::busy, "model: no capture started");
+  if (!job_->capture_open()) return Error::make(Err::busy, "model: capture already finished");
+  MAGPIE_TRY(frames_.add(rgb, width, height));
+  return job_->add_pose(R, t);
+}
+
+Status ModelingJob::finish_capture() {
+  if (!job_) return Error::make(Err::busy, "model: no capture started");
+  job_->end_capture();
+  return ok_status();
+}
+
+std::span<const pc::OrientedPoint> ModelingJob::points() const {
+  if (!job_ || state_ != StepState::done) return {};
+  return job_->points();
+}
+
+StepState ModelingJob::run(const Budget& budget) {
+  if (!job_) return StepState::failed;
+  if (state_ != StepState::running) return state_;
+  state_ = job_->step(budget);
+  if (state_ == StepState::failed) error_ = job_->error();
+  return state_;
+}
+
+bool ModelingJob::step(std::uint32_t budget_us, const hal::Clock& clock) {
+  const auto now = [](const void* c) { return static_cast<const hal::Clock*>(c)->stopwatch_us(); };
+  const Budget b{now, &clock, clock.stopwatch_us() + budget_us};
+  return run(b) != StepState::running;
+}
+
+// ---- console --------------------------------------------------------------------------------
+namespace {
+
+// Binary little-endian PLY, x y z nx ny nz (float) red green blue (uchar): Open3D/MeshLab read it.
+std::string encode_ply(std::span<const pc::OrientedPoint> pts) {
+  char head[320];
+  const int n = std::snprintf(head, sizeof head,
+                              "ply\nformat binary_little_endian 1.0\nelement vertex %zu\nproperty float x\n"
+                              "property float y\nproperty float z\nproperty float nx\nproperty float ny\n"
+                              "property float nz\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
+                              "end_header\n",
+                              pts.size());
+  std::string out(head, static_cast<std::size_t>(n));
+  out.reserve(out.size() + pts.size() * 27);
+  for (const auto& p : pts) {
+    const float f[6] = {p.x, p.y, p.z, p.nx, p.ny, p.nz};
+    out.append(reinterpret_cast<const char*>(f), sizeof f);  // this project builds for little-endian hosts
+    const char c[3] = {static_cast<char>(p.r), static_cast<char>(p.g), static_cast<char>(p.b)};
+    out.append(c, 3);
+  }
+  return out;
+}
+
+Status cmd_model(void* ctx, const Args& a, Reply& out, Pending&) {
+  Firmware& fw = *static_cast<Firmware*>(ctx);
+  ModelingJob& job = fw.modeling();
+  if (a.n == 1 && a[0] == "status") {
+    const model::ModelJob* m = job.model();
+    if (!m) {
+      out.summary("model stage=idle frames=0 registered=0 points=0 arena_hw=0");
+      return {};
+    }
+    const model::ModelSummary& s = m->summary();
+    const char* stage = m->capture_open() ? "capture" : model::stage_name(m->stage());
+    out.summary("model stage=%s frames=%d registered=%d points=%ld sparse=%d arena_hw=%zu arena_cap=%zu late_max_us=%.0f",
+                stage, job.frames(), s.registered, s.dense_points, s.sparse_points, job.arena_high_water(),
+                job.arena_capacity(), s.max_late_us);
+    if (job.failed()) out.line("error %s", job.error().text);
+    return {};
+  }
+  if (a.n == 2 && a[0] == "export") {
+    char name[128];
+    MAGPIE_TRY(copy_token(a[1], name, sizeof name, "file name"));
+    if (!job.done()) return Error::make(Err::busy, "model: no finished model to export");
+    // A job-context command: encoding the PLY allocates outside the arenas (as the CLI does).
+    const std::string ply = encode_ply(job.points());
+    MAGPIE_TRY(fw.board().storage().write_atomic(name, ply.data(), ply.size()));
+    out.summary("model exported %zu points to %s (%zu bytes)", job.points().size(), name, ply.size());
+    return {};
+  }
+  return Error::make(Err::bad_argument, "usage: model status | model export FILE.ply");
+}
+
+constexpr Command kModelCommands[] = {
+    {"model", "model status | model export FILE.ply",
+     "modeling job: stage, frames, registered views, points, arena high-water; export the model as PLY", &cmd_model},
+};
+
+}  // namespace
+
+std::span<const Command> model_commands() { return kModelCommands; }
+
+}  // namespace magpie::fw

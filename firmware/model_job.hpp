@@ -1,0 +1,91 @@
+// The modeling pipeline as the firmware's background job (issue 4 §7). The mission feeds it
+// wrist-camera frames with the arm's pose of each as a prior while the arm moves; frames are
+// tracked and matched to their predecessors as they arrive, so after finish_capture() only
+// the pose refinement and the dense pairs remain. Everything lives in the board's "modeling"
+// arena: the frame slots (grey at full size, colour at a quarter, carved at start()) and
+// every container of the model::ModelJob. step() gives the slot back within a few ms of its
+// deadline (each long unit — a bundle adjustment, a dense pair — is cut into chunks).
+//
+// Use from the mission:
+//   start(cfg) -> add_frame(rgb, w, h, R, t) per view (x_cam = R x_world + t) ->
+//   finish_capture() -> done() / failed() (error()) -> points()
+// Either hand the job to the scheduler (Firmware::start_job(&fw.modeling())) or, when another
+// background job holds the slot, call run(budget) from inside that job's slice.
+#pragma once
+#include <cstdint>
+#include <optional>
+#include <span>
+
+#include "algo/model/model_job.hpp"
+#include "firmware/command.hpp"
+#include "firmware/memory.hpp"
+#include "firmware/scheduler.hpp"
+
+namespace magpie::fw {
+
+struct ModelingConfig {
+  model::Intrinsics K;
+  int width = 640, height = 480;
+  int max_frames = 134;
+  model::PoseMode poses = model::PoseMode::prior;
+  bool dense = true;
+  std::size_t max_points = 200000;
+  int max_features = 1500;  // per frame; bounds the features kept in the arena
+};
+
+// Captured frames in the arena: grey at full size (tracking, dense matching) and colour at a
+// quarter of each side (point colours only), 364 KiB per VGA frame.
+class FrameStore final : public model::FrameSource {
+ public:
+  static constexpr int kColourDiv = 4;
+  Status reset(Arena& arena, int width, int height, int capacity);
+  Status add(const std::uint8_t* rgb, int width, int height);
+  int count() const override { return count_; }
+  int capacity() const { return capacity_; }
+  Result<model::Frame> load(int index) const override;
+
+ private:
+  std::span<std::uint8_t> gray_, colour_;
+  int w_ = 0, h_ = 0, count_ = 0, capacity_ = 0;
+};
+
+class ModelingJob final : public BackgroundJob {
+ public:
+  explicit ModelingJob(MemoryMap& memory) : memory_(memory) {}
+
+  // Resets the modeling arena and begins a capture; an earlier model is forgotten.
+  Status start(const ModelingConfig& cfg);
+  // Copies one frame (interleaved RGB) and its pose prior; only while the capture is open.
+  Status add_frame(const std::uint8_t* rgb, int width, int height, const Mat3& R, const Vec3& t);
+  Status finish_capture();
+
+  bool started() const { return job_.has_value(); }
+  bool capturing() const { return job_ && job_->capture_open(); }
+  bool done() const { return state_ == StepState::done; }
+  bool failed() const { return state_ == StepState::failed; }
+  const Error& error() const { return error_; }
+  std::span<const pc::OrientedPoint> points() const;
+  const model::ModelJob* model() const { return job_ ? &*job_ : nullptr; }
+  int frames() const { return frames_.count(); }
+  std::size_t arena_high_water() const { return arena_ ? arena_->high_water() : 0; }
+  std::size_t arena_capacity() const { return arena_ ? arena_->capacity() : 0; }
+
+  // One slice with the caller's budget (e.g. inside the mission's own background job).
+  StepState run(const Budget& budget);
+  // BackgroundJob: a slice measured by the board's stopwatch; true when done or failed.
+  const char* name() const override { return "model"; }
+  bool step(std::uint32_t budget_us, const hal::Clock& clock) override;
+
+ private:
+  MemoryMap& memory_;
+  Arena* arena_ = nullptr;
+  FrameStore frames_;
+  std::optional<model::ModelJob> job_;
+  StepState state_ = StepState::running;
+  Error error_;
+};
+
+// `model status` and `model export FILE.ply`; the group's context is the Firmware.
+std::span<const Command> model_commands();
+
+}  // namespace magpie::fw
