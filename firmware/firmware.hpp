@@ -9,7 +9,6 @@
 #include "firmware/checksum_job.hpp"
 #include "firmware/console.hpp"
 #include "firmware/memory.hpp"
-#include "firmware/model_job.hpp"
 #include "firmware/mission.hpp"
 #include "firmware/model_job.hpp"
 #include "firmware/scheduler.hpp"
@@ -58,7 +57,6 @@ class Firmware {
   Status start_job(BackgroundJob* job);
   ChecksumJob& checksum_job() { return checksum_; }
   ModelingJob& modeling() { return modeling_; }
-  ModelingJob& modeling() { return modeling_; }
   WaitState& wait_state() { return wait_; }
   bool job_running() const { return scheduler_.job() != nullptr; }
   void set_telemetry(std::uint32_t hz) { telem_hz_ = hz; }
@@ -85,7 +83,6 @@ class Firmware {
   std::optional<Console> consoles_[kMaxConsoles];
   int console_count_ = 0;
   ChecksumJob checksum_;
-  ModelingJob modeling_{memory_};
   ModelingJob modeling_{memory_};
   WaitState wait_;
   bool estop_ = false;
