@@ -108,6 +108,55 @@ GraspPlanner::Entry GraspPlanner::pop() {
   return top;
 }
 
+bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, double xmin, double xmax, double cp,
+                                         double sp, std::size_t nl, const Vec2& c_minus, const Vec2& c_plus) const {
+  // The pads' friction must carry the weight the way the emulator's judge demands on the true
+  // mesh: tangential load and the torque about the grasp axis on the friction ellipse,
+  //   (f_t / 2 mu N)^2 + (tau / mu N (rho- + rho+))^2 <= hold_limit^2,
+  // rho = mean distance of a pad's contact voxels from their centroid; and the torque across
+  // the axis (tilting) within N times the patches' extents in the direction it tips. A drill
+  // held far from its centre of mass twists out of the fingers however large the pads are;
+  // F2 only prefers short arms, this rejects the ones that cannot hold.
+  const VoxelModel& m = *m_;
+  const GripperModel& g = *robot_.gripper;
+  const double weight = m.mass.mass * 9.81, normal = p_.grip_force > 0 ? p_.grip_force : g.max_force;
+  const Vec3 zaxis = cp * x.unitOrthogonal() + sp * x.cross(x.unitOrthogonal());
+  const Vec3 yaxis = zaxis.cross(x);
+  const Vec3 tau = (m.mass.com - centre).cross(Vec3(0, 0, -weight));
+  const double tau_axis = std::abs(tau.dot(x));
+  const Vec3 tau_perp = tau - tau.dot(x) * x;
+  const double tilt = tau_perp.norm();
+  Vec2 dir = Vec2::Zero();
+  if (tilt > 1e-12) {
+    const Vec3 d3 = x.cross(tau_perp / tilt);
+    dir = Vec2(d3.dot(yaxis), d3.dot(zaxis));
+  }
+  double rho[2] = {0, 0}, ext[2][2] = {{0, 0}, {0, 0}};  // [pad][+dir, -dir]
+  int count[2] = {0, 0};
+  for (std::size_t i = 0; i < nl; ++i) {
+    const Local& l = local_[i];
+    const double zl = cp * l.u + sp * l.v, yl = sp * l.u - cp * l.v;
+    if (std::abs(zl) > g.pad_length / 2 || std::abs(yl) > g.pad_width / 2) continue;
+    const double nx = m.voxels[l.voxel].n.cast<double>().dot(x);
+    const int side = l.x <= xmin + m.h && nx <= -cos_cone_ ? 0 : (l.x >= xmax - m.h && nx >= cos_cone_ ? 1 : -1);
+    if (side < 0) continue;
+    const Vec2 q = Vec2(yl, zl) - (side == 0 ? c_minus : c_plus);
+    rho[side] += q.norm();
+    ++count[side];
+    const double t = q.dot(dir);
+    ext[side][0] = std::max(ext[side][0], t);
+    ext[side][1] = std::max(ext[side][1], -t);
+  }
+  // A lone 5 mm voxel still presses a small square: its own mean radius is 0.38 h.
+  const double self = 0.38 * m.h;
+  const double lever = rho[0] / count[0] + rho[1] / count[1] + 2 * self / std::sqrt(double(count[0] + count[1]));
+  const double f_t = weight * std::sqrt(std::max(0.0, 1 - x.z() * x.z()));
+  const double rt = f_t / (2 * p_.friction * normal), rr = tau_axis / (p_.friction * normal * lever);
+  if (rt * rt + rr * rr > p_.hold_limit * p_.hold_limit) return false;
+  const double tilt_capacity = normal * std::min(ext[0][0] + ext[1][1], ext[0][1] + ext[1][0]);
+  return tilt <= p_.tilt_limit * tilt_capacity;
+}
+
 void GraspPlanner::generate(std::int32_t a) {
   const VoxelModel& m = *m_;
   const GripperModel& g = *robot_.gripper;
@@ -171,16 +220,24 @@ void GraspPlanner::generate(std::int32_t a) {
     }
     const double width = xmax - xmin;
     if (!(width >= 0) || width > max_w) continue;
+    // Contact voxels per pad, with their pad-plane (y, z) sums for the torsion estimate.
     int minus = 0, plus = 0;
+    Vec2 sum_m = Vec2::Zero(), sum_p = Vec2::Zero();
     for (std::size_t i = 0; i < nl; ++i) {
       const Local& l = local_[i];
       const double zl = cp * l.u + sp * l.v, yl = sp * l.u - cp * l.v;
       if (std::abs(zl) > g.pad_length / 2 || std::abs(yl) > g.pad_width / 2) continue;
       const double nx = m.voxels[l.voxel].n.cast<double>().dot(x);
-      if (l.x <= xmin + m.h && nx <= -cos_cone_) ++minus;
-      if (l.x >= xmax - m.h && nx >= cos_cone_) ++plus;
+      if (l.x <= xmin + m.h && nx <= -cos_cone_) ++minus, sum_m += Vec2(yl, zl);
+      if (l.x >= xmax - m.h && nx >= cos_cone_) ++plus, sum_p += Vec2(yl, zl);
     }
     if (minus == 0 || plus == 0) continue;  // not antipodal: a pad would touch nothing it can hold
+    const Vec3 centre_here = p + 0.5 * (xmin + xmax) * x;
+    if (!holds_against_gravity(x, centre_here, xmin, xmax, cp, sp, nl, sum_m / minus, sum_p / plus)) {
+      ++stats_.candidates;
+      ++stats_.weak;
+      continue;
+    }
     const double area = std::min(minus, plus) * voxel_area;
     const double f1 = 1 - clamp01(area / pad_area);
     const Vec3 centre = p + 0.5 * (xmin + xmax) * x;
@@ -297,6 +354,7 @@ const char* GraspPlanner::reason() const {
   if (nbest_ > 0) return "";
   if (stats_.cut) return "deadline reached before any grasp was verified";
   if (stats_.candidates == 0) return "no pair of opposite surfaces fits the gripper opening";
+  if (stats_.weak == stats_.candidates) return "the pads' friction cannot hold the object's weight in any candidate";
   if (stats_.collisions > 0 && stats_.unreachable == 0) return "every candidate collides with the object or the desk";
   if (stats_.unreachable > 0) return "no collision-free candidate is reachable from an allowed base pose";
   return "no candidate passed the checks";

@@ -5,6 +5,8 @@
 //   F2 = 0.5 min(1, d_axis / L) + 0.5 min(1, d_com / L), d_axis = the weight's moment arm about
 //        the closing axis (|z_up . (x × (com - P1))|), d_com = |com - P1|, L = max opening;
 //   F3 = 1 - min(1, w / w_ref), w = sqrt(det(J J^T)) at the grasp for the best allowed base pose.
+// A candidate whose pads' friction cannot hold the weight (tangential slip and torsion about
+// the grasp axis on the friction ellipse, estimated from the contact voxels) is infeasible.
 // Both searches use the same candidates. Exhaustive evaluates every candidate of every A
 // voxel in full. Hierarchical is a branch and bound over C -> B -> A cells: a cell's bound on
 // F2 (from its bounding sphere and normal cone; F1, F3 >= 0) orders the walk and prunes cells
@@ -33,6 +35,16 @@ struct PlannerParams {
   double nms_distance = 0.01;       // [m] near-duplicate centres ...
   double nms_angle_deg = 20;        // ... and approach/closing axes within this
   bool exhaustive = false;
+  // Holding against gravity (see holds_against_gravity): pad friction coefficient, grip force
+  // per finger (0 = the gripper's max_force) and the friction-ellipse utilisation accepted.
+  // The limit is below 1 because voxel contact patches are a one-voxel (5 mm) band of the
+  // surface while a rubber pad presses about 1 mm of it: on a curved surface a band of depth d
+  // is sqrt(2 R d) wide, so the voxels overestimate the torsional lever by about sqrt(5) = 2.2.
+  double friction = 0.5;
+  double grip_force = 0;
+  double hold_limit = 0.45;
+  // Tilting uses the patches' extents, which the voxels see about right (no band to shrink).
+  double tilt_limit = 0.9;
   double manip_ref = 0;             // F3 scale: reference_manipulability(arm); required
   IkParams ik;
 };
@@ -49,6 +61,7 @@ struct PlanStats {
   int seeds = 0;        // A voxels whose candidates were generated
   int candidates = 0;   // geometric candidates (fit the opening, contact on both pads)
   int verified = 0;     // went through collision and IK
+  int weak = 0;         // the pads' friction could not hold the weight (torsion, slip)
   int collisions = 0;
   int unreachable = 0;
   int cells_visited = 0;
@@ -88,6 +101,8 @@ class GraspPlanner {
   };
 
   float cell_bound(const Cell& c) const;
+  bool holds_against_gravity(const Vec3& x, const Vec3& centre, double xmin, double xmax, double cp, double sp,
+                             std::size_t nl, const Vec2& c_minus, const Vec2& c_plus) const;
   float seed_bound(const Voxel& v) const;
   void generate(std::int32_t a);  // candidates of one A seed -> pushed (or verified if exhaustive)
   void verify(const Candidate& c);
