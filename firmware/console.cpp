@@ -30,10 +30,10 @@ void Dispatcher::help(Reply& out) const {
   int count = 0;
   for (int i = 0; i < n_; ++i)
     for (const Command& c : groups_[i].commands) {
-      out.line("%-34s %s", c.usage, c.help);
+      out.line("%-40s %s", c.usage, c.help);
       ++count;
     }
-  out.line("%-34s %s", "! ? ~ (real-time bytes)", "emergency stop / one status line / resume");
+  out.line("%-40s %s", "! ? ~ (real-time bytes)", "emergency stop / one status line / resume");
   out.summary("help %d", count);
 }
 
