@@ -62,13 +62,19 @@ bool box_hits_desk(const Box& b, double table_z) {
 }  // namespace
 
 bool hand_collides(const std::array<Box, 3>& boxes, const VoxelModel& m, const Hierarchy& h) {
-  // Quick reject first: a box whose centre line along the approach crosses the solid model
-  // certainly collides (most rejected candidates go this way, a few dozen grid lookups each).
-  for (const Box& b : boxes) {
+  // Cheapest rejections first. The desk: a few multiplies per box (a fifth of the rejections).
+  for (const Box& b : boxes)
     if (box_hits_desk(b, m.table_z)) return true;
+  // Then a box whose centre line along the approach crosses the solid model certainly
+  // collides (three quarters of the rejections). The palm first, walked from its front face
+  // back, then the fingers from the tips: the object sits in front of the palm and between
+  // the fingertips, so the first solid cell is usually met within a few lookups.
+  for (int k : {2, 0, 1}) {
+    const Box& b = boxes[k];
     const Vec3 axis = b.axes.col(2);
-    for (double t = -b.half.z(); t <= b.half.z(); t += 0.5 * m.h)
-      if (m.solid(b.centre + t * axis)) return true;
+    const int n = static_cast<int>(std::floor(2 * b.half.z() / (0.5 * m.h)));
+    for (int i = n; i >= 0; --i)
+      if (m.solid(b.centre + (-b.half.z() + i * 0.5 * m.h) * axis)) return true;
   }
   const double hc = 0.5 * m.h;
   const double inflate = hc * std::sqrt(3.0);
@@ -79,7 +85,6 @@ bool hand_collides(const std::array<Box, 3>& boxes, const VoxelModel& m, const H
   ccd.max_iterations = 64;
   ccd.epa_tolerance = 1e-5;
   for (const Box& b : boxes) {
-    if (box_hits_desk(b, m.table_z)) return true;
     // Broad phase: the box's world AABB against the model's bounds.
     Vec3 ext = Vec3::Zero();
     for (int i = 0; i < 3; ++i) ext += (b.axes.col(i) * b.half[i]).cwiseAbs();

@@ -43,6 +43,9 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   auto local = arena.alloc_array<Local>(n);
   if (!local) return local.error();
   local_ = *local;
+  auto footprint = arena.alloc_array<Contact>(n);
+  if (!footprint) return footprint.error();
+  footprint_ = *footprint;
   if (p.exhaustive) return ok_status();  // candidates are verified as they are made
   const std::size_t max_cand = n * static_cast<std::size_t>(p.approach_samples);
   auto cands = arena.alloc_array<Candidate>(max_cand);
@@ -74,7 +77,11 @@ float GraspPlanner::seed_bound(const Voxel& v) const {
 }
 
 double GraspPlanner::threshold() const {
-  return nbest_ < p_.top_k ? std::numeric_limits<double>::infinity() : best_[nbest_ - 1].F;
+  // Prune against the BEST grasp so far, not the k-th: the bound becomes finite at the first
+  // feasible grasp (almost every candidate collides or is out of reach, so waiting for k of
+  // them checked nearly everything). Rank 1 stays exactly the optimum; ranks 2..k are the best
+  // of what was verified on the way (best effort).
+  return nbest_ == 0 ? std::numeric_limits<double>::infinity() : best_[0].F;
 }
 
 void GraspPlanner::push(Entry e) {
@@ -108,8 +115,9 @@ GraspPlanner::Entry GraspPlanner::pop() {
   return top;
 }
 
-bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, double xmin, double xmax, double cp,
-                                         double sp, std::size_t nl, const Vec2& c_minus, const Vec2& c_plus) const {
+bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, double cp, double sp,
+                                         std::span<const Contact> contacts, const Vec2& c_minus,
+                                         const Vec2& c_plus) const {
   // The pads' friction must carry the weight the way the emulator's judge demands on the true
   // mesh: tangential load and the torque about the grasp axis on the friction ellipse,
   //   (f_t / 2 mu N)^2 + (tau / mu N (rho- + rho+))^2 <= hold_limit^2,
@@ -133,14 +141,9 @@ bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, doub
   }
   double rho[2] = {0, 0}, ext[2][2] = {{0, 0}, {0, 0}};  // [pad][+dir, -dir]
   int count[2] = {0, 0};
-  for (std::size_t i = 0; i < nl; ++i) {
-    const Local& l = local_[i];
-    const double zl = cp * l.u + sp * l.v, yl = sp * l.u - cp * l.v;
-    if (std::abs(zl) > g.pad_length / 2 || std::abs(yl) > g.pad_width / 2) continue;
-    const double nx = m.voxels[l.voxel].n.cast<double>().dot(x);
-    const int side = l.x <= xmin + m.h && nx <= -cos_cone_ ? 0 : (l.x >= xmax - m.h && nx >= cos_cone_ ? 1 : -1);
-    if (side < 0) continue;
-    const Vec2 q = Vec2(yl, zl) - (side == 0 ? c_minus : c_plus);
+  for (const Contact& k : contacts) {
+    const int side = k.side;
+    const Vec2 q = Vec2(k.y, k.z) - (side == 0 ? c_minus : c_plus);
     rho[side] += q.norm();
     ++count[side];
     const double t = q.dot(dir);
@@ -198,7 +201,8 @@ void GraspPlanner::generate(std::int32_t a) {
       if (xl < x_lo || xl > x_hi) continue;
       const double qu = q.dot(u), qv = q.dot(v);
       if (qu * qu + qv * qv > rho * rho) continue;
-      local_[nl++] = {static_cast<float>(xl), static_cast<float>(qu), static_cast<float>(qv), vi};
+      local_[nl++] = {static_cast<float>(xl), static_cast<float>(qu), static_cast<float>(qv),
+                      static_cast<double>(m.voxels[vi].n.cast<double>().dot(x)), vi};
     }
   }
 
@@ -210,34 +214,40 @@ void GraspPlanner::generate(std::int32_t a) {
     const Vec3 z = cp * u + sp * v;  // approach
     if (z.z() > p_.max_approach_up) continue;
     // Pad footprint |y| <= pad_width/2, |z| <= pad_length/2 in the plane across the line.
+    // One pass keeps the footprint's voxels (their pad-plane y, z) and the extent along x.
     double xmin = 1e9, xmax = -1e9;
+    std::size_t nf = 0;
     for (std::size_t i = 0; i < nl; ++i) {
       const Local& l = local_[i];
       const double zl = cp * l.u + sp * l.v, yl = sp * l.u - cp * l.v;
       if (std::abs(zl) > g.pad_length / 2 || std::abs(yl) > g.pad_width / 2) continue;
       xmin = std::min<double>(xmin, l.x);
       xmax = std::max<double>(xmax, l.x);
+      footprint_[nf++] = {yl, zl, static_cast<std::int32_t>(i)};
     }
     const double width = xmax - xmin;
     if (!(width >= 0) || width > max_w) continue;
-    // Contact voxels per pad, with their pad-plane (y, z) sums for the torsion estimate.
+    // Contact voxels per pad, with their pad-plane (y, z) sums for the torsion estimate;
+    // compacted in place (side set) for holds_against_gravity.
     int minus = 0, plus = 0;
     Vec2 sum_m = Vec2::Zero(), sum_p = Vec2::Zero();
-    for (std::size_t i = 0; i < nl; ++i) {
-      const Local& l = local_[i];
-      const double zl = cp * l.u + sp * l.v, yl = sp * l.u - cp * l.v;
-      if (std::abs(zl) > g.pad_length / 2 || std::abs(yl) > g.pad_width / 2) continue;
-      const double nx = m.voxels[l.voxel].n.cast<double>().dot(x);
-      if (l.x <= xmin + m.h && nx <= -cos_cone_) ++minus, sum_m += Vec2(yl, zl);
-      if (l.x >= xmax - m.h && nx >= cos_cone_) ++plus, sum_p += Vec2(yl, zl);
+    std::size_t nc = 0;
+    for (std::size_t i = 0; i < nf; ++i) {
+      Contact f = footprint_[i];
+      const Local& l = local_[f.side];
+      const double nx = l.nx;
+      if (l.x <= xmin + m.h && nx <= -cos_cone_) {
+        ++minus, sum_m += Vec2(f.y, f.z);
+        f.side = 0;
+        footprint_[nc++] = f;
+      } else if (l.x >= xmax - m.h && nx >= cos_cone_) {
+        ++plus, sum_p += Vec2(f.y, f.z);
+        f.side = 1;
+        footprint_[nc++] = f;
+      }
     }
     if (minus == 0 || plus == 0) continue;  // not antipodal: a pad would touch nothing it can hold
-    const Vec3 centre_here = p + 0.5 * (xmin + xmax) * x;
-    if (!holds_against_gravity(x, centre_here, xmin, xmax, cp, sp, nl, sum_m / minus, sum_p / plus)) {
-      ++stats_.candidates;
-      ++stats_.weak;
-      continue;
-    }
+    ++stats_.candidates;
     const double area = std::min(minus, plus) * voxel_area;
     const double f1 = 1 - clamp01(area / pad_area);
     const Vec3 centre = p + 0.5 * (xmin + xmax) * x;
@@ -245,14 +255,21 @@ void GraspPlanner::generate(std::int32_t a) {
     line_terms(m.mass.com, centre, x, d_axis, d_line);
     const double f2 = 0.5 * clamp01(d_axis / L_) + 0.5 * clamp01((m.mass.com - centre).norm() / L_);
     (void)d_line;
-    ++stats_.candidates;
+    const double key = p_.w1 * f1 + p_.w2 * f2;
+    // Hierarchical: F3 >= 0, so a candidate whose F1 + F2 already reaches the best grasp can
+    // never be verified; skip the friction check and the heap (the bound only falls).
+    if (!p_.exhaustive && key >= threshold()) continue;
+    if (!holds_against_gravity(x, centre, cp, sp, footprint_.first(nc), sum_m / minus, sum_p / plus)) {
+      ++stats_.weak;
+      continue;
+    }
     Candidate c{centre.cast<float>(), x.cast<float>(), z.cast<float>(), static_cast<float>(width),
                 static_cast<float>(f1), static_cast<float>(f2)};
     if (p_.exhaustive) {
       verify(c);
     } else if (ncand_ < cands_.size()) {
       cands_[ncand_] = c;
-      push({static_cast<float>(p_.w1 * f1 + p_.w2 * f2), 2, static_cast<std::int32_t>(ncand_)});
+      push({static_cast<float>(key), 2, static_cast<std::int32_t>(ncand_)});
       ++ncand_;
     }
   }
@@ -262,8 +279,8 @@ void GraspPlanner::verify(const Candidate& c) {
   const GripperModel& g = *robot_.gripper;
   ++stats_.verified;
   const double fc = p_.w1 * c.F1 + p_.w2 * c.F2;
-  // Hierarchical: a candidate that cannot enter the top k whatever F3 is skips collision and
-  // IK. Exhaustive evaluates every candidate in full: it is the reference.
+  // Hierarchical: a candidate that cannot beat the best grasp whatever F3 is skips collision
+  // and IK. Exhaustive evaluates every candidate in full: it is the reference.
   if (!p_.exhaustive && fc >= threshold()) return;
   HandPose pose{c.center.cast<double>(), c.closing.cast<double>(), c.approach.cast<double>()};
   const double clearance = std::max(0.6 * m_->h, 0.002);
@@ -291,7 +308,7 @@ void GraspPlanner::verify(const Candidate& c) {
   out.F = fc + p_.w3 * out.F3;
   out.base = reach->base;
   out.joints = reach->q;
-  if (out.F >= threshold()) return;
+  if (nbest_ >= p_.top_k && out.F >= best_[nbest_ - 1].F) return;  // not in the top k
 
   // Non-maximum suppression: one grasp per neighbourhood, the better one wins.
   const double cos_nms = std::cos(deg2rad(p_.nms_angle_deg));
@@ -325,7 +342,7 @@ StepState GraspPlanner::step(const Budget& budget) {
   while (nheap_ > 0) {
     if (budget.expired()) return StepState::running;
     if (heap_[0].key >= threshold()) {
-      nheap_ = 0;  // everything left is provably no better than the k-th grasp
+      nheap_ = 0;  // everything left is provably no better than the best grasp
       break;
     }
     const Entry e = pop();

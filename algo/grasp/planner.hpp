@@ -10,8 +10,10 @@
 // Both searches use the same candidates. Exhaustive evaluates every candidate of every A
 // voxel in full. Hierarchical is a branch and bound over C -> B -> A cells: a cell's bound on
 // F2 (from its bounding sphere and normal cone; F1, F3 >= 0) orders the walk and prunes cells
-// that cannot beat the current k-th best, and collision and IK run only on candidates whose
-// F1 + F2 could still win. Both return the same best grasp; the hierarchy just looks at less.
+// that cannot beat the current best, and collision and IK run only on candidates whose
+// F1 + F2 could still win. Both return the same best grasp (rank 1 is exact); the hierarchy's
+// ranks 2..k are the best of the grasps it verified on the way, not necessarily the global
+// 2nd..k-th (exhaustive's are).
 // A resumable step(budget) machine; all working memory is in the arena given to start().
 #pragma once
 #include <span>
@@ -97,12 +99,19 @@ class GraspPlanner {
   };
   struct Local {
     float x, u, v;
+    double nx;  // the voxel normal along the closing axis
     std::int32_t voxel;
+  };
+  // A voxel in a pad's footprint: pad-plane coordinates and which pad (0 = -x, 1 = +x; while
+  // the footprint is gathered, the index into local_).
+  struct Contact {
+    double y, z;
+    std::int32_t side;
   };
 
   float cell_bound(const Cell& c) const;
-  bool holds_against_gravity(const Vec3& x, const Vec3& centre, double xmin, double xmax, double cp, double sp,
-                             std::size_t nl, const Vec2& c_minus, const Vec2& c_plus) const;
+  bool holds_against_gravity(const Vec3& x, const Vec3& centre, double cp, double sp,
+                             std::span<const Contact> contacts, const Vec2& c_minus, const Vec2& c_plus) const;
   float seed_bound(const Voxel& v) const;
   void generate(std::int32_t a);  // candidates of one A seed -> pushed (or verified if exhaustive)
   void verify(const Candidate& c);
@@ -122,6 +131,7 @@ class GraspPlanner {
   std::span<Entry> heap_;
   std::size_t nheap_ = 0;
   std::span<Local> local_;
+  std::span<Contact> footprint_;
   std::size_t cursor_ = 0;  // exhaustive: next A voxel
   bool overflow_ = false;
   Grasp best_[kMaxK];

@@ -140,8 +140,8 @@ int main(int argc, char** argv) {
     objects.push_back({"builtin:wide_box_200mm", mesh::make_box(Eigen::Vector3f(0.2f, 0.2f, 0.1f), 1, false), 1.0, false});
 
   const bool do_h = mode != "exh", do_e = mode != "hier";
-  std::printf("| object | A | B | C | candidates | verified hier / exh | hier ms (model) | exh ms | ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| object | A | B | C | candidates | verified hier / exh | hier: weak/coll/unreach | exh: weak/coll/unreach | hier ms (model) | exh ms | ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   double worst_h = 0, worst_ratio = 1e30, worst_gap = 0;
   std::size_t worst_arena = 0;
   int ycb_total = 0, ycb_hold = 0;
@@ -164,9 +164,12 @@ int main(int argc, char** argv) {
     const double gap = fe > 0 && do_h ? 100.0 * (fh - fe) / fe : 0.0;
     const auto& mdl = any.job->model();
     const auto& hi = any.job->hierarchy();
-    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %.1f (%.1f) | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
+    grasp::PlanStats sh = do_h ? h.job->planner().stats() : grasp::PlanStats{};
+    grasp::PlanStats se = do_e ? e.job->planner().stats() : grasp::PlanStats{};
+    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d/%d/%d | %d/%d/%d | %.1f (%.1f) | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
                 o.name.c_str(), mdl.voxels.size(), hi.kept_b, hi.kept_c, any.job->planner().stats().candidates,
-                do_h ? h.job->planner().stats().verified : 0, do_e ? e.job->planner().stats().verified : 0, h.ms,
+                sh.verified, se.verified, sh.weak, sh.collisions, sh.unreachable, se.weak, se.collisions,
+                se.unreachable, h.ms,
                 h.model_ms, e.ms, ratio, fh, fe, gap, std::max(h.high_water, e.high_water) / 1024, verdict.c_str());
     std::fflush(stdout);
     const bool wide = o.name == "builtin:wide_box_200mm";
