@@ -98,14 +98,21 @@ bool hand_collides(const std::array<Box, 3>& boxes, const VoxelModel& m, const H
       const Vec3 qc = b.axes.transpose() * (c.centre.cast<double>() - b.centre);
       const Vec3 out = (qc.cwiseAbs() - b.half).cwiseMax(0.0);
       if (out.norm() > c.radius + inflate) continue;
-      for (std::int32_t i = c.a_first; i < c.a_first + c.a_count; ++i) {
-        const Voxel& v = m.voxels[h.order[i]];
-        const Vec3 q = b.axes.transpose() * (v.p.cast<double>() - b.centre);
-        const Vec3 a = q.cwiseAbs();
-        if ((a.array() > b.half.array() + inflate).any()) continue;  // clear of the box
-        if ((a.array() <= b.half.array()).all()) return true;        // centre inside the box
-        cube_obj.cube_centre = v.p.cast<double>();
-        if (ccdGJKIntersect(&box_obj, &cube_obj, &ccd)) return true;
+      // The same sphere test on the B children: a voxel cube farther than its half diagonal
+      // from the box cannot touch it, so skipping those B cells changes no answer.
+      for (std::int32_t bi = c.first; bi < c.first + c.count; ++bi) {
+        const Cell& bc = h.b[bi];
+        const Vec3 qb = b.axes.transpose() * (bc.centre.cast<double>() - b.centre);
+        if ((qb.cwiseAbs() - b.half).cwiseMax(0.0).norm() > bc.radius + inflate) continue;
+        for (std::int32_t i = bc.a_first; i < bc.a_first + bc.a_count; ++i) {
+          const Voxel& v = m.voxels[h.order[i]];
+          const Vec3 q = b.axes.transpose() * (v.p.cast<double>() - b.centre);
+          const Vec3 a = q.cwiseAbs();
+          if ((a.array() > b.half.array() + inflate).any()) continue;  // clear of the box
+          if ((a.array() <= b.half.array()).all()) return true;        // centre inside the box
+          cube_obj.cube_centre = v.p.cast<double>();
+          if (ccdGJKIntersect(&box_obj, &cube_obj, &ccd)) return true;
+        }
       }
     }
   }

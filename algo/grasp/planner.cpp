@@ -25,8 +25,9 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
                            const PlannerParams& p, Arena& arena) {
   if (p.manip_ref <= 0) return Error::make(Err::config, "planner: manip_ref must be > 0");
   if (p.top_k < 1 || p.top_k > kMaxK) return Error::make(Err::out_of_range, "planner: top_k %d outside [1, %d]", p.top_k, kMaxK);
-  if (p.approach_samples < 1 || p.approach_samples > 64)
-    return Error::make(Err::out_of_range, "planner: approach_samples %d outside [1, 64]", p.approach_samples);
+  if (p.approach_samples < 1 || p.approach_samples > kMaxApproach)
+    return Error::make(Err::out_of_range, "planner: approach_samples %d outside [1, %d]", p.approach_samples,
+                       kMaxApproach);
   m_ = &m;
   h_ = &h;
   robot_ = robot;
@@ -34,6 +35,12 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   p_ = p;
   cos_cone_ = std::cos(deg2rad(p.contact_cone_deg));
   L_ = robot.gripper->max_opening;
+  // Every seed samples the same angles: sin and cos once per plan, not once per seed.
+  for (int k = 0; k < p.approach_samples; ++k) {
+    const double phi = 2 * kPi * k / p.approach_samples;
+    approach_cos_[k] = std::cos(phi);
+    approach_sin_[k] = std::sin(phi);
+  }
   nbest_ = 0;
   stats_ = PlanStats{};
   cursor_ = 0;
@@ -194,36 +201,51 @@ void GraspPlanner::generate(std::int32_t a) {
     if (xc < x_lo - r || xc > x_hi + r) continue;
     const double uc = qc.dot(u), vc = qc.dot(v);
     if (std::sqrt(uc * uc + vc * vc) > rho + r) continue;
-    for (std::int32_t i = c.a_first; i < c.a_first + c.a_count; ++i) {
-      const std::int32_t vi = h.order[i];
-      const Vec3 q = m.voxels[vi].p.cast<double>() - p;
-      const double xl = q.dot(x);
-      if (xl < x_lo || xl > x_hi) continue;
-      const double qu = q.dot(u), qv = q.dot(v);
-      if (qu * qu + qv * qv > rho * rho) continue;
-      local_[nl++] = {static_cast<float>(xl), static_cast<float>(qu), static_cast<float>(qv),
-                      static_cast<double>(m.voxels[vi].n.cast<double>().dot(x)), vi};
+    // Same test on the C cell's B children (their A ranges tile the C range in order, so
+    // the gathered list is the same, just with fewer voxels tested).
+    for (std::int32_t bi = c.first; bi < c.first + c.count; ++bi) {
+      const Cell& b = h.b[bi];
+      const Vec3 qb = b.centre.cast<double>() - p;
+      const double xb = qb.dot(x), rb = b.radius + 1e-6;
+      if (xb < x_lo - rb || xb > x_hi + rb) continue;
+      const double ub = qb.dot(u), vb = qb.dot(v);
+      if (std::sqrt(ub * ub + vb * vb) > rho + rb) continue;
+      for (std::int32_t i = b.a_first; i < b.a_first + b.a_count; ++i) {
+        const std::int32_t vi = h.order[i];
+        const Vec3 q = m.voxels[vi].p.cast<double>() - p;
+        const double xl = q.dot(x);
+        if (xl < x_lo || xl > x_hi) continue;
+        const double qu = q.dot(u), qv = q.dot(v);
+        if (qu * qu + qv * qv > rho * rho) continue;
+        local_[nl++] = {static_cast<float>(xl), static_cast<float>(qu), static_cast<float>(qv),
+                        static_cast<double>(m.voxels[vi].n.cast<double>().dot(x)), vi};
+      }
     }
   }
 
   const double pad_area = g.pad_length * g.pad_width;
   const double voxel_area = m.h * m.h;
+  const double half_length = g.pad_length / 2, half_width = g.pad_width / 2;
   for (int k = 0; k < p_.approach_samples; ++k) {
-    const double phi = 2 * kPi * k / p_.approach_samples;
-    const double cp = std::cos(phi), sp = std::sin(phi);
+    const double cp = approach_cos_[k], sp = approach_sin_[k];
     const Vec3 z = cp * u + sp * v;  // approach
     if (z.z() > p_.max_approach_up) continue;
     // Pad footprint |y| <= pad_width/2, |z| <= pad_length/2 in the plane across the line.
     // One pass keeps the footprint's voxels (their pad-plane y, z) and the extent along x.
     double xmin = 1e9, xmax = -1e9;
     std::size_t nf = 0;
+    // Locals, not g's fields: the stores into footprint below would otherwise make the
+    // compiler reload them every iteration (this loop is a quarter of the planning time).
+    const Local* loc = local_.data();
+    Contact* foot = footprint_.data();
     for (std::size_t i = 0; i < nl; ++i) {
-      const Local& l = local_[i];
-      const double zl = cp * l.u + sp * l.v, yl = sp * l.u - cp * l.v;
-      if (std::abs(zl) > g.pad_length / 2 || std::abs(yl) > g.pad_width / 2) continue;
-      xmin = std::min<double>(xmin, l.x);
-      xmax = std::max<double>(xmax, l.x);
-      footprint_[nf++] = {yl, zl, static_cast<std::int32_t>(i)};
+      const double zl = cp * loc[i].u + sp * loc[i].v;
+      if (std::abs(zl) > half_length) continue;
+      const double yl = sp * loc[i].u - cp * loc[i].v;
+      if (std::abs(yl) > half_width) continue;
+      xmin = std::min<double>(xmin, loc[i].x);
+      xmax = std::max<double>(xmax, loc[i].x);
+      foot[nf++] = {yl, zl, static_cast<std::int32_t>(i)};
     }
     const double width = xmax - xmin;
     if (!(width >= 0) || width > max_w) continue;

@@ -126,6 +126,8 @@ class GraspPlanner {
   Scene scene_;
   PlannerParams p_;
   double cos_cone_ = 0, L_ = 0;
+  static constexpr int kMaxApproach = 64;
+  double approach_cos_[kMaxApproach] = {}, approach_sin_[kMaxApproach] = {};
   std::span<Candidate> cands_;
   std::size_t ncand_ = 0;
   std::span<Entry> heap_;
