@@ -96,45 +96,8 @@ StepState ModelJob::step(const Budget& budget) {
 void ModelJob::unit(const Budget& budget) {
   const int N = frames();
   switch (stage_) {
-    case Stage::track: {
-      // Sequential frames: match each new frame with its predecessors as soon as it is tracked.
-      if (cfg_.tracker.sequential && todo_next_ < todo_.size()) {
-        auto [a, b] = todo_[todo_next_++];
-        auto m = match_pair(a, features_[static_cast<std::size_t>(a)], b, features_[static_cast<std::size_t>(b)], cfg_.K, cfg_.match);
-        if (!m) return fail(m.error());
-        matched_[cell(a, b)] = matched_[cell(b, a)] = 1;
-        if (!m->feats.empty()) {
-          sum_.matches += static_cast<int>(m->feats.size());
-          ++sum_.pairs_matched;
-          matches_.push_back(std::move(*m));
-        }
-        return;
-      }
-      if (features_.empty()) {
-        features_.reserve(static_cast<std::size_t>(cap_));
-        matched_.assign(static_cast<std::size_t>(cap_) * static_cast<std::size_t>(cap_), 0);
-      }
-      int i = static_cast<int>(features_.size());
-      if (i >= src_.count()) {
-        if (capture_open_) {
-          waiting_ = true;
-          return;
-        }
-        return finish_tracking();
-      }
-      if (i >= cap_) return fail(Error::make(Err::out_of_range, "more than %d frames", cap_));
-      auto fr = src_.load(i);
-      if (!fr) return fail(fr.error());
-      features_.emplace_back(&mr_);
-      Status s = tracker_.add_frame(fr->gray, features_.back());
-      if (!s) return fail(s.error());
-      sum_.features += features_.back().size();
-      sum_.frames = static_cast<int>(features_.size());
-      if (cfg_.tracker.sequential)
-        for (int k = cfg_.match_window; k >= 1; --k)
-          if (i - k >= 0) todo_.emplace_back(i - k, i);
-      return;
-    }
+    case Stage::track:
+      return track_unit();
     case Stage::match:
     case Stage::loop: {
       if (stage_ == Stage::match && retrieve_row_ >= 0) {
@@ -163,18 +126,7 @@ void ModelJob::unit(const Budget& budget) {
         }
         return;
       }
-      if (todo_next_ < todo_.size()) {
-        auto [a, b] = todo_[todo_next_++];
-        auto m = match_pair(a, features_[static_cast<std::size_t>(a)], b, features_[static_cast<std::size_t>(b)], cfg_.K, cfg_.match);
-        if (!m) return fail(m.error());
-        matched_[cell(a, b)] = matched_[cell(b, a)] = 1;
-        if (!m->feats.empty()) {
-          sum_.matches += static_cast<int>(m->feats.size());
-          if (stage_ == Stage::match) ++sum_.pairs_matched; else ++sum_.loop_pairs;
-          matches_.push_back(std::move(*m));
-        }
-        return;
-      }
+      if (match_unit() || stage_ == Stage::failed) return;
       if (stage_ == Stage::match) {
         stage_ = Stage::tracks;
         return;
@@ -268,6 +220,72 @@ void ModelJob::unit(const Budget& budget) {
     case Stage::failed:
       return;
   }
+}
+
+// Sequential frames: each new frame is matched with its predecessors as soon as it is tracked,
+// before the next frame is begun.
+void ModelJob::track_unit() {
+  if (match_unit() || stage_ == Stage::failed) return;
+  if (features_.empty() && !tracker_.in_frame()) {
+    features_.reserve(static_cast<std::size_t>(cap_));
+    matched_.assign(static_cast<std::size_t>(cap_) * static_cast<std::size_t>(cap_), 0);
+  }
+  if (!tracker_.in_frame()) {
+    const int i = static_cast<int>(features_.size());
+    if (i >= src_.count()) {
+      if (capture_open_) {
+        waiting_ = true;
+        return;
+      }
+      return finish_tracking();
+    }
+    if (i >= cap_) return fail(Error::make(Err::out_of_range, "more than %d frames", cap_));
+    auto fr = src_.load(i);
+    if (!fr) return fail(fr.error());
+    track_frame_.emplace(std::move(*fr));
+    features_.emplace_back(&mr_);
+    Status s = tracker_.begin_frame(track_frame_->gray, features_.back());
+    if (!s) return fail(s.error());
+    return;
+  }
+  auto r = tracker_.step_unit();
+  if (!r) return fail(r.error());
+  sum_.max_unit_points = std::max(sum_.max_unit_points, tracker_.last_work().points);
+  sum_.max_unit_pixels = std::max(sum_.max_unit_pixels, tracker_.last_work().pixels);
+  if (!*r) return;
+  track_frame_.reset();
+  const int i = static_cast<int>(features_.size()) - 1;
+  sum_.features += features_.back().size();
+  sum_.frames = static_cast<int>(features_.size());
+  if (cfg_.tracker.sequential)
+    for (int k = cfg_.match_window; k >= 1; --k)
+      if (i - k >= 0) todo_.emplace_back(i - k, i);
+}
+
+bool ModelJob::match_unit() {
+  if (!match_job_) {
+    if (todo_next_ >= todo_.size()) return false;
+    auto [a, b] = todo_[todo_next_++];
+    match_job_.emplace(a, features_[static_cast<std::size_t>(a)], b, features_[static_cast<std::size_t>(b)], cfg_.match);
+  }
+  auto r = match_job_->step_unit();
+  if (!r) {
+    match_job_.reset();
+    fail(r.error());
+    return true;
+  }
+  const long w = match_job_->last_work();
+  sum_.max_unit_compares = std::max(sum_.max_unit_compares, w);
+  if (!*r) return true;
+  PairMatches m = match_job_->take();
+  match_job_.reset();
+  matched_[cell(m.a, m.b)] = matched_[cell(m.b, m.a)] = 1;
+  if (!m.feats.empty()) {
+    sum_.matches += static_cast<int>(m.feats.size());
+    if (stage_ == Stage::loop) ++sum_.loop_pairs; else ++sum_.pairs_matched;
+    matches_.push_back(std::move(m));
+  }
+  return true;
 }
 
 void ModelJob::finish_tracking() {

@@ -84,6 +84,12 @@ struct ModelSummary {
   // background slot's contract is to give the tick back within a few ms.
   double max_late_us = 0;
   Stage max_late_stage = Stage::track;
+  // Largest single unit of tracking and matching, in deterministic work counts (the bound a
+  // slice's lateness follows from): features per LK / sub-pixel / ORB / RANSAC unit, pixels
+  // per pyramid / corner-response / ORB-crop unit, descriptor comparisons per matching unit.
+  int max_unit_points = 0;
+  long max_unit_pixels = 0;
+  long max_unit_compares = 0;
   std::size_t arena_high_water = 0, arena_capacity = 0;
 };
 
@@ -110,6 +116,8 @@ class ModelJob {
 
  private:
   void unit(const Budget& budget);  // one unit of the current stage; may change stage_ or fail
+  void track_unit();
+  bool match_unit();                // one unit of the pair in hand or of the next queued pair; false: none left
   void finish_tracking();
   void begin_dense_pair();
   std::size_t cell(int a, int b) const { return static_cast<std::size_t>(a * cap_ + b); }
@@ -144,6 +152,9 @@ class ModelJob {
   std::optional<Frame> dense_a_, dense_b_;
   std::optional<DensePairInput> dense_in_;
   std::optional<DensePair> dense_pair_;
+  // The frame being tracked and the pair being matched (their units resume across steps).
+  std::optional<Frame> track_frame_;
+  std::optional<PairMatchJob> match_job_;
 };
 
 }  // namespace magpie::model

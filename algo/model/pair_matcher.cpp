@@ -1,7 +1,11 @@
 #include "algo/model/pair_matcher.hpp"
 
 #include <opencv2/calib3d.hpp>
+#include <algorithm>
 #include <bit>
+#include <cmath>
+#include <numeric>
+#include <random>
 #include <cstring>
 
 namespace magpie::model {
@@ -50,51 +54,55 @@ MAGPIE_POPCNT void match_rows(const std::uint8_t* A, const int* ia, int na, cons
   }
 }
 
-// Guided matching: with the pair's epipolar geometry known, a corner in a may only match corners
-// of b near its epipolar line, so the ratio test runs among few candidates and far more true
-// matches survive at wide baselines (22 degree rings), mutual best still required.
-MAGPIE_POPCNT void match_guided(const FrameFeatures& fa, const std::vector<int>& ia, const FrameFeatures& fb,
-                                const std::vector<int>& ib, const cv::Matx33d& F, double max_px, float ratio, int max_d,
-                                std::vector<std::pair<int, int>>& out) {
-  const int na = static_cast<int>(ia.size()), nb = static_cast<int>(ib.size());
-  std::vector<int> col_best(static_cast<std::size_t>(nb), 1 << 20), col_arg(static_cast<std::size_t>(nb), -1);
-  std::vector<int> row_arg(static_cast<std::size_t>(na), -1), row_ok(static_cast<std::size_t>(na), 0);
-  for (int i = 0; i < na; ++i) {
-    const cv::Point2f& p = fa.px[static_cast<std::size_t>(ia[static_cast<std::size_t>(i)])];
-    cv::Vec3d l = F * cv::Vec3d(p.x, p.y, 1.0);
-    double n = std::hypot(l[0], l[1]);
-    if (n < 1e-12) continue;
-    l /= n;
+// One range of rows [i0, i1) of the distance table between the described features of a and b:
+// each row keeps its best and second best (ratio test), each column its best over all rows so
+// far (mutual check once every row is done). With F (guided matching: the pair's epipolar
+// geometry known), a corner of a only meets corners of b near its epipolar line, so the ratio
+// test runs among few candidates and far more true matches survive at wide baselines.
+MAGPIE_POPCNT long match_row_range(const FrameFeatures& fa, const std::vector<int>& ia, const FrameFeatures& fb,
+                                   const std::vector<int>& ib, const cv::Matx33d* F, double max_px, float ratio, int max_d,
+                                   std::size_t i0, std::size_t i1, std::vector<int>& col_best, std::vector<int>& col_arg,
+                                   std::vector<int>& row_arg, std::vector<std::uint8_t>& row_ok) {
+  const std::size_t nb = ib.size();
+  long work = 0;
+  for (std::size_t i = i0; i < i1; ++i) {
+    cv::Vec3d l;
+    if (F) {
+      const cv::Point2f& p = fa.px[static_cast<std::size_t>(ia[i])];
+      l = *F * cv::Vec3d(p.x, p.y, 1.0);
+      double n = std::hypot(l[0], l[1]);
+      if (n < 1e-12) continue;
+      l /= n;
+    }
     std::uint64_t a[4];
-    std::memcpy(a, fa.desc.data() + static_cast<std::size_t>(ia[static_cast<std::size_t>(i)]) * kDescBytes, kDescBytes);
+    std::memcpy(a, fa.desc.data() + static_cast<std::size_t>(ia[i]) * kDescBytes, kDescBytes);
     int b1 = 1 << 20, b2 = 1 << 20, arg = -1;
-    for (int j = 0; j < nb; ++j) {
-      const cv::Point2f& q = fb.px[static_cast<std::size_t>(ib[static_cast<std::size_t>(j)])];
-      if (std::abs(l[0] * q.x + l[1] * q.y + l[2]) > max_px) continue;
+    for (std::size_t j = 0; j < nb; ++j) {
+      if (F) {
+        const cv::Point2f& q = fb.px[static_cast<std::size_t>(ib[j])];
+        if (std::abs(l[0] * q.x + l[1] * q.y + l[2]) > max_px) continue;
+      }
       std::uint64_t b[4];
-      std::memcpy(b, fb.desc.data() + static_cast<std::size_t>(ib[static_cast<std::size_t>(j)]) * kDescBytes, kDescBytes);
+      std::memcpy(b, fb.desc.data() + static_cast<std::size_t>(ib[j]) * kDescBytes, kDescBytes);
       int d = std::popcount(a[0] ^ b[0]) + std::popcount(a[1] ^ b[1]) + std::popcount(a[2] ^ b[2]) +
               std::popcount(a[3] ^ b[3]);
       if (d < b1) {
         b2 = b1;
         b1 = d;
-        arg = j;
+        arg = static_cast<int>(j);
       } else if (d < b2) {
         b2 = d;
       }
-      if (d < col_best[static_cast<std::size_t>(j)]) {
-        col_best[static_cast<std::size_t>(j)] = d;
-        col_arg[static_cast<std::size_t>(j)] = i;
+      if (d < col_best[j]) {
+        col_best[j] = d;
+        col_arg[j] = static_cast<int>(i);
       }
     }
-    row_arg[static_cast<std::size_t>(i)] = arg;
-    row_ok[static_cast<std::size_t>(i)] = arg >= 0 && b1 <= max_d && b1 < ratio * b2;
+    work += static_cast<long>(nb);
+    row_arg[i] = arg;
+    row_ok[i] = arg >= 0 && b1 <= max_d && b1 < ratio * b2;
   }
-  for (int i = 0; i < na; ++i) {
-    int j = row_arg[static_cast<std::size_t>(i)];
-    if (row_ok[static_cast<std::size_t>(i)] && col_arg[static_cast<std::size_t>(j)] == i)
-      out.emplace_back(ia[static_cast<std::size_t>(i)], ib[static_cast<std::size_t>(j)]);
-  }
+  return work;
 }
 
 void described(const FrameFeatures& f, int limit, std::vector<int>& index) {
@@ -105,55 +113,165 @@ void described(const FrameFeatures& f, int limit, std::vector<int>& index) {
 
 }  // namespace
 
+PairMatchJob::PairMatchJob(int a, const FrameFeatures& fa, int b, const FrameFeatures& fb, const MatchParams& p)
+    : fa_(fa), fb_(fb), p_(p) {
+  out_.a = a;
+  out_.b = b;
+}
+
+Result<bool> PairMatchJob::step_unit() {
+  work_ = 0;
+  try {
+    unit();
+  } catch (const cv::Exception& e) {
+    phase_ = Phase::done;
+    return Error::make(Err::internal, "matching frames %d-%d: %s", out_.a, out_.b, e.what());
+  }
+  return phase_ == Phase::done;
+}
+
+void PairMatchJob::start_rows(bool guided) {
+  guided_ = guided;
+  row_ = 0;
+  col_best_.assign(ib_.size(), 1 << 20);
+  col_arg_.assign(ib_.size(), -1);
+  row_arg_.assign(ia_.size(), -1);
+  row_ok_.assign(ia_.size(), 0);
+  phase_ = guided ? Phase::guided : Phase::rows;
+}
+
+void PairMatchJob::collect_mutual(std::vector<std::pair<int, int>>& out) const {
+  for (std::size_t i = 0; i < ia_.size(); ++i) {
+    int j = row_arg_[i];
+    if (row_ok_[i] && col_arg_[static_cast<std::size_t>(j)] == static_cast<int>(i))
+      out.emplace_back(ia_[i], ib_[static_cast<std::size_t>(j)]);
+  }
+}
+
+void PairMatchJob::unit() {
+  switch (phase_) {
+    case Phase::index:
+      described(fa_, 1 << 30, ia_);
+      described(fb_, 1 << 30, ib_);
+      if (static_cast<int>(ia_.size()) < p_.min_inliers || static_cast<int>(ib_.size()) < p_.min_inliers) {
+        phase_ = Phase::done;
+        return;
+      }
+      start_rows(false);
+      return;
+    case Phase::rows:
+    case Phase::guided: {
+      const std::size_t e = std::min(ia_.size(), row_ + static_cast<std::size_t>(std::max(1, p_.chunk_rows)));
+      cv::Matx33d F(F_);
+      work_ = guided_ ? match_row_range(fa_, ia_, fb_, ib_, &F, p_.epipolar_px, p_.guided_ratio, p_.guided_max_hamming, row_, e,
+                                        col_best_, col_arg_, row_arg_, row_ok_)
+                      : match_row_range(fa_, ia_, fb_, ib_, nullptr, 0, p_.ratio, p_.max_hamming, row_, e, col_best_, col_arg_,
+                                        row_arg_, row_ok_);
+      row_ = e;
+      if (row_ < ia_.size()) return;
+      if (guided_) {
+        collect_mutual(out_.feats);
+        phase_ = Phase::done;
+        return;
+      }
+      cand_.clear();
+      collect_mutual(cand_);
+      out_.putative = static_cast<int>(cand_.size());
+      phase_ = out_.putative < p_.min_putative ? Phase::done : Phase::ransac;
+      return;
+    }
+    case Phase::ransac: {
+      // Fundamental-matrix RANSAC (7-point): an order of magnitude cheaper per hypothesis than
+      // the 5-point essential solver and as good a filter; the intrinsics enter later, in SfM.
+      // Its cost is bounded per unit: a few hundred hypotheses on a sample of the putative
+      // matches, shuffled afresh each unit so units draw different hypotheses; each unit's model
+      // is scored on all matches and the best kept, until the usual confidence bound is met.
+      const std::size_t n = cand_.size(), cap = static_cast<std::size_t>(std::max(8, p_.ransac_sample));
+      std::vector<std::size_t> order(n);
+      std::iota(order.begin(), order.end(), std::size_t{0});
+      std::mt19937 rng(static_cast<std::uint32_t>(1000003u * static_cast<unsigned>(ransac_units_) + 17u));
+      std::shuffle(order.begin(), order.end(), rng);
+      std::vector<cv::Point2f> sa, sb;
+      for (std::size_t k = 0; k < std::min(n, cap); ++k) {
+        sa.push_back(fa_.px[static_cast<std::size_t>(cand_[order[k]].first)]);
+        sb.push_back(fb_.px[static_cast<std::size_t>(cand_[order[k]].second)]);
+      }
+      work_ = static_cast<long>(sa.size()) * std::max(1, p_.ransac_unit_iterations);
+      ++ransac_units_;
+      std::vector<std::uint8_t> inl;
+      cv::Mat F = cv::findFundamentalMat(sa, sb, cv::FM_RANSAC, p_.epipolar_px, 0.999, std::max(1, p_.ransac_unit_iterations), inl);
+      if (F.rows == 3 && F.cols == 3) {
+        cv::Matx33d Fm;
+        F.convertTo(cv::Mat(3, 3, CV_64F, Fm.val), CV_64F);
+        const double t2 = p_.epipolar_px * p_.epipolar_px;
+        int count = 0;
+        for (auto [i, j] : cand_)
+          count += epipolar_error2(Fm, fa_.px[static_cast<std::size_t>(i)], fb_.px[static_cast<std::size_t>(j)]) <= t2;
+        if (count > best_inliers_) best_inliers_ = count, std::memcpy(best_F_, Fm.val, sizeof best_F_);
+      }
+      const double w = std::max(0, best_inliers_) / static_cast<double>(std::max<std::size_t>(1, n));
+      const double need = w >= 1 ? 1 : (w <= 0 ? 1e18 : std::log(1 - 0.999) / std::log(1 - std::pow(w, 7)));
+      const double done_iters = static_cast<double>(ransac_units_) * std::max(1, p_.ransac_unit_iterations);
+      // At least a few units even when the first looks confident: a unit's early stop counts
+      // on its own sample, and the models after more draws are measurably better (temple arc).
+      const double min_iters = 3.0 * std::max(1, p_.ransac_unit_iterations);
+      if (done_iters >= std::min(std::max(need, min_iters), static_cast<double>(p_.ransac_iterations))) finish_ransac();
+      return;
+    }
+    case Phase::done:
+      return;
+  }
+}
+
+void PairMatchJob::finish_ransac() {
+  phase_ = Phase::done;
+  if (best_inliers_ < p_.min_inliers) return;
+  cv::Matx33d Fm(best_F_);
+  const double t2 = p_.epipolar_px * p_.epipolar_px;
+  std::vector<std::pair<int, int>> in;
+  auto classify = [&](const cv::Matx33d& F) {
+    in.clear();
+    for (auto [i, j] : cand_)
+      if (epipolar_error2(F, fa_.px[static_cast<std::size_t>(i)], fb_.px[static_cast<std::size_t>(j)]) <= t2)
+        in.emplace_back(i, j);
+  };
+  // The minimal-sample model, refitted on all its inliers (least squares, 8-point) and the
+  // matches classified again: the refit is what a whole-set RANSAC's model would be.
+  classify(Fm);
+  for (int pass = 0; pass < 2 && static_cast<int>(in.size()) >= 8; ++pass) {
+    std::vector<cv::Point2f> qa, qb;
+    for (auto [i, j] : in) qa.push_back(fa_.px[static_cast<std::size_t>(i)]), qb.push_back(fb_.px[static_cast<std::size_t>(j)]);
+    cv::Mat F2 = cv::findFundamentalMat(qa, qb, cv::FM_8POINT);
+    if (F2.rows != 3 || F2.cols != 3) break;
+    cv::Matx33d Fr;
+    F2.convertTo(cv::Mat(3, 3, CV_64F, Fr.val), CV_64F);
+    const std::size_t before = in.size();
+    std::vector<std::pair<int, int>> keep = in;
+    classify(Fr);
+    if (in.size() < before) {
+      in = std::move(keep);
+      break;
+    }
+    Fm = Fr;
+  }
+  if (static_cast<int>(in.size()) < p_.min_inliers) return;
+  if (!p_.guided) {
+    out_.feats = std::move(in);
+    return;
+  }
+  // Match again along the epipolar lines of the refitted model.
+  std::memcpy(F_, Fm.val, sizeof F_);
+  start_rows(true);
+}
+
 Result<PairMatches> match_pair(int a, const FrameFeatures& fa, int b, const FrameFeatures& fb,
                                const Intrinsics& K, const MatchParams& p) {
-  PairMatches out;
-  out.a = a;
-  out.b = b;
-  try {
-    std::vector<int> ia, ib;
-    described(fa, 1 << 30, ia);
-    described(fb, 1 << 30, ib);
-    if (static_cast<int>(ia.size()) < p.min_inliers || static_cast<int>(ib.size()) < p.min_inliers) return out;
-    std::vector<std::pair<int, int>> cand;
-    match_rows(fa.desc.data(), ia.data(), static_cast<int>(ia.size()), fb.desc.data(), ib.data(), static_cast<int>(ib.size()),
-               p.ratio, p.max_hamming, cand);
-    std::vector<cv::Point2f> pa, pb;
-    for (auto [i, j] : cand) {
-      pa.push_back(fa.px[static_cast<std::size_t>(i)]);
-      pb.push_back(fb.px[static_cast<std::size_t>(j)]);
-    }
-    out.putative = static_cast<int>(cand.size());
-    if (out.putative < p.min_putative) return out;
-    // Fundamental-matrix RANSAC (7-point): an order of magnitude cheaper per hypothesis than the
-    // 5-point essential solver and as good a filter; the intrinsics enter later, in SfM.
-    (void)K;
-    std::vector<std::uint8_t> inl;
-    cv::Mat F = cv::findFundamentalMat(pa, pb, cv::FM_RANSAC, p.epipolar_px, 0.999, p.ransac_iterations, inl);
-    if (F.empty() || inl.size() != cand.size()) return out;
-    int n = 0;
-    for (std::uint8_t v : inl) n += v ? 1 : 0;
-    if (n < p.min_inliers) return out;
-    if (!p.guided) {
-      for (std::size_t k = 0; k < cand.size(); ++k)
-        if (inl[k]) out.feats.push_back(cand[k]);
-      return out;
-    }
-    // Refit F on the inliers, then match again along the epipolar lines.
-    std::vector<cv::Point2f> qa, qb;
-    for (std::size_t k = 0; k < cand.size(); ++k)
-      if (inl[k]) {
-        qa.push_back(pa[k]);
-        qb.push_back(pb[k]);
-      }
-    cv::Mat F2 = cv::findFundamentalMat(qa, qb, cv::FM_8POINT);
-    if (F2.rows != 3) F2 = F.rowRange(0, 3);
-    cv::Matx33d Fm;
-    F2.convertTo(cv::Mat(3, 3, CV_64F, Fm.val), CV_64F);
-    match_guided(fa, ia, fb, ib, Fm, p.epipolar_px, p.guided_ratio, p.guided_max_hamming, out.feats);
-    return out;
-  } catch (const cv::Exception& e) {
-    return Error::make(Err::internal, "matching frames %d-%d: %s", a, b, e.what());
+  (void)K;
+  PairMatchJob job(a, fa, b, fb, p);
+  for (;;) {
+    auto r = job.step_unit();
+    if (!r) return r.error();
+    if (*r) return job.take();
   }
 }
 

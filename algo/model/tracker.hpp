@@ -1,8 +1,12 @@
 // KLT tracking over an image stream (paper §3): corners are born in empty image regions
-// (goodFeaturesToTrack + cornerSubPix), followed frame to frame by pyramidal Lucas-Kanade with a
-// forward-backward check and an epipolar (fundamental-matrix) RANSAC against the previous frame, and die
-// when they fail either. Each feature also gets an ORB descriptor so that pair_matcher can
-// re-find it across wide baselines.
+// (minimum-eigenvalue corners, as goodFeaturesToTrack, + cornerSubPix), followed frame to frame by
+// pyramidal Lucas-Kanade with a forward-backward check and an epipolar (fundamental-matrix)
+// RANSAC against the previous frame, and die when they fail either. Each feature also gets an ORB
+// descriptor so that pair_matcher can re-find it across wide baselines.
+//
+// Tracking one frame is a resumable machine (begin_frame, then step_unit until it says done):
+// each unit is bounded by a fixed count of points or pixels (TrackerParams::chunk_points,
+// strip_rows) so that a background job can give the tick back within a few ms.
 #pragma once
 #include <opencv2/core.hpp>
 #include <vector>
@@ -14,40 +18,83 @@ namespace magpie::model {
 
 struct TrackerParams {
   int max_features = 2500;
-  double quality = 0.003;     // goodFeaturesToTrack quality level (relative to the best corner)
+  double quality = 0.003;     // corner quality level (relative to the frame's best corner)
   double min_distance = 6;    // px between corners
   int klt_window = 21;
   int klt_levels = 3;
   double fb_max_px = 0.5;     // forward-backward disagreement that kills a track
   double epipolar_px = 1.5;   // RANSAC threshold against the previous frame
+  int epipolar_sample = 384;  // the RANSAC sees at most this many tracks (spread over all); all are then classified
   // true: frames are a stream (the arm's capture) and KLT follows features from one frame to
   // the next. false: an unordered set (Middlebury files are not in ring order): every frame
   // detects its own corners and only descriptor matches link them.
   bool sequential = true;
+  int chunk_points = 96;      // points per LK / sub-pixel / ORB unit
+  int strip_rows = 40;        // image rows per corner-response unit
+};
+
+// What the last unit did, for the bound tests and the bench.
+struct UnitWork {
+  int points = 0;  // features handled (LK, sub-pixel, ORB, RANSAC sample)
+  long pixels = 0; // pixels handled (pyramid, corner response)
 };
 
 class Tracker {
  public:
   Tracker(const TrackerParams& p, const Intrinsics& K) : p_(p), K_(K) {}
 
-  // Tracks into `gray` from the previous frame, births new corners, describes them all.
+  // Starts tracking `gray` (kept by reference until the frame is done) into `out`.
+  Status begin_frame(const cv::Mat& gray, FrameFeatures& out);
+  // One bounded unit; true when the frame is complete (features in `out`).
+  Result<bool> step_unit();
+  bool in_frame() const { return phase_ != Phase::idle; }
+  const UnitWork& last_work() const { return work_; }
+
+  // The whole frame in one call (tests, tools).
   Status add_frame(const cv::Mat& gray, FrameFeatures& out);
 
   int frames() const { return frames_; }
   int tracked_last() const { return tracked_last_; }  // features carried over into the last frame
 
  private:
+  enum class Phase { idle, pyramid, derivatives, lk_forward, lk_backward, epipolar, response, candidates, select, subpix, describe };
+  void unit();  // may throw cv::Exception
+  void start_births();
+  void start_tracking();
+  bool pyramid_level_unit();  // false when every level is built
+  bool derivative_strip_unit();
+  void finish();
+
   TrackerParams p_;
   Intrinsics K_;
-  std::vector<cv::Mat> prev_pyr_;
-  std::vector<cv::Point2f> prev_px_;
+  Phase phase_ = Phase::idle;
+  UnitWork work_;
+  cv::Mat gray_;
+  FrameFeatures* out_ = nullptr;
+  std::size_t cursor_ = 0;
+  int level_ = 0, level_row_ = 0;     // pyramid level and row being built
+  std::vector<cv::Mat> pyr_, prev_pyr_;
+  std::vector<cv::Point2f> prev_px_, fwd_, back_;
+  std::vector<std::uint8_t> st1_, st2_;
   std::vector<std::int32_t> prev_chain_;
+  std::vector<cv::Point2f> px_;       // this frame's features so far (tracked, then born)
+  std::vector<std::int32_t> chain_;
+  std::vector<cv::Point2f> cand_a_, cand_b_;  // tracks that passed forward-backward
+  std::vector<std::int32_t> cand_id_;
+  cv::Mat eig_;                        // corner response of the frame
+  float eig_max_ = 0;
+  struct Corner { float v; int x, y; };
+  std::vector<Corner> corners_;
+  std::size_t born_begin_ = 0;
+  int want_ = 0;
   std::int32_t next_chain_ = 0;
   int frames_ = 0;
   int tracked_last_ = 0;
 };
 
-// ORB descriptors at given positions (orientation from the intensity centroid, as ORB does).
+// ORB descriptors at given positions (orientation from the intensity centroid, as ORB does),
+// for features [begin, end) of f; f.desc / f.has_desc must already be sized to f.size().
+void describe_range(const cv::Mat& gray, FrameFeatures& f, int begin, int end);
 void describe(const cv::Mat& gray, FrameFeatures& f);
 
 }  // namespace magpie::model

@@ -84,9 +84,15 @@ TEST_CASE("firmware modeling job: frames fed during the run, 3 ms slices, model 
 
   const model::ModelSummary& s = job.model()->summary();
   CHECK(s.registered == views);
-  // Known gap: tracking one frame (KLT + corners + ORB) is still one unit of ~0.1 s, so the
-  // worst lateness is reported here, not yet bounded.
-  WARN("worst lateness " << s.max_late_us << " us in " << model::stage_name(s.max_late_stage));
+  // Tracking and matching come in bounded units (the wall-clock lateness they give on a shared
+  // machine is printed, and measured in the bench): no unit handles more than a chunk of points,
+  // a strip (or one pyramid level) of pixels, or a chunk of descriptor rows against one frame.
+  WARN("worst lateness " << s.max_late_us << " us in " << model::stage_name(s.max_late_stage) << "; largest unit "
+                         << s.max_unit_points << " points, " << s.max_unit_pixels << " pixels, " << s.max_unit_compares
+                         << " descriptor comparisons");
+  CHECK(s.max_unit_points <= 4000);
+  CHECK(s.max_unit_pixels <= static_cast<long>(cam.width) * cam.height);
+  CHECK(s.max_unit_compares <= 192L * 2500);
   CHECK(job.arena_high_water() <= job.arena_capacity());
 
   // Points above the desk lie on the true box surface.
