@@ -6,6 +6,13 @@
 //
 //   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge]
 // --only and --mode exist for profiling one object under callgrind or perf.
+//
+// Measured 2026-12-14 (shared 2-core machine, load ~2.5, thread CPU ms, medians of 5 hier /
+// 3 exh runs, model building included): hier 9.2-44.7 ms (median over objects 23.6; target
+// <= 20 MISSED), exh / hier 0.9-7.0 (median 1.05; target >= 7 MISSED), gap 0.00% (met),
+// arena <= 5.1 MiB (met), 7/7 YCB top grasps hold on the true mesh (met). Why the ratio stays
+// near 1: 95-99% of candidates collide, F1 + F2 of nearly all of them are below the optimum's
+// F, and F3 has no valid lower bound yet, so the hierarchy must verify what exhaustive does.
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
