@@ -139,7 +139,10 @@ Status MissionWork::do_prepare() {
 Status MissionWork::do_capture_plan() {
   const hal::BoardDesc& d = board_.desc();
   const Pose2 base = board_.wheels().odometry().pose;
-  auto plan = capture::plan_capture(d.arm, d.camera, base, object_, site_.desk.height, d.arm_home);
+  capture::CaptureParams cp;
+  cp.tip_reach = d.gripper.flange_to_tip;
+  cp.tip_half_span = 0.5 * d.gripper.max_opening + d.gripper.finger_thickness;
+  auto plan = capture::plan_capture(d.arm, d.camera, base, object_, site_.desk.height, d.arm_home, cp);
   if (!plan) return plan.error();
   views_ = *plan;
   // Frames go to the head of the modeling arena; the model job takes the rest.

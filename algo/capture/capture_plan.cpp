@@ -1,5 +1,6 @@
 #include "algo/capture/capture_plan.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "algo/grasp/reach.hpp"
@@ -67,6 +68,12 @@ Result<CapturePlan> plan_capture(const ArmModel& arm, const CameraModel& cam, co
         ++plan.rejected_unreachable;
         continue;
       }
+      double step = 0;
+      for (int j = 0; j < kArmJoints; ++j) step = std::max(step, std::abs((*q)[j] - last[j]));
+      if (p.max_joint_step > 0 && plan.count > 0 && step > p.max_joint_step) {
+        ++plan.rejected_unreachable;
+        continue;
+      }
       // Every link origin above the desk top when it is ahead of the arm (over the desk).
       const kin::LinkFrames frames = kin::link_frames(arm, *q);
       const Pose3 arm_world = world_to_arm.inverse(Eigen::Isometry);
@@ -74,6 +81,11 @@ Result<CapturePlan> plan_capture(const ArmModel& arm, const CameraModel& cam, co
       for (int i = 2; i <= kArmJoints; ++i) {
         const Vec3 o = arm_world * frames[i].translation();
         if (o.z() < desk_top_z + 0.5 * p.desk_clearance) clear = false;
+      }
+      if (p.tip_reach > 0) {
+        const Pose3 flange = arm_world * frames[kArmJoints];
+        for (double side : {-1.0, 1.0})
+          if ((flange * Vec3(side * p.tip_half_span, 0, p.tip_reach)).z() < desk_top_z + 0.5 * p.desk_clearance) clear = false;
       }
       if (!clear) {
         ++plan.rejected_desk;

@@ -19,7 +19,16 @@ struct CaptureParams {
   double half_arc_deg = 130;                       // azimuths within this of the base direction
   int per_ring = 11;                               // azimuth samples per elevation
   double desk_clearance = 0.08;                    // camera and flange above the desk top [m]
+  // The open fingers reach past the camera: their tips (flange frame: +-tip_half_span along
+  // x, tip_reach along z) must stay above the desk top by half the clearance. 0: not checked.
+  double tip_reach = 0;
+  double tip_half_span = 0;
   int max_views = 32;
+  // A viewpoint whose joints lie further than this from the previous one's is dropped: the
+  // arm would swing round (another IK branch) and sweep the hand through the desk on the way.
+  // 0: not checked (the default: with it on, the ring loses half its views and the box gets
+  // no grasp; the swing's path needs checking instead).
+  double max_joint_step = 0;  // [rad]
 };
 
 struct Viewpoint {

@@ -174,7 +174,7 @@ Result<hal::Frame> EmuCamera::capture() {
   if (black_) {
     std::memset(buf_, 0, n);
     status_ = "black frames (fault)";
-  } else if (render_ && render_(ctx_, buf_, clock_.now_us())) {
+  } else if (render_ && render_(ctx_, buf_, seq_)) {
     rendered = true;
     status_ = "rendering";
   } else {

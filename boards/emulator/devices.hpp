@@ -120,7 +120,9 @@ void EmuWheels::step(double dt, Blocked&& blocked) {
 // Until the world renders, the camera returns an honest blank frame and says so.
 class EmuCamera : public hal::Camera {
  public:
-  using RenderFn = bool (*)(void* ctx, std::uint8_t* rgb, std::uint64_t now_us);
+  // `seq` is the frame's sequence number: the renderer seeds its noise with it, so a frame's
+  // pixels never depend on when (in board time, which follows host load) it was taken.
+  using RenderFn = bool (*)(void* ctx, std::uint8_t* rgb, std::uint32_t seq);
   EmuCamera(const CameraModel& m, std::uint8_t* buffer, const hal::Clock& clock);
   const CameraModel& model() const override { return model_; }
   Result<hal::Frame> capture() override;

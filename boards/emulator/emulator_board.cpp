@@ -63,12 +63,15 @@ void EmulatorBoard::set_storage_cutoff(long bytes) {
   faults_.storage_cutoff_bytes = bytes;
 }
 
-bool EmulatorBoard::on_render(void* ctx, std::uint8_t* rgb, std::uint64_t now_us) {
+bool EmulatorBoard::on_render(void* ctx, std::uint8_t* rgb, std::uint32_t frame_seq) {
   auto* b = static_cast<EmulatorBoard*>(ctx);
   if (!b->world_.loaded()) return false;
   // The camera sees from where the arm really is on the base's TRUE pose (not odometry).
   const Pose3 cam = b->world_.camera_to_world(b->arm_.state().q, b->wheels_.true_pose());
-  return b->view_->render(b->world_, cam, rgb, b->opt_.seed * 1000003u + now_us);
+  // Noise from the run's seed, the scene's seed and the frame's sequence number only: the
+  // same run gives the same pixels however fast the host is (board time would not).
+  const std::uint64_t seed = (b->opt_.seed * 1000003u + b->world_.scene().seed) * 1000033u + frame_seq;
+  return b->view_->render(b->world_, cam, rgb, seed);
 }
 
 void EmulatorBoard::on_step(void* ctx, std::uint64_t, double dt) { static_cast<EmulatorBoard*>(ctx)->step_physics(dt); }

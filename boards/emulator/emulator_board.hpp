@@ -64,7 +64,7 @@ class EmulatorBoard : public hal::Board {
 
  private:
   static void on_step(void* ctx, std::uint64_t now_us, double dt);
-  static bool on_render(void* ctx, std::uint8_t* rgb, std::uint64_t now_us);
+  static bool on_render(void* ctx, std::uint8_t* rgb, std::uint32_t frame_seq);
   void step_physics(double dt);
 
   EmulatorOptions opt_;

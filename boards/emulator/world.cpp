@@ -117,6 +117,7 @@ Status World::load(const Scene& scene) {
   physics_.reserve(mesh_);
   verdict_ = GraspVerdict{};
   collision_ = nullptr;
+  first_collision_ = nullptr;
   loaded_ = true;
   return {};
 }
@@ -329,6 +330,7 @@ void World::step(double dt, EmuArm& arm, EmuGripper& gripper, const Pose2& base)
   step_grip(gripper, hand);
   step_object(dt, gripper, hand);
   collision_ = arm_collides(arm.state().q, base, gripper, hand);
+  if (collision_ && !first_collision_) first_collision_ = collision_;
   arm.set_collision(collision_ != nullptr);
 }
 
@@ -336,9 +338,9 @@ void World::describe(char* out, std::size_t n) const {
   const Vec3 p = object_pose_.translation();
   const Vec3 c = object_com_world();
   const double yaw = std::atan2(object_pose_.linear()(1, 0), object_pose_.linear()(0, 0));
-  std::snprintf(out, n, "object=%s state=%s pos=%.4f,%.4f,%.4f yaw=%.3f com_z=%.4f mass=%.3f verdict=%s collision=%s",
+  std::snprintf(out, n, "object=%s state=%s pos=%.4f,%.4f,%.4f yaw=%.3f com_z=%.4f mass=%.3f verdict=%s collision=%s first_collision=%s",
                 mesh_.name.c_str(), object_state_name(state_), p.x(), p.y(), p.z(), yaw, c.z(), body_.mass,
-                grasp_reason_name(verdict_.reason), collision_what());
+                grasp_reason_name(verdict_.reason), collision_what(), first_collision());
 }
 
 }  // namespace magpie::emu

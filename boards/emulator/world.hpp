@@ -47,6 +47,9 @@ class World {
   const GraspVerdict& last_verdict() const { return verdict_; }
   bool arm_collision() const { return collision_ != nullptr; }
   const char* collision_what() const { return collision_ ? collision_ : "none"; }
+  // The first collision since the scene was loaded: a touch in passing is over by the time
+  // anyone asks, and it is the one that explains a failed approach.
+  const char* first_collision() const { return first_collision_ ? first_collision_ : "none"; }
   double desk_height() const { return scene_.desk.box.height; }
 
   void set_grasp_slip_after(double s) { slip_after_s_ = s; }
@@ -84,6 +87,7 @@ class World {
   GraspPhysics physics_;
   GraspVerdict verdict_;
   const char* collision_ = nullptr;
+  const char* first_collision_ = nullptr;
   bool loaded_ = false;
 };
 

@@ -3,7 +3,9 @@
 // the object), never from the firmware's own report.
 #include <catch2/catch.hpp>
 
+#include <cstring>
 #include <filesystem>
+#include <vector>
 
 #include "tests/firmware/fixture.hpp"
 
@@ -37,6 +39,30 @@ std::uint32_t overruns(Booted& b) {
 }
 
 }  // namespace
+
+TEST_CASE("emulator camera: a frame's noise follows its sequence number, not the board time", "[mission]") {
+  // Host load moves the board time at which a frame is taken; the pixels must not move with it.
+  Booted a(5, fresh_storage("camera-seq-a")), b(5, fresh_storage("camera-seq-b"));
+  std::string why;
+  REQUIRE(a.boot(why));
+  REQUIRE(b.boot(why));
+  for (int i = 0; i < 40; ++i) a.fw.tick();
+  for (int i = 0; i < 333; ++i) b.fw.tick();
+  REQUIRE(a.board.clock().now_us() != b.board.clock().now_us());
+  auto fa = a.board.camera().capture();
+  REQUIRE(fa.ok());
+  const std::size_t n = static_cast<std::size_t>(fa->width) * fa->height * 3;
+  const std::vector<std::uint8_t> first(fa->rgb, fa->rgb + n);
+  auto fb = b.board.camera().capture();
+  REQUIRE(fb.ok());
+  CHECK_FALSE(fa->blank);
+  CHECK(fa->seq == fb->seq);
+  CHECK(std::memcmp(first.data(), fb->rgb, n) == 0);
+  // The next frame of the same still view draws new noise.
+  auto again = a.board.camera().capture();
+  REQUIRE(again.ok());
+  CHECK(std::memcmp(first.data(), again->rgb, n) != 0);
+}
 
 TEST_CASE("mission: pick-and-carry on the default scene, then the library is reused", "[mission]") {
   Booted b(1, fresh_storage("mission-ok"));
