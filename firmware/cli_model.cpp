@@ -4,7 +4,7 @@
 // K; with --poses prior|known also R, t). Writes DIR/model.ply, DIR/poses_par.txt,
 // DIR/model.json. --ordered: the images are a stream (KLT between consecutive frames); default
 // is an unordered set. --object X,Y,Z keeps dense points within --radius (default 0.15 m) of
-// that world point (a crop, not the desk-plane segmentation of issue 4 §5, which is not built).
+// that world point (desk-plane segmentation, algo/model/desk_segment.hpp; a radius crop if no plane is found).
 // Progress bar on stderr when it is a terminal. Bad input / failure: "error:<code> <text>" on
 // stderr, exit 2.
 #include <unistd.h>

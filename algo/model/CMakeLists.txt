@@ -9,6 +9,7 @@ add_library(magpie_algo_model STATIC
   sfm.cpp
   pose_eval.cpp
   dense.cpp
+  desk_segment.cpp
   model_job.cpp
   model_output.cpp)
 # magpie_algo_pointcloud (OrientedPoint, PLY) is defined by algo/grasp/CMakeLists.txt.

@@ -195,10 +195,10 @@ void ModelJob::unit(const Budget& budget) {
     case Stage::dense: {
       if (!dense_pair_ && todo_next_ >= todo_.size()) {
         if (cfg_.crop) {
-          auto far = [&](const pc::OrientedPoint& q) {
-            return (Vec3(q.x, q.y, q.z) - cfg_.crop_centre).norm() > cfg_.crop_radius;
-          };
-          points_.erase(std::remove_if(points_.begin(), points_.end(), far), points_.end());
+          // Desk-plane segmentation around the object position (a radius crop without a plane).
+          DeskSegmentParams dp = cfg_.segment;
+          dp.radius = cfg_.crop_radius;
+          sum_.segment = segment_on_desk(points_, cfg_.crop_centre, dp);
           sum_.dense_points = static_cast<long>(points_.size());
         }
         stage_ = Stage::done;

@@ -21,6 +21,7 @@
 #include "algo/core/budget.hpp"
 #include "algo/model/arena_resource.hpp"
 #include "algo/model/dense.hpp"
+#include "algo/model/desk_segment.hpp"
 #include "algo/model/frame_source.hpp"
 #include "algo/model/pair_matcher.hpp"
 #include "algo/model/sfm.hpp"
@@ -51,9 +52,10 @@ struct ModelConfig {
   double min_registered_fraction = 0.5;
   std::size_t max_points = 600000;  // dense point capacity (fixed memory)
   bool dense_enabled = true;
-  // Keep only dense points within crop_radius of crop_centre (world frame) when crop is set: a
-  // stand-in for the desk-plane segmentation (issue 4 §5), which is not built yet.
+  // With crop set: fit the desk plane around crop_centre (world frame) and keep the dense points
+  // standing on it within crop_radius (desk_segment.hpp); without a plane, the radius crop.
   bool crop = false;
+  DeskSegmentParams segment;
   Vec3 crop_centre = Vec3::Zero();
   double crop_radius = 0.15;
   // Frames arriving while the job runs (the firmware's capture): the source grows, frames are
@@ -91,6 +93,7 @@ struct ModelSummary {
   long max_unit_pixels = 0;
   long max_unit_compares = 0;
   std::size_t arena_high_water = 0, arena_capacity = 0;
+  DeskSegmentStats segment;  // when cfg.crop
 };
 
 class ModelJob {

@@ -9,6 +9,8 @@
 #include <random>
 
 #include "algo/model/bundle_adjust.hpp"
+#include "algo/model/desk_segment.hpp"
+#include "algo/model/triangulate.hpp"
 #include "algo/model/model_job.hpp"
 #include "algo/model/model_output.hpp"
 #include "algo/model/par_file.hpp"
@@ -257,4 +259,36 @@ TEST_CASE("magpie model with known poses writes oriented, coloured points on the
   }
   CHECK(static_cast<double>(inside) / P.size() > 0.95);
   CHECK(facing == P.size());
+}
+
+TEST_CASE("desk segmentation keeps what stands on the fitted plane near the object", "[model]") {
+  // A tilted desk (2 degrees, 1 mm noise) with a 6 cm cube on it at the object position, and a
+  // second cube 0.3 m away; only the first cube is kept.
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 0.001);
+  std::uniform_real_distribution<double> u(-0.4, 0.4), c(-0.03, 0.03);
+  const Mat3 tilt = Eigen::AngleAxisd(2 * M_PI / 180, Vec3::UnitX()).toRotationMatrix();
+  const Vec3 desk(0.5, 0.2, 0.7), object = desk + tilt * Vec3(0, 0, 0.03);
+  std::pmr::vector<pc::OrientedPoint> pts;
+  auto add = [&](const Vec3& local, bool on_object) {
+    Vec3 x = desk + tilt * (local + Vec3(0, 0, noise(rng)));
+    pc::OrientedPoint q{};
+    q.x = static_cast<float>(x.x()), q.y = static_cast<float>(x.y()), q.z = static_cast<float>(x.z());
+    q.r = on_object ? 255 : 0;
+    pts.push_back(q);
+  };
+  for (int i = 0; i < 20000; ++i) add(Vec3(u(rng), u(rng), 0), false);
+  int on = 0;
+  for (int i = 0; i < 3000; ++i, ++on) add(Vec3(c(rng), c(rng), 0.03 + c(rng)), true);
+  for (int i = 0; i < 3000; ++i) add(Vec3(0.3 + c(rng), c(rng), 0.03 + c(rng)), false);
+  DeskSegmentParams p;
+  p.radius = 0.08;
+  DeskSegmentStats st = segment_on_desk(pts, object, p);
+  REQUIRE(st.plane_found);
+  CHECK(angle_between_deg(st.normal, tilt * Vec3::UnitZ()) < 0.5);
+  long kept_on = 0;
+  for (const auto& q : pts) kept_on += q.r == 255;
+  INFO("kept " << st.kept << ", on the object " << kept_on << " of " << on);
+  CHECK(kept_on >= 0.85 * on);                       // the cube's bottom 4 mm band goes with the desk
+  CHECK(st.kept - kept_on <= 0.01 * st.kept + 20);   // almost nothing else
 }

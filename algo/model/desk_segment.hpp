@@ -1,0 +1,37 @@
+// Desk-plane segmentation (issue 4 §5): given where the object stands, fit the desk plane by
+// RANSAC to the points around it and keep what stands on the plane near that position (above it
+// by more than the plane's noise, within a radius of the position, below a height limit).
+#pragma once
+#include <cstdint>
+#include <memory_resource>
+#include <vector>
+
+#include "algo/core/geometry.hpp"
+#include "algo/pointcloud/oriented_point.hpp"
+
+namespace magpie::model {
+
+struct DeskSegmentParams {
+  double radius = 0.15;        // m, horizontal distance from the object position kept
+  double fit_radius = 0.30;    // m, points within this of the position take part in the plane fit
+  double plane_tol = 0.002;    // m, inlier distance of the plane RANSAC
+  double above_margin = 0.004; // m, kept points stand at least this far above the plane
+  double max_height = 0.40;    // m, above the plane
+  int iterations = 300;
+  int sample = 3000;           // points the RANSAC scores each hypothesis on (spread over all)
+  double min_inlier_fraction = 0.05;
+  std::uint32_t seed = 1;
+};
+
+struct DeskSegmentStats {
+  bool plane_found = false;
+  Vec3 normal = Vec3::UnitZ();  // unit, pointing to the object's side
+  double offset = 0;            // plane: normal . x + offset = 0
+  long plane_inliers = 0, kept = 0, removed = 0;
+};
+
+// Removes from `pts` everything that is not on the object; without a plane (too few inliers),
+// keeps the points within radius of the position. Cost: iterations x sample + 2 passes over pts.
+DeskSegmentStats segment_on_desk(std::pmr::vector<pc::OrientedPoint>& pts, const Vec3& object, const DeskSegmentParams& p);
+
+}  // namespace magpie::model
