@@ -72,6 +72,10 @@ Status ModelingJob::start(const ModelingConfig& cfg) {
   mc.tracker.max_features = cfg.max_features;
   mc.dense_enabled = cfg.dense;
   mc.max_points = cfg.max_points;
+  mc.crop = cfg.segment;
+  mc.crop_centre = cfg.object;
+  mc.crop_radius = cfg.segment_radius;
+  mc.segment.up = Vec3::UnitZ();  // the world frame of the arm priors has z up
   mc.streaming = true;
   mc.max_frames = cfg.max_frames;
   mc.given_R.reserve(static_cast<std::size_t>(cfg.max_frames));

@@ -30,6 +30,11 @@ struct ModelingConfig {
   model::PoseMode poses = model::PoseMode::prior;
   bool dense = true;
   std::size_t max_points = 200000;
+  // Where the object stands (world frame): when set, the model keeps only what stands on the
+  // desk plane within segment_radius of it (algo/model/desk_segment.hpp).
+  bool segment = false;
+  Vec3 object = Vec3::Zero();
+  double segment_radius = 0.15;
   int max_features = 1500;  // per frame; bounds the features kept in the arena
 };
 

@@ -29,6 +29,8 @@ DeskSegmentStats segment_on_desk(std::pmr::vector<pc::OrientedPoint>& pts, const
       if (n.norm() < 1e-9) continue;
       n.normalize();
       const double d = -n.dot(a);
+      if (std::abs(n.dot(object) + d) < p.min_object_height) continue;
+      if (p.up.norm() > 0 && std::abs(n.dot(p.up.normalized())) < std::cos(p.max_tilt_deg * M_PI / 180)) continue;
       long count = 0;
       for (const Vec3& x : sample) count += std::abs(n.dot(x) + d) < p.plane_tol;
       if (count > best) best = count, best_n = n, best_d = d;

@@ -51,6 +51,8 @@ TEST_CASE("firmware modeling job: frames fed during the run, 3 ms slices, model 
   cfg.width = cam.width;
   cfg.height = cam.height;
   cfg.max_frames = 40;
+  cfg.segment = true;  // keep what stands on the desk near the box
+  cfg.object = S.object_centre();
   if (std::getenv("T_KNOWN")) cfg.poses = model::PoseMode::known;
   REQUIRE(job.start(cfg).ok());
   REQUIRE(fw.start_job(&job).ok());
@@ -94,6 +96,15 @@ TEST_CASE("firmware modeling job: frames fed during the run, 3 ms slices, model 
   CHECK(s.max_unit_pixels <= static_cast<long>(cam.width) * cam.height);
   CHECK(s.max_unit_compares <= 192L * 2500);
   CHECK(job.arena_high_water() <= job.arena_capacity());
+  // The desk is segmented away. The emulator's desk gives few dense points here (too few for a
+  // plane: the radius crop is then used), so only the result is checked: nothing kept lies on it.
+  WARN("desk plane " << (s.segment.plane_found ? "found" : "not found") << ", normal z " << s.segment.normal.z()
+                     << ", plane inliers " << s.segment.plane_inliers << ", removed " << s.segment.removed);
+  if (s.segment.plane_found) CHECK(s.segment.normal.z() > 0.99);
+  long on_desk = 0;
+  for (const auto& p : job.points()) on_desk += p.z < S.table_z + 0.002;
+  INFO("kept " << s.segment.kept << ", on the desk " << on_desk);
+  CHECK(on_desk <= s.segment.kept / 100);
 
   // Points above the desk lie on the true box surface.
   const mesh::Mesh& m = S.meshes[0];
