@@ -214,7 +214,7 @@ void PairMatchJob::unit() {
       const double done_iters = static_cast<double>(ransac_units_) * std::max(1, p_.ransac_unit_iterations);
       // At least a few units even when the first looks confident: a unit's early stop counts
       // on its own sample, and the models after more draws are measurably better (temple arc).
-      const double min_iters = 5.0 * std::max(1, p_.ransac_unit_iterations);
+      const double min_iters = 3.0 * std::max(1, p_.ransac_unit_iterations);
       if (done_iters >= std::min(std::max(need, min_iters), static_cast<double>(p_.ransac_iterations))) finish_ransac();
       return;
     }
