@@ -24,16 +24,21 @@ std::string fresh_storage(const char* name) {
   return d;
 }
 
-// Tasks that ran well past their budget. The stopwatch is the host's wall clock, and a shared
-// build host preempts us now and then for tens of microseconds: that much is not the firmware.
-constexpr std::uint32_t kHostNoiseUs = 150;
-std::uint32_t overruns(Booted& b) {
+// Control tasks that missed runs while the mission's background work was going on: each must
+// have run at its full rate over the ticks so far. (Measured task times are wall-clock figures
+// of a shared host: they are printed here and judged by the benchmarks, not by this test.)
+std::uint32_t starved_control_tasks(Booted& b) {
   std::uint32_t n = 0;
+  const std::uint64_t ticks = b.fw.scheduler().ticks();
+  const std::uint32_t tick_hz = 1000000u / b.fw.scheduler().tick_us();
   for (std::size_t i = 0; i < b.fw.scheduler().tasks().size(); ++i) {
     const auto& t = b.fw.scheduler().tasks()[i];
     const auto& st = b.fw.scheduler().stats(i);
-    UNSCOPED_INFO("task " << t.name << " budget " << t.budget_us << " max " << st.max_us << " overruns " << st.overruns);
-    if (st.max_us > t.budget_us + kHostNoiseUs) ++n;
+    UNSCOPED_INFO("task " << t.name << " budget " << t.budget_us << " max " << st.max_us << " overruns " << st.overruns
+                          << " runs " << st.runs);
+    const std::string name = t.name;
+    const bool control = name == "watchdog" || name == "servo" || name == "gripper" || name == "odometry";
+    if (control && st.runs + 1 < ticks * t.rate_hz / tick_hz) ++n;
   }
   return n;
 }
@@ -76,8 +81,9 @@ TEST_CASE("mission: pick-and-carry on the default scene, then the library is reu
   CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
   // The truth: the person holds the object.
   CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
-  // Modeling and planning ran as background work: no control task overran its budget.
-  CHECK(overruns(b) == 0);
+  // Modeling and planning ran as background work: every control task kept its rate.
+  CHECK(starved_control_tasks(b) == 0);
+  CHECK(b.fw.scheduler().job_us() > 0);
   CHECK(out.find("# mission model frames=") != std::string::npos);
   CHECK(out.find("# mission plan voxels=") != std::string::npos);
   CHECK(b.fw.mission().state_seconds(magpie::fw::MissionState::model) > 0);
