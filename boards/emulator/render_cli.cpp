@@ -16,6 +16,9 @@
 #include "boards/emulator/board_desc.hpp"
 #include "boards/emulator/renderer.hpp"
 #include "boards/emulator/renderer_environment.hpp"
+#include "boards/emulator/scene.hpp"
+#include "boards/emulator/world.hpp"
+#include "boards/emulator/world_render.hpp"
 
 namespace magpie::emu {
 namespace {
@@ -109,14 +112,22 @@ std::string json_escape(const std::string& s) {
   return o;
 }
 
-Status write_scene_json(const std::string& path, const RenderArgs& a, const std::string& mesh_ref, const StudioScene& s,
+// What scene.json records of the rendered object, whichever way it was placed.
+struct PlacedObject {
+  std::string name;
+  Pose3 pose = Pose3::Identity();  // mesh -> world
+  Vec3 centre = Vec3::Zero();      // centre of its placed bounds
+  double table_z = 0;
+};
+
+Status write_scene_json(const std::string& path, const RenderArgs& a, const std::string& mesh_ref, const PlacedObject& s,
                         const CameraModel& cam) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return Error::make(Err::io, "cannot write '%s'", path.c_str());
-  const Mat4 T = s.object_pose.matrix();
-  const Vec3 c = s.object_centre();
+  const Mat4 T = s.pose.matrix();
+  const Vec3 c = s.centre;
   std::fprintf(f, "{\n  \"object\": {\"mesh\": \"%s\", \"name\": \"%s\",\n    \"pose\": [", json_escape(mesh_ref).c_str(),
-               json_escape(s.meshes[0].name).c_str());
+               json_escape(s.name).c_str());
   for (int i = 0; i < 16; ++i) std::fprintf(f, "%s%.12g", i ? ", " : "", T(i / 4, i % 4));
   std::fprintf(f, "],\n    \"centre\": [%.9g, %.9g, %.9g]},\n", c.x(), c.y(), c.z());
   std::fprintf(f, "  \"table_z\": %.9g,\n", s.table_z);
@@ -128,9 +139,54 @@ Status write_scene_json(const std::string& path, const RenderArgs& a, const std:
   return ok ? ok_status() : Status(Error::make(Err::io, "write to '%s' failed", path.c_str()));
 }
 
+std::vector<Pose3> ring_poses(const RenderArgs& a, const Vec3& centre) {
+  const double el = deg2rad(a.elevation_deg);
+  std::vector<Pose3> poses;
+  for (int k = 0; k < a.views; ++k) {
+    const double az = 2 * kPi * k / a.views;
+    const Vec3 eye = centre + a.radius * Vec3(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+    poses.push_back(look_at(eye, centre));
+  }
+  return poses;
+}
+
+// --scene: the emulator's own world (room, desk, obstacles, the object where the scene puts
+// it), seen exactly as the wrist camera would see it.
+Status run_scene(const RenderArgs& a) {
+  if (a.background == "black")
+    return Error::make(Err::bad_argument, "--background black renders the object alone: use --object with it");
+  auto scene = load_scene(a.scene);
+  if (!scene) return scene.error();
+  auto world = std::make_unique<World>(kEmulatorBoard);
+  MAGPIE_TRY(world->load(*scene));
+  auto view = std::make_unique<WorldRender>(kEmulatorBoard.camera);
+  MAGPIE_TRY(view->load(*world));
+  std::error_code ec;
+  std::filesystem::create_directories(a.out, ec);
+  if (ec) return Error::make(Err::io, "cannot create '%s': %s", a.out.c_str(), ec.message().c_str());
+  PlacedObject placed;
+  placed.name = world->object_mesh().name;
+  placed.pose = world->object_pose();
+  placed.centre = mesh::bounds(world->object_mesh(), placed.pose).centre().cast<double>();
+  placed.table_z = scene->desk.box.height;
+  const CameraModel& cam = kEmulatorBoard.camera;
+  std::vector<std::uint8_t> rgb(static_cast<std::size_t>(cam.width) * cam.height * 3);
+  const std::vector<Pose3> poses = ring_poses(a, placed.centre);
+  for (int k = 0; k < a.views; ++k) {
+    if (!view->render(*world, poses[static_cast<std::size_t>(k)], rgb.data(), a.seed * 1000003ull + static_cast<std::uint64_t>(k)))
+      return Error::make(Err::internal, "render failed: %s", view->last_error());
+    char name[32];
+    std::snprintf(name, sizeof name, "/view_%03d.png", k);
+    MAGPIE_TRY(img::write_png(a.out + name, rgb.data(), cam.width, cam.height, 3));
+  }
+  MAGPIE_TRY(write_cameras(a.out + "/cameras_par.txt", cam, poses));
+  MAGPIE_TRY(write_scene_json(a.out + "/scene.json", a, resolve_mesh_path(*scene), placed, cam));
+  std::printf("ok rendered %d views of scene '%s' to %s\n", a.views, scene->name.c_str(), a.out.c_str());
+  return ok_status();
+}
+
 Status run(const RenderArgs& a) {
-  if (!a.scene.empty())
-    return Error::make(Err::not_found, "--scene is not wired to the scene loader yet; use --object (scene '%s')", a.scene.c_str());
+  if (!a.scene.empty()) return run_scene(a);
   auto object = load_object(a.object, a.seed);
   if (!object) return object.error();
   auto scene = make_studio_scene(std::move(*object), a.seed);
@@ -145,15 +201,10 @@ Status run(const RenderArgs& a) {
   std::vector<std::uint8_t> rgb(static_cast<std::size_t>(cam.width) * cam.height * 3);
   RenderOptions opt;
   opt.background_black = a.background == "black";
-  const Vec3 centre = s.object_centre();
-  const double el = deg2rad(a.elevation_deg);
-  std::vector<Pose3> poses;
+  const std::vector<Pose3> poses = ring_poses(a, s.object_centre());
   for (int k = 0; k < a.views; ++k) {
-    const double az = 2 * kPi * k / a.views;
-    const Vec3 eye = centre + a.radius * Vec3(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
-    poses.push_back(look_at(eye, centre));
     opt.noise_seed = a.seed * 1000003ull + static_cast<std::uint64_t>(k);
-    MAGPIE_TRY(renderer.render(s.view(), poses.back(), rgb.data(), opt));
+    MAGPIE_TRY(renderer.render(s.view(), poses[static_cast<std::size_t>(k)], rgb.data(), opt));
     char name[32];
     std::snprintf(name, sizeof name, "/view_%03d.png", k);
     MAGPIE_TRY(img::write_png(a.out + name, rgb.data(), cam.width, cam.height, 3));
@@ -161,7 +212,8 @@ Status run(const RenderArgs& a) {
   MAGPIE_TRY(write_cameras(a.out + "/cameras_par.txt", cam, poses));
   std::string mesh_ref = a.object;
   if (a.object.rfind("builtin:", 0) != 0) mesh_ref = std::filesystem::absolute(a.object, ec).string();
-  MAGPIE_TRY(write_scene_json(a.out + "/scene.json", a, mesh_ref, s, cam));
+  PlacedObject placed{s.meshes[0].name, s.object_pose, s.object_centre(), s.table_z};
+  MAGPIE_TRY(write_scene_json(a.out + "/scene.json", a, mesh_ref, placed, cam));
   std::printf("ok rendered %d views of '%s' to %s\n", a.views, s.meshes[0].name.c_str(), a.out.c_str());
   return ok_status();
 }
