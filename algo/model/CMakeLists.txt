@@ -3,6 +3,7 @@ add_library(magpie_algo_model STATIC
   par_file.cpp
   frame_source.cpp
   tracker.cpp
+  sift_features.cpp
   pair_matcher.cpp
   track_builder.cpp
   bundle_adjust.cpp

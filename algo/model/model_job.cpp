@@ -7,6 +7,14 @@
 #include "algo/model/triangulate.hpp"
 
 namespace magpie::model {
+namespace {
+
+ModelConfig wide_baseline(ModelConfig cfg, int frames) {
+  if (!cfg.streaming && !cfg.tracker.sequential && frames <= cfg.wide_max_frames) cfg.tracker.descriptor = Descriptor::rootsift;
+  return cfg;
+}
+
+}  // namespace
 
 const char* stage_name(Stage s) {
   switch (s) {
@@ -24,7 +32,7 @@ const char* stage_name(Stage s) {
 }
 
 ModelJob::ModelJob(const FrameSource& src, Arena& arena, ModelConfig cfg)
-    : src_(src), arena_(arena), mr_(arena), cfg_(std::move(cfg)), tracker_(cfg_.tracker, cfg_.K), points_(&mr_) {
+    : src_(src), arena_(arena), mr_(arena), cfg_(wide_baseline(std::move(cfg), src.count())), tracker_(cfg_.tracker, cfg_.K), points_(&mr_) {
   sum_.frames = src_.count();
   sum_.arena_capacity = arena_.capacity();
   capture_open_ = cfg_.streaming;
@@ -306,6 +314,11 @@ void ModelJob::start_match() {
   const int N = frames();
   if (cfg_.tracker.sequential) {
     // The window pairs were queued while tracking; the rest of the queue is matched here.
+  } else if (cfg_.tracker.descriptor == Descriptor::rootsift) {
+    todo_.clear();
+    todo_next_ = 0;
+    for (int a = 0; a < N; ++a)
+      for (int b = a + 1; b < N; ++b) todo_.emplace_back(a, b);
   } else {
     todo_.clear();
     todo_next_ = 0;

@@ -41,6 +41,9 @@ struct ModelConfig {
   int match_window = 3;         // sequential frames: descriptor-match each with the next `match_window`
                                 // unordered frames (tracker.sequential false): each frame with
                                 // its `retrieval_partners` most similar frames (coarse_similarity)
+  // Unordered sets of at most this many frames are taken as wide-baseline (a sparse ring of views
+  // far apart): RootSIFT features, and every pair matched (a few hundred pairs at most).
+  int wide_max_frames = 24;
   int retrieval_features = 300;
   int retrieval_partners = 8;
   int retrieval_min = 12;

@@ -6,7 +6,10 @@
 #include <cmath>
 #include <numeric>
 #include <random>
+#include <climits>
 #include <cstring>
+
+#include "algo/model/sift_features.hpp"
 
 namespace magpie::model {
 namespace {
@@ -133,7 +136,7 @@ Result<bool> PairMatchJob::step_unit() {
 void PairMatchJob::start_rows(bool guided) {
   guided_ = guided;
   row_ = 0;
-  col_best_.assign(ib_.size(), 1 << 20);
+  col_best_.assign(ib_.size(), INT_MAX);
   col_arg_.assign(ib_.size(), -1);
   row_arg_.assign(ia_.size(), -1);
   row_ok_.assign(ia_.size(), 0);
@@ -153,9 +156,14 @@ void PairMatchJob::unit() {
     case Phase::index:
       described(fa_, 1 << 30, ia_);
       described(fb_, 1 << 30, ib_);
-      if (static_cast<int>(ia_.size()) < p_.min_inliers || static_cast<int>(ib_.size()) < p_.min_inliers) {
+      if (static_cast<int>(ia_.size()) < p_.min_inliers || static_cast<int>(ib_.size()) < p_.min_inliers ||
+          fa_.kind != fb_.kind) {
         phase_ = Phase::done;
         return;
+      }
+      if (fa_.kind == Descriptor::rootsift) {
+        rootsift_floats(fa_, ia_, fa_float_);
+        rootsift_floats(fb_, ib_, fb_float_);
       }
       start_rows(false);
       return;
@@ -163,7 +171,10 @@ void PairMatchJob::unit() {
     case Phase::guided: {
       const std::size_t e = std::min(ia_.size(), row_ + static_cast<std::size_t>(std::max(1, p_.chunk_rows)));
       cv::Matx33d F(F_);
-      work_ = guided_ ? match_row_range(fa_, ia_, fb_, ib_, &F, p_.epipolar_px, p_.guided_ratio, p_.guided_max_hamming, row_, e,
+      if (fa_.kind == Descriptor::rootsift)
+        work_ = rootsift_row_range(fa_float_, fb_float_, p_.sift_ratio, row_, e, col_best_, col_arg_, row_arg_, row_ok_);
+      else
+        work_ = guided_ ? match_row_range(fa_, ia_, fb_, ib_, &F, p_.epipolar_px, p_.guided_ratio, p_.guided_max_hamming, row_, e,
                                         col_best_, col_arg_, row_arg_, row_ok_)
                       : match_row_range(fa_, ia_, fb_, ib_, nullptr, 0, p_.ratio, p_.max_hamming, row_, e, col_best_, col_arg_,
                                         row_arg_, row_ok_);
@@ -255,7 +266,7 @@ void PairMatchJob::finish_ransac() {
     Fm = Fr;
   }
   if (static_cast<int>(in.size()) < p_.min_inliers) return;
-  if (!p_.guided) {
+  if (!p_.guided || fa_.kind != Descriptor::orb) {  // guided re-matching is written for ORB
     out_.feats = std::move(in);
     return;
   }
@@ -280,6 +291,7 @@ Result<PairMatches> match_pair(int a, const FrameFeatures& fa, int b, const Fram
 namespace magpie::model {
 
 int coarse_similarity(const FrameFeatures& fa, const FrameFeatures& fb, int strongest, const MatchParams& p) {
+  if (fa.kind != Descriptor::orb || fb.kind != Descriptor::orb) return 0;  // retrieval is written for ORB sets
   std::vector<int> ia, ib;
   described(fa, strongest, ia);
   described(fb, strongest, ib);

@@ -1,5 +1,5 @@
-// Wide-baseline correspondences between two frames: ORB descriptor matching (Lowe ratio test,
-// mutual best) verified by a fundamental-matrix RANSAC.
+// Wide-baseline correspondences between two frames: ORB (Hamming) or RootSIFT (Euclidean)
+// descriptor matching (Lowe ratio test, mutual best) verified by a fundamental-matrix RANSAC.
 // Used for view pairs that KLT cannot bridge (sparse rings) and to close the loop.
 #pragma once
 #include <algorithm>
@@ -14,6 +14,7 @@ namespace magpie::model {
 
 struct MatchParams {
   float ratio = 0.8f;
+  float sift_ratio = 0.8f;      // Lowe's ratio on RootSIFT distances
   int max_hamming = 64;
   double epipolar_px = 1.5;
   int min_inliers = 20;
@@ -70,6 +71,7 @@ class PairMatchJob {
   PairMatches out_;
   long work_ = 0;
   std::vector<int> ia_, ib_;
+  std::vector<float> fa_float_, fb_float_;  // RootSIFT as unit floats, in ia_ / ib_ order
   std::size_t row_ = 0;
   bool guided_ = false;
   double F_[9] = {};

@@ -229,12 +229,18 @@ bool Sfm::register_next() {
     for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o)
       if (!registered_[static_cast<std::size_t>(o->frame)]) ++seen[static_cast<std::size_t>(o->frame)];
   }
-  int best = -1;
-  for (int f = 0; f < frames_; ++f) {
-    std::size_t i = static_cast<std::size_t>(f);
-    if (registered_[i] || seen[i] < p_.min_pnp_inliers) continue;
-    if (tried_at_[i] >= 0 && seen[i] < tried_at_[i] * 5 / 4 + 10) continue;  // failed before; wait for more points
-    if (best < 0 || seen[i] > seen[static_cast<std::size_t>(best)]) best = f;
+  // A sparse ring's tracks are short (two or three views 20+ degrees apart), so a view may see
+  // only a dozen points of the model when growth would otherwise stall: then the lower gate.
+  int best = -1, min_inliers = p_.min_pnp_inliers;
+  for (int gate : {p_.min_pnp_inliers, std::min(p_.min_pnp_inliers, p_.stall_pnp_inliers)}) {
+    for (int f = 0; f < frames_; ++f) {
+      std::size_t i = static_cast<std::size_t>(f);
+      if (registered_[i] || seen[i] < gate) continue;
+      if (tried_at_[i] >= 0 && seen[i] < tried_at_[i] * 5 / 4 + 10) continue;  // failed before; wait for more points
+      if (best < 0 || seen[i] > seen[static_cast<std::size_t>(best)]) best = f;
+    }
+    min_inliers = gate;
+    if (best >= 0) break;
   }
   if (best < 0) return false;
 
@@ -259,7 +265,7 @@ bool Sfm::register_next() {
   try {
     ok = cv::solvePnPRansac(obj, img, Km, cv::noArray(), rvec, tvec, false, 500, static_cast<float>(p_.pnp_px), 0.999,
                             inl, cv::SOLVEPNP_AP3P);
-    if (ok && static_cast<int>(inl.size()) >= p_.min_pnp_inliers) {
+    if (ok && static_cast<int>(inl.size()) >= min_inliers) {
       std::vector<cv::Point3d> o2;
       std::vector<cv::Point2d> i2;
       for (int k : inl) {
@@ -271,7 +277,7 @@ bool Sfm::register_next() {
   } catch (const cv::Exception&) {
     ok = false;
   }
-  if (!ok || static_cast<int>(inl.size()) < p_.min_pnp_inliers || inl.size() * 4 < obj.size()) {
+  if (!ok || static_cast<int>(inl.size()) < min_inliers || inl.size() * 4 < obj.size()) {
     tried_at_[bi] = static_cast<int>(obj.size());
     return true;  // try another view
   }

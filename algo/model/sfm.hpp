@@ -26,6 +26,7 @@ struct SfmParams {
   double min_init_angle_deg = 3.0;
   double pnp_px = 2.0;
   int min_pnp_inliers = 25;
+  int stall_pnp_inliers = 12;   // gate used only when no view reaches min_pnp_inliers (wide-baseline rings)
   double tri_min_angle_deg = 1.5;
   double max_reproj_px = 1.5;   // observations beyond this are outliers after each adjustment
   int ba_iterations = 12;

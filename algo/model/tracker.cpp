@@ -97,13 +97,14 @@ Status Tracker::begin_frame(const cv::Mat& gray, FrameFeatures& out) {
   cursor_ = 0;
   level_ = 0;
   level_row_ = 0;
-  phase_ = Phase::pyramid;
+  phase_ = p_.descriptor == Descriptor::rootsift && !p_.sequential ? Phase::sift : Phase::pyramid;
   return ok_status();
 }
 
 Result<bool> Tracker::step_unit() {
   if (!in_frame()) return Error::make(Err::bad_argument, "no frame begun");
   work_ = UnitWork{};
+  if (phase_ == Phase::sift) return sift_unit();
   try {
     unit();
   } catch (const cv::Exception& e) {
@@ -119,6 +120,7 @@ void Tracker::unit() {
   const std::size_t chunk = static_cast<std::size_t>(std::max(1, p_.chunk_points));
   switch (phase_) {
     case Phase::idle: return;
+    case Phase::sift: return;  // sift_unit()
     case Phase::pyramid:
       // Level by level (level 0 in strips), each with the border LK reads beyond the image.
       if (!pyramid_level_unit()) level_ = 0, level_row_ = 0, phase_ = Phase::derivatives;
@@ -409,6 +411,22 @@ void Tracker::start_births() {
     phase_ = Phase::subpix;
     cursor_ = born_begin_;
   }
+}
+
+Result<bool> Tracker::sift_unit() {
+  Status s = detect_rootsift(gray_, p_.sift, *out_);
+  if (!s) {
+    phase_ = Phase::idle;
+    return s.error();
+  }
+  // Unordered frames: every keypoint starts its own chain; only matches join them.
+  out_->chain.clear();
+  for (int i = 0; i < out_->size(); ++i) out_->chain.push_back(next_chain_++);
+  work_.pixels = static_cast<long>(gray_.total());
+  work_.points = out_->size();
+  tracked_last_ = 0;
+  finish();
+  return true;
 }
 
 void Tracker::finish() {

@@ -13,6 +13,7 @@
 
 #include "algo/core/result.hpp"
 #include "algo/model/features.hpp"
+#include "algo/model/sift_features.hpp"
 
 namespace magpie::model {
 
@@ -29,6 +30,11 @@ struct TrackerParams {
   // the next. false: an unordered set (Middlebury files are not in ring order): every frame
   // detects its own corners and only descriptor matches link them.
   bool sequential = true;
+  // rootsift (unordered sets only): SIFT keypoints with RootSIFT descriptors instead of corners
+  // + ORB, for views too far apart for ORB. One frame is one unit (not bounded like the rest):
+  // an offline choice for small wide-baseline sets, not the firmware's stream.
+  Descriptor descriptor = Descriptor::orb;
+  SiftParams sift;
   int chunk_points = 96;      // points per LK / sub-pixel / ORB unit
   int strip_rows = 40;        // image rows per corner-response unit
 };
@@ -57,8 +63,9 @@ class Tracker {
   int tracked_last() const { return tracked_last_; }  // features carried over into the last frame
 
  private:
-  enum class Phase { idle, pyramid, derivatives, lk_forward, lk_backward, epipolar, response, candidates, select, subpix, describe };
+  enum class Phase { idle, sift, pyramid, derivatives, lk_forward, lk_backward, epipolar, response, candidates, select, subpix, describe };
   void unit();  // may throw cv::Exception
+  Result<bool> sift_unit();
   void start_births();
   void start_tracking();
   bool pyramid_level_unit();  // false when every level is built
