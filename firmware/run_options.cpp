@@ -10,7 +10,8 @@ namespace magpie::cli {
 
 const char* run_usage() {
   return "usage: magpie run [--board emulator] [--console stdio|pty] [--script FILE] [--fast|--realtime]\n"
-         "                  [--seed N] [--out DIR] [--scene FILE] [--duration SECONDS]\n";
+         "                  [--seed N] [--out DIR] [--scene FILE] [--duration SECONDS]\n"
+         "                  [--stopwatch counted|wall]\n";
 }
 
 Result<RunOptions> parse_run_options(int argc, char** argv) {
@@ -26,7 +27,7 @@ Result<RunOptions> parse_run_options(int argc, char** argv) {
     } else if (a == "--realtime") {
       o.realtime = true;
     } else if (a == "--board" || a == "--console" || a == "--script" || a == "--out" || a == "--seed" ||
-               a == "--scene" || a == "--duration") {
+               a == "--scene" || a == "--duration" || a == "--stopwatch") {
       auto v = value(argv[i]);
       if (!v) return v.error();
       if (a == "--board") o.board = *v;
@@ -34,6 +35,7 @@ Result<RunOptions> parse_run_options(int argc, char** argv) {
       if (a == "--script") o.script = *v;
       if (a == "--out") o.out = *v;
       if (a == "--scene") o.scene = *v;
+      if (a == "--stopwatch") o.stopwatch = *v;
       if (a == "--seed") {
         auto s = fw::parse_long(*v, "--seed", 0, 2147483647L);
         if (!s) return s.error();
@@ -51,6 +53,8 @@ Result<RunOptions> parse_run_options(int argc, char** argv) {
   }
   if (o.console != "stdio" && o.console != "pty")
     return Error::make(Err::bad_argument, "--console must be stdio or pty, not '%s'", o.console.c_str());
+  if (o.stopwatch != "counted" && o.stopwatch != "wall")
+    return Error::make(Err::bad_argument, "--stopwatch must be counted or wall, not '%s'", o.stopwatch.c_str());
   return o;
 }
 

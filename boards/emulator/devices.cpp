@@ -34,7 +34,11 @@ void SimClock::sleep_until_us(std::uint64_t t_us) {
   if (step_) step_(ctx_, now_us_, dt);
 }
 
-std::uint64_t SimClock::stopwatch_us() const { return wall_us(); }
+std::uint64_t SimClock::stopwatch_us() const {
+  if (stopwatch_ == Stopwatch::wall) return wall_us();
+  counted_us_ += kCountedReadUs;
+  return counted_us_;
+}
 
 // ---- arm -----------------------------------------------------------------------------------
 EmuArm::EmuArm(const ArmModel& m) : model_(m) {}

@@ -12,11 +12,21 @@
 
 namespace magpie::emu {
 
+// What the emulator's stopwatch (task times, job slices) reads. `counted` makes a run
+// reproducible: every reading advances it by kCountedReadUs, so a job's slice does the same work
+// whatever the host's speed, and with it everything that follows on the simulated timeline
+// (when the model is done, the odometry noise drawn meanwhile, the grasp chosen). `wall` measures
+// the host's real compute time (benchmarks, lateness figures) at the price of run-to-run drift.
+enum class Stopwatch : std::uint8_t { counted, wall };
+inline constexpr std::uint64_t kCountedReadUs = 25;
+
 class SimClock : public hal::Clock {
  public:
   using StepFn = void (*)(void* ctx, std::uint64_t now_us, double dt_s);
   void set_stepper(StepFn fn, void* ctx) { step_ = fn; ctx_ = ctx; }
   void set_realtime(bool on);
+  void set_stopwatch(Stopwatch mode) { stopwatch_ = mode; }
+  Stopwatch stopwatch() const { return stopwatch_; }
   std::uint64_t now_us() const override { return now_us_; }
   void sleep_until_us(std::uint64_t t_us) override;
   std::uint64_t stopwatch_us() const override;
@@ -27,6 +37,8 @@ class SimClock : public hal::Clock {
   void* ctx_ = nullptr;
   bool realtime_ = false;
   std::uint64_t wall_origin_us_ = 0;
+  Stopwatch stopwatch_ = Stopwatch::counted;
+  mutable std::uint64_t counted_us_ = 0;  // reading the counted stopwatch advances it
 };
 
 class EmuArm : public hal::Arm {

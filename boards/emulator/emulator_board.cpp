@@ -19,6 +19,7 @@ EmulatorBoard::EmulatorBoard(const EmulatorOptions& opt)
   camera_.set_renderer(&EmulatorBoard::on_render, this);
   clock_.set_stepper(&EmulatorBoard::on_step, this);
   clock_.set_realtime(opt.realtime);
+  clock_.set_stopwatch(opt.stopwatch);
   // The built-in default scene needs no external data; a failure here is a bug in it, and
   // the world then stays empty (describe() says so) rather than aborting the board.
   (void)load_scene(default_scene());

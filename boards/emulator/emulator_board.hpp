@@ -24,6 +24,7 @@ struct EmulatorOptions {
   std::uint64_t seed = 1;
   bool realtime = false;
   std::string storage_root = "magpie-data";
+  Stopwatch stopwatch = Stopwatch::counted;  // devices.hpp: reproducible unless asked for wall
 };
 
 class EmulatorBoard : public hal::Board {

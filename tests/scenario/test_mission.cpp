@@ -102,6 +102,23 @@ TEST_CASE("mission: pick-and-carry on the default scene, then the library is reu
   CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
 }
 
+TEST_CASE("mission: the same seed gives the same mission, line for line, whatever the host's speed", "[mission]") {
+  // The emulator's counted stopwatch makes each background slice do the same work, so the
+  // simulated time the model is done at, and everything after it, cannot drift with load.
+  std::string transcript[2];
+  for (int run = 0; run < 2; ++run) {
+    Booted b(1, fresh_storage(run == 0 ? "mission-repeat-a" : "mission-repeat-b"));
+    std::string why;
+    REQUIRE(b.boot(why));
+    REQUIRE(b.board.sim_clock().stopwatch() == magpie::emu::Stopwatch::counted);
+    b.send(kStart);
+    transcript[run] = b.send("mission wait 1800", kMissionTicks) + b.send("tasks");
+    INFO(transcript[run]);
+    REQUIRE(final_line(b.send("mission status")).find("state=done") != std::string::npos);
+  }
+  CHECK(transcript[0] == transcript[1]);
+}
+
 TEST_CASE("mission: black camera frames end it with an error naming the camera", "[mission]") {
   Booted b(1, fresh_storage("mission-black"));
   std::string why;

@@ -77,7 +77,7 @@ struct PtyRoundTrip {
 
 PtyRoundTrip pty_round_trip() {
   PtyRoundTrip r;
-  emu::EmulatorBoard board(emu::EmulatorOptions{1, false, "magpie-bench-data"});
+  emu::EmulatorBoard board(emu::EmulatorOptions{1, false, "magpie-bench-data", emu::Stopwatch::wall});
   emu::EmulatorConsole emu_console(board);
   fw::Firmware fw(board);
   hal::PtySerial pty;
