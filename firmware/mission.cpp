@@ -82,6 +82,7 @@ void Mission::enter(MissionState s) {
   state_start_us_ = t;
   entered_ = false;
   step_ = 0;
+  path_step_ = 0;
   if (!finished()) fw_.emit("mission %s t=%.3f", mission_state_name(s), static_cast<double>(t) * 1e-6);
 }
 
@@ -145,6 +146,16 @@ bool Mission::command_arm(const JointVector& q, const char* what) {
   }
   arm_goal_ = q;
   return true;
+}
+
+bool Mission::follow(const JointPath& path, const char* what) {
+  // path_step_ counts the postures reached; entering a state resets it (enter()).
+  if (path_step_ >= path.count) return true;
+  const JointVector& q = path.q[static_cast<std::size_t>(path_step_)];
+  if (arm_goal_ != q && !command_arm(q, what)) return false;
+  if (!arm_at(q)) return false;
+  ++path_step_;
+  return path_step_ >= path.count;
 }
 
 bool Mission::arm_at(const JointVector& q) {
@@ -345,15 +356,11 @@ void Mission::step_state() {
       return;
     }
     case MissionState::lift:
-      if (!entered_) {
-        if (!command_arm(work_.motion().lift, "lift")) return;
-        entered_ = true;
-      }
       if (!holding()) {
         fail(Err::hardware, "lift: object slipped out of the hand while lifting (contact lost)");
         return;
       }
-      if (arm_at(arm_goal_)) enter(MissionState::verify);
+      if (follow(work_.motion().lift, "lift")) enter(MissionState::verify);
       return;
     case MissionState::verify: {
       const hal::GripperState g = b.gripper().state();
@@ -473,11 +480,10 @@ void Mission::step_carry() {
   }
   switch (step_) {
     case 0:
-      if (!command_arm(work_.motion().carry, "carry")) return;
+      if (!follow(work_.motion().carry, "carry")) return;
       step_ = 1;
-      return;
+      [[fallthrough]];
     case 1:
-      if (!arm_at(arm_goal_)) return;
       // Back away from the desk before turning.
       if (!fw_.command_base(-0.2, 0, 1.0).ok()) return;
       mark_us_ = now();
@@ -509,12 +515,11 @@ void Mission::step_handover() {
   switch (step_) {
     case 0:
       if (!holding()) break;
-      if (!command_arm(work_.motion().handover, "handover")) return;
+      if (!follow(work_.motion().handover, "handover")) return;
       step_ = 1;
-      return;
+      [[fallthrough]];
     case 1:
       if (!holding()) break;
-      if (!arm_at(arm_goal_)) return;
       mark_us_ = now();
       step_ = 2;
       fw_.emit("mission handover offered: waiting %.1f s for the person to take hold", kHoldForPersonS);

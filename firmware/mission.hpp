@@ -73,6 +73,8 @@ class Mission {
   bool timed_out(double seconds, const char* what);
   // Motion helpers: return true when arrived; fail() the mission on a fault.
   bool arm_at(const JointVector& q);
+  // Steps along a path, one posture at a time; true once the last one is reached.
+  bool follow(const JointPath& path, const char* what);
   bool command_arm(const JointVector& q, const char* what);
   bool drive_to(const Pose2& goal, double final_clearance);
   bool job_finished(const char* what);
@@ -94,6 +96,7 @@ class Mission {
   bool paused_ = false;
   std::uint64_t paused_at_us_ = 0;
   int step_ = 0;           // sub-step within a state (viewpoint, waypoint, phase)
+  int path_step_ = 0;      // postures of the state's path reached (follow)
   std::uint64_t mark_us_ = 0;
   JointVector arm_goal_{};
   std::uint64_t arm_goal_settle_us_ = 0;

@@ -204,7 +204,7 @@ StepState MissionWork::do_model(const Budget& b) {
     const hal::BoardDesc& d = board_.desc();
     model::ModelConfig cfg;
     cfg.K = model::Intrinsics{d.camera.fx, d.camera.fy, d.camera.cx, d.camera.cy};
-    cfg.poses = model::PoseMode::prior;
+    cfg.poses = d.refine_camera_poses ? model::PoseMode::prior : model::PoseMode::known;
     for (int i = 0; i < frames_.count(); ++i) {
       const Pose3 cw = camera_world_[static_cast<std::size_t>(i)].inverse(Eigen::Isometry);  // world -> camera
       cfg.given_R.push_back(cw.linear());
@@ -276,6 +276,8 @@ StepState MissionWork::do_plan(const Budget& b) {
       req.scene.obstacles[static_cast<std::size_t>(req.scene.obstacle_count++)] = {r.center.x(), r.center.y(), r.half.norm()};
     }
     req.planner.manip_ref = manip_ref_;
+    req.planner.seen_only = true;
+    req.planner.seen_dir = seen_direction();
     req.planner.top_k = kMaxMissionGrasps;
     plan_.emplace();
     if (Status s = plan_->start(points_, req, {&d.arm, &d.gripper, &d.base}, **a); !s) {
@@ -339,10 +341,10 @@ Status MissionWork::do_motions() {
   // The robot modeled the object from the side it stands on: a hand coming from the far side
   // would pass through surfaces it never saw, so only grasps reaching in from the seen side or
   // from above are tried.
-  const Vec2 seen = (object_.head<2>() - Vec2(base.x, base.y)).normalized();
+  const Vec2 seen = seen_direction();
   for (int r = 0; r < ngrasps_; ++r) {
     const grasp::Grasp& g = grasps_[static_cast<std::size_t>(r)];
-    if (g.approach.head<2>().dot(seen) < -0.1 && g.approach.z() > -0.8) {
+    if (grasp::approaches_from_unseen_side(g.approach, seen)) {
       std::snprintf(why, sizeof why, "grasp %d: reaches in from the unseen side", r + 1);
       continue;
     }
@@ -353,6 +355,23 @@ Status MissionWork::do_motions() {
     auto solve = [&](const Pose3& target, const JointVector& seed) {
       const JointVector seeds[] = {seed, g.joints, d.arm_home};
       return grasp::solve_ik(d.arm, target, seeds, ik);
+    };
+    // kPathSteps even steps from `from` to `to`'s position with `from`'s orientation, each
+    // seeded by the one before; false if a step does not solve or the solver jumps to another
+    // arm configuration (a joint turning further than kMaxPathJointStep between neighbours).
+    auto solve_line = [&](const Pose3& from, const Pose3& to, const JointVector& seed, JointPath& path) {
+      path.count = 0;
+      JointVector prev = seed;
+      for (int k = 1; k <= kPathSteps; ++k) {
+        Pose3 wp = from;
+        wp.translation() += (to.translation() - from.translation()) * (static_cast<double>(k) / kPathSteps);
+        auto q = solve(wp, prev);
+        if (!q) return false;
+        for (int j = 0; j < kArmJoints; ++j)
+          if (std::abs((*q)[j] - prev[j]) > kMaxPathJointStep) return false;
+        path.q[static_cast<std::size_t>(path.count++)] = prev = *q;
+      }
+      return true;
     };
     auto q_grasp = solve(grasp_arm, g.joints);
     if (!q_grasp) {
@@ -380,12 +399,11 @@ Status MissionWork::do_motions() {
     }
     Pose3 lift = grasp_arm;
     lift.pretranslate(Vec3(0, 0, 0.10));
-    auto q_lift = ok ? solve(lift, *q_grasp) : Result<JointVector>(Error::make(Err::infeasible, "approach"));
-    if (!q_lift) {
+    if (!ok || !solve_line(grasp_arm, lift, *q_grasp, m.lift)) {
       std::snprintf(why, sizeof why, "grasp %d: approach or lift not reachable", r + 1);
       continue;
     }
-    m.lift = *q_lift;
+    const JointVector& lifted = m.lift.q[static_cast<std::size_t>(m.lift.count - 1)];
     Pose3 above = pre;
     above.pretranslate(Vec3(0, 0, 0.10));
     if (auto q = solve(above, m.pre)) {
@@ -393,23 +411,26 @@ Status MissionWork::do_motions() {
       m.has_above = true;
     }
     // Carry: the object drawn in towards the base at lift height; handover: raised so the
-    // object reaches the person's hand height and pushed forward. Fall back to the lift pose.
+    // object reaches the person's hand height and pushed forward. Where a line does not
+    // solve the arm stays where it is (the base does the carrying).
     Pose3 carry = lift;
     carry.translation().x() = std::min(carry.translation().x(), 0.32);
-    auto q_carry = solve(carry, m.lift);
-    m.carry = q_carry ? *q_carry : m.lift;
+    const bool carry_ik = solve_line(lift, carry, lifted, m.carry);
+    if (!carry_ik) m.carry = JointPath{{lifted}, 1};
+    const Pose3 carried = carry_ik ? carry : lift;
     const double object_z = g.center.z() + 0.10;  // the object centre after the lift, world
-    Pose3 hand = lift;
+    Pose3 hand = carried;
     hand.pretranslate(Vec3(0, 0, std::clamp(site_.person_hand_height - 0.15 - object_z, 0.0, 0.35)));
     hand.translation().x() = std::max(hand.translation().x(), 0.45);
-    auto q_hand = solve(hand, m.lift);
-    m.handover = q_hand ? *q_hand : m.lift;
+    const JointVector& at_carry = m.carry.q[static_cast<std::size_t>(m.carry.count - 1)];
+    const bool hand_ik = solve_line(carried, hand, at_carry, m.handover);
+    if (!hand_ik) m.handover = JointPath{{at_carry}, 1};
     motion_ = m;
     std::snprintf(detail_, sizeof detail_,
                   "grasp rank=%d F=%.3f width=%.1fmm center=%.3f,%.3f,%.3f approach=%.2f,%.2f,%.2f closing=%.2f,%.2f,%.2f "
                   "carry=%s handover=%s",
                   m.rank, g.F, g.width * 1000, g.center.x(), g.center.y(), g.center.z(), g.approach.x(), g.approach.y(),
-                  g.approach.z(), g.closing.x(), g.closing.y(), g.closing.z(), q_carry ? "ik" : "lift", q_hand ? "ik" : "lift");
+                  g.approach.z(), g.closing.x(), g.closing.y(), g.closing.z(), carry_ik ? "ik" : "lift", hand_ik ? "ik" : "lift");
     return {};
   }
   return Error::make(Err::infeasible, "no planned grasp reachable here (%s)", why);

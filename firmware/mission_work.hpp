@@ -52,6 +52,16 @@ class CapturedFrames final : public model::FrameSource {
 
 constexpr int kMaxMissionGrasps = 16;
 constexpr int kApproachSteps = 4;
+constexpr int kPathSteps = 6;
+constexpr double kMaxPathJointStep = 0.6;  // [rad] between neighbouring path postures
+
+// Postures along a straight line of the hand with its orientation held: the arm moves
+// joint-linearly between neighbours, so a short spacing keeps the held object from swinging
+// (a turned hand changes how gravity loads the pads) and the fingers on the line.
+struct JointPath {
+  std::array<JointVector, kPathSteps> q{};
+  int count = 0;
+};
 
 // The arm postures of one grasp, solved for where the base really stands.
 struct GraspMotion {
@@ -61,9 +71,9 @@ struct GraspMotion {
   JointVector above{};    // pre-grasp raised, to come down onto it
   JointVector pre{};      // 10 cm back along the approach
   std::array<JointVector, kApproachSteps> approach{};  // straight in; the last is the grasp
-  JointVector lift{};     // grasp + 10 cm up
-  JointVector carry{};    // lifted, drawn in over the base
-  JointVector handover{}; // raised and reaching forward towards the person
+  JointPath lift;         // grasp -> 10 cm up
+  JointPath carry;        // lifted -> drawn in over the base
+  JointPath handover;     // carried -> raised and reaching forward towards the person
 };
 
 class MissionWork : public BackgroundJob {
@@ -88,6 +98,8 @@ class MissionWork : public BackgroundJob {
   // Results
   const Site& site() const { return site_; }
   const Pose2& standoff() const { return standoff_; }
+  // The way the camera looked at the object while capturing it: from the standoff.
+  Vec2 seen_direction() const { return (object_.head<2>() - Vec2(standoff_.x, standoff_.y)).normalized(); }
   const capture::CapturePlan& views() const { return views_; }
   int frames() const { return frames_.count(); }
   bool reused() const { return hit_ != nullptr; }

@@ -38,6 +38,10 @@ struct BoardDesc {
   TimeBudget time;
   double voxel_size;  // grasp planning voxel edge [m]
   JointVector arm_home;  // folded over the base, camera looking ahead and down
+  // Modeling: refine the camera poses the arm reports by bundle adjustment (`prior`), or take
+  // them as given (`known`) where the arm-camera chain is calibrated better than the
+  // refinement can recover from a one-sided capture.
+  bool refine_camera_poses = true;
 };
 
 class Board {

@@ -34,6 +34,7 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   scene_ = scene;
   p_ = p;
   cos_cone_ = std::cos(deg2rad(p.contact_cone_deg));
+  cos_seat_ = std::cos(deg2rad(p.max_patch_lean_deg));
   L_ = robot.gripper->max_opening;
   // Every seed samples the same angles: sin and cos once per plan, not once per seed.
   for (int k = 0; k < p.approach_samples; ++k) {
@@ -122,7 +123,7 @@ GraspPlanner::Entry GraspPlanner::pop() {
   return top;
 }
 
-bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, double cp, double sp,
+bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, const Vec3& zaxis,
                                          std::span<const Contact> contacts, const Vec2& c_minus,
                                          const Vec2& c_plus) const {
   // The pads' friction must carry the weight the way the emulator's judge demands on the true
@@ -135,7 +136,6 @@ bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, doub
   const VoxelModel& m = *m_;
   const GripperModel& g = *robot_.gripper;
   const double weight = m.mass.mass * 9.81, normal = p_.grip_force > 0 ? p_.grip_force : g.max_force;
-  const Vec3 zaxis = cp * x.unitOrthogonal() + sp * x.cross(x.unitOrthogonal());
   const Vec3 yaxis = zaxis.cross(x);
   const Vec3 tau = (m.mass.com - centre).cross(Vec3(0, 0, -weight));
   const double tau_axis = std::abs(tau.dot(x));
@@ -230,6 +230,7 @@ void GraspPlanner::generate(std::int32_t a) {
     const double cp = approach_cos_[k], sp = approach_sin_[k];
     const Vec3 z = cp * u + sp * v;  // approach
     if (z.z() > p_.max_approach_up) continue;
+    if (p_.seen_only && unseen_side(z)) continue;
     // Pad footprint |y| <= pad_width/2, |z| <= pad_length/2 in the plane across the line.
     // One pass keeps the footprint's voxels (their pad-plane y, z) and the extent along x.
     double xmin = 1e9, xmax = -1e9;
@@ -247,12 +248,12 @@ void GraspPlanner::generate(std::int32_t a) {
       xmax = std::max<double>(xmax, loc[i].x);
       foot[nf++] = {yl, zl, static_cast<std::int32_t>(i)};
     }
-    const double width = xmax - xmin;
-    if (!(width >= 0) || width > max_w) continue;
+    if (!(xmax >= xmin) || xmax - xmin > max_w) continue;
     // Contact voxels per pad, with their pad-plane (y, z) sums for the torsion estimate;
     // compacted in place (side set) for holds_against_gravity.
     int minus = 0, plus = 0;
     Vec2 sum_m = Vec2::Zero(), sum_p = Vec2::Zero();
+    Vec3 normal_m = Vec3::Zero(), normal_p = Vec3::Zero();
     std::size_t nc = 0;
     for (std::size_t i = 0; i < nf; ++i) {
       Contact f = footprint_[i];
@@ -260,32 +261,58 @@ void GraspPlanner::generate(std::int32_t a) {
       const double nx = l.nx;
       if (l.x <= xmin + m.h && nx <= -cos_cone_) {
         ++minus, sum_m += Vec2(f.y, f.z);
+        normal_m += m.voxels[l.voxel].n.cast<double>();
         f.side = 0;
         footprint_[nc++] = f;
       } else if (l.x >= xmax - m.h && nx >= cos_cone_) {
         ++plus, sum_p += Vec2(f.y, f.z);
+        normal_p += m.voxels[l.voxel].n.cast<double>();
         f.side = 1;
         footprint_[nc++] = f;
       }
     }
     if (minus == 0 || plus == 0) continue;  // not antipodal: a pad would touch nothing it can hold
+    // Flat pads seat on a surface only when they are parallel to it: closing along one seed
+    // voxel's normal (a few degrees of noise) touches the patch along an edge (3 degrees across
+    // a 20 mm pad leave 1 mm of air, the pad's whole compliance). The closing axis is turned to
+    // the two patches' mean normals; patches leaning further apart than max_patch_lean_deg
+    // (not parallel faces) are not a seat for parallel jaws.
+    const Vec3 seat = (normal_p - normal_m).normalized();
+    if (-normal_m.normalized().dot(seat) < cos_seat_ || normal_p.normalized().dot(seat) < cos_seat_) {
+      ++stats_.weak;
+      continue;
+    }
+    // The jaws close along `seat` now: the opening they need is the footprint's extent along
+    // it (the footprint itself barely moves for a few degrees of turn).
+    const double sx = seat.dot(x), su = seat.dot(u), sv = seat.dot(v);
+    double smin = 1e9, smax = -1e9;
+    for (std::size_t i = 0; i < nl; ++i) {
+      const Local& l = local_[i];
+      if (std::abs(cp * l.u + sp * l.v) > half_length || std::abs(sp * l.u - cp * l.v) > half_width) continue;
+      const double s_l = sx * l.x + su * l.u + sv * l.v;
+      smin = std::min(smin, s_l);
+      smax = std::max(smax, s_l);
+    }
+    const double width = smax - smin;
+    if (width > max_w) continue;
     ++stats_.candidates;
     const double area = std::min(minus, plus) * voxel_area;
     const double f1 = 1 - clamp01(area / pad_area);
-    const Vec3 centre = p + 0.5 * (xmin + xmax) * x;
+    const Vec3 centre = p + 0.5 * (smin + smax) * seat;
     double d_axis, d_line;
-    line_terms(m.mass.com, centre, x, d_axis, d_line);
+    line_terms(m.mass.com, centre, seat, d_axis, d_line);
     const double f2 = 0.5 * clamp01(d_axis / L_) + 0.5 * clamp01((m.mass.com - centre).norm() / L_);
     (void)d_line;
     const double key = p_.w1 * f1 + p_.w2 * f2;
     // Hierarchical: F3 >= 0, so a candidate whose F1 + F2 already reaches the best grasp can
     // never be verified; skip the friction check and the heap (the bound only falls).
     if (!p_.exhaustive && key >= threshold()) continue;
-    if (!holds_against_gravity(x, centre, cp, sp, footprint_.first(nc), sum_m / minus, sum_p / plus)) {
+    const Vec3 z_seat = (z - z.dot(seat) * seat).normalized();
+    if (!holds_against_gravity(seat, centre, z_seat, footprint_.first(nc), sum_m / minus, sum_p / plus)) {
       ++stats_.weak;
       continue;
     }
-    Candidate c{centre.cast<float>(), x.cast<float>(), z.cast<float>(), static_cast<float>(width),
+    Candidate c{centre.cast<float>(), seat.cast<float>(), z_seat.cast<float>(), static_cast<float>(width),
                 static_cast<float>(f1), static_cast<float>(f2)};
     if (p_.exhaustive) {
       verify(c);

@@ -31,7 +31,14 @@ struct PlannerParams {
   double w1 = 1, w2 = 1, w3 = 1;
   int approach_samples = 8;         // around the closing axis (45 degree steps)
   double contact_cone_deg = 30;     // a contact voxel's normal within this of the pad normal
+  double max_patch_lean_deg = 12;   // each contact patch's mean normal within this of the closing axis
   double max_approach_up = 0.3;     // approach.z above this means coming from under the object
+  // A model captured from one side: a hand coming in from the far side would pass through
+  // surfaces nobody saw, so with seen_only only approaches from the seen half-space
+  // (horizontal part against seen_dir, the direction the camera looked along) or from above
+  // are candidates.
+  bool seen_only = false;
+  Vec2 seen_dir = Vec2(1, 0);
   double pregrasp_back = 0.10;      // [m] approach path checked from this far back
   int top_k = 5;
   double nms_distance = 0.01;       // [m] near-duplicate centres ...
@@ -45,11 +52,17 @@ struct PlannerParams {
   double friction = 0.5;
   double grip_force = 0;
   double hold_limit = 0.45;
-  // Tilting uses the patches' extents, which the voxels see about right (no band to shrink).
-  double tilt_limit = 0.9;
+  // Tilting uses the patches' extents, which the voxels see about right but a little wide: 0.9
+  // let a power-drill grasp through that tips out on the true mesh (0.78 of its capacity).
+  double tilt_limit = 0.75;
   double manip_ref = 0;             // F3 scale: reference_manipulability(arm); required
   IkParams ik;
 };
+
+// The rule seen_only applies (the mission checks planned grasps with the same one).
+inline bool approaches_from_unseen_side(const Vec3& approach, const Vec2& seen_dir) {
+  return approach.head<2>().dot(seen_dir) < -0.1 && approach.z() > -0.8;
+}
 
 struct Grasp {
   Vec3 center, approach, closing;
@@ -110,9 +123,10 @@ class GraspPlanner {
   };
 
   float cell_bound(const Cell& c) const;
-  bool holds_against_gravity(const Vec3& x, const Vec3& centre, double cp, double sp,
+  bool holds_against_gravity(const Vec3& x, const Vec3& centre, const Vec3& zaxis,
                              std::span<const Contact> contacts, const Vec2& c_minus, const Vec2& c_plus) const;
   float seed_bound(const Voxel& v) const;
+  bool unseen_side(const Vec3& approach) const { return approaches_from_unseen_side(approach, p_.seen_dir); }
   void generate(std::int32_t a);  // candidates of one A seed -> pushed (or verified if exhaustive)
   void verify(const Candidate& c);
   double threshold() const;
@@ -125,7 +139,7 @@ class GraspPlanner {
   Robot robot_{};
   Scene scene_;
   PlannerParams p_;
-  double cos_cone_ = 0, L_ = 0;
+  double cos_cone_ = 0, cos_seat_ = 0, L_ = 0;
   static constexpr int kMaxApproach = 64;
   double approach_cos_[kMaxApproach] = {}, approach_sin_[kMaxApproach] = {};
   std::span<Candidate> cands_;

@@ -56,6 +56,10 @@ inline constexpr hal::BoardDesc kEmulatorBoard{
     .time = {.control_rate_hz = 200, .job_slice_us = 3000},
     .voxel_size = 0.005,
     .arm_home = {0.0, -0.6, -0.9, 0.0, 1.5, 0.0},
+    // The emulated joints and odometry report the true chain to well under a millimetre, and
+    // the mission's one-sided arc leaves the refinement a gauge it drifts along: measured on
+    // the default scene, refined models sat 5-12 mm off the true box, given poses 0.1 mm.
+    .refine_camera_poses = false,
 };
 
 }  // namespace magpie::emu
