@@ -119,6 +119,23 @@ TEST_CASE("mission: the same seed gives the same mission, line for line, whateve
   CHECK(transcript[0] == transcript[1]);
 }
 
+TEST_CASE("mission: pick-and-carry succeeds on the default scene whatever the noise seed", "[mission]") {
+  // Camera noise, encoder noise and odometry differ per seed; each run is judged by the
+  // emulator's true world (the person holds the box), never by the mission's own report.
+  for (std::uint64_t seed : {2, 3, 4, 5, 6}) {
+    // Storage of its own: a library entry left by the seed before would skip the modeling.
+    Booted b(seed, fresh_storage(("mission-seed-" + std::to_string(seed)).c_str()));
+    std::string why;
+    REQUIRE(b.boot(why));
+    b.send(kStart);
+    const std::string out = b.send("mission wait 1800", kMissionTicks);
+    INFO("seed " << seed << "\n" << out);
+    CHECK(out.find("# mission model frames=") != std::string::npos);
+    CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
+    CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+  }
+}
+
 TEST_CASE("mission: black camera frames end it with an error naming the camera", "[mission]") {
   Booted b(1, fresh_storage("mission-black"));
   std::string why;
