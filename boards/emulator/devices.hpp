@@ -18,7 +18,7 @@ namespace magpie::emu {
 // (when the model is done, the odometry noise drawn meanwhile, the grasp chosen). `wall` measures
 // the host's real compute time (benchmarks, lateness figures) at the price of run-to-run drift.
 enum class Stopwatch : std::uint8_t { counted, wall };
-inline constexpr std::uint64_t kCountedReadUs = 25;
+inline constexpr std::uint64_t kCountedReadUs = 1;  // below every task budget: no false overruns
 
 class SimClock : public hal::Clock {
  public:
