@@ -28,10 +28,10 @@ struct SfmParams {
   int min_pnp_inliers = 25;
   int stall_pnp_inliers = 12;   // gate used only when no view reaches min_pnp_inliers (wide-baseline rings)
   double tri_min_angle_deg = 1.5;
-  double max_reproj_px = 1.5;   // observations beyond this are outliers after each adjustment
+  double max_reproj_px = 1.0;   // observations beyond this are outliers after each adjustment (~3 sigma of ~0.3 px corners; templeRing: 1.5 -> 1.0 px with the knee below: 0.204 -> 0.137 deg)
   int ba_iterations = 12;
   int final_ba_iterations = 40;
-  double huber_px = 0.5;        // Huber knee: the corners are good to ~0.3 px, so beyond 0.5 px weigh down (measured: 0.207 -> 0.146 deg on templeRing)
+  double huber_px = 0.3;        // Huber knee: the corners are good to ~0.3 px, so beyond that weigh down (templeRing: 0.5 -> 0.3 px: 0.204 -> 0.171 deg alone)
   double global_ba_growth = 1.15;  // adjust everything when the model grew by this factor
   double prior_gate_px = 12;    // --poses prior: first triangulation and adjustment accept this much (arm priors are off by mm and tenths of a degree)
 };

@@ -54,6 +54,21 @@ Arc temple_arc() {
   return a;
 }
 
+// The job's registered poses against the truth, after the similarity alignment.
+Result<PoseEval> evaluate_job(const ModelJob& job, const std::vector<ViewPose>& truth) {
+  std::vector<Mat3> eR, tR;
+  std::vector<Vec3> et, tt;
+  std::vector<bool> use;
+  for (int f = 0; f < job.frames(); ++f) {
+    use.push_back(job.registered(f));
+    eR.push_back(job.camera(f).R);
+    et.push_back(job.camera(f).t);
+    tR.push_back(truth[static_cast<std::size_t>(f)].R);
+    tt.push_back(truth[static_cast<std::size_t>(f)].t);
+  }
+  return evaluate_poses(eR, et, tR, tt, use);
+}
+
 }  // namespace
 
 TEST_CASE("par file round trip keeps K, R, t", "[model]") {
@@ -188,6 +203,7 @@ TEST_CASE("templeRing arc, poses from images alone: every view registered, accur
   ModelConfig cfg;
   cfg.K = kK;
   cfg.tracker.sequential = false;
+  cfg.wide_max_frames = 0;  // KLT corners + ORB with retrieval, as the 47-view ring runs (not the wide-baseline path)
   cfg.dense_enabled = false;
   ModelJob job(src, arena, cfg);
   // Resumable: many small slices (a fake clock that expires every unit) give the same result.
@@ -203,17 +219,7 @@ TEST_CASE("templeRing arc, poses from images alone: every view registered, accur
   INFO(job.error().text);
   REQUIRE(st == StepState::done);
   CHECK(slices > 30);
-  std::vector<Mat3> eR, tR;
-  std::vector<Vec3> et, tt;
-  std::vector<bool> use;
-  for (int f = 0; f < job.frames(); ++f) {
-    use.push_back(job.registered(f));
-    eR.push_back(job.camera(f).R);
-    et.push_back(job.camera(f).t);
-    tR.push_back(arc.views[static_cast<std::size_t>(f)].R);
-    tt.push_back(arc.views[static_cast<std::size_t>(f)].t);
-  }
-  auto ev = evaluate_poses(eR, et, tR, tt, use);
+  auto ev = evaluate_job(job, arc.views);
   REQUIRE(ev.ok());
   INFO("registered " << job.summary().registered << "/12, median rot " << ev->median_rot_deg << " deg, centre "
                      << ev->median_centre_pct << " % radius, rms " << job.summary().rms_px << " px");
@@ -221,6 +227,34 @@ TEST_CASE("templeRing arc, poses from images alone: every view registered, accur
   CHECK(ev->median_rot_deg < 0.3);
   CHECK(ev->median_centre_pct < 1.0);  // a 84-degree arc constrains the similarity less than a ring
   CHECK(job.summary().rms_px < 0.8);
+  CHECK(job.summary().arena_high_water < (64u << 20));
+}
+
+TEST_CASE("templeSparseRing, poses from images alone: 16 views ~22 degrees apart registered, accurate",
+          "[model][data]") {
+  MAGPIE_REQUIRE_DATA("middlebury/templeSparseRing/templeSR_par.txt");
+  cv::setRNGSeed(1);
+  auto views = read_par(test::data_path("middlebury/templeSparseRing/templeSR_par.txt"));
+  REQUIRE(views.ok());
+  std::vector<std::string> names;
+  for (const ViewPose& v : *views) names.push_back(v.name);
+  FolderSource src(test::data_path("middlebury/templeSparseRing"), names);
+  std::vector<std::uint8_t> buf(64u << 20);
+  Arena arena("modeling", buf.data(), buf.size());
+  ModelConfig cfg;
+  cfg.K = kK;
+  cfg.tracker.sequential = false;  // 16 unordered views: the wide-baseline path (RootSIFT, every pair)
+  cfg.dense_enabled = false;
+  ModelJob job(src, arena, cfg);
+  const StepState st = job.step(Budget::unlimited());
+  INFO(job.error().text);
+  REQUIRE(st == StepState::done);
+  auto ev = evaluate_job(job, *views);
+  REQUIRE(ev.ok());
+  INFO("registered " << job.summary().registered << "/16, median rot " << ev->median_rot_deg << " deg, centre "
+                     << ev->median_centre_pct << " % radius, rms " << job.summary().rms_px << " px");
+  CHECK(job.summary().registered >= 14);  // the issue's target (COLMAP here: 13)
+  CHECK(ev->median_rot_deg < 0.35);       // target 0.5; measured 0.11
   CHECK(job.summary().arena_high_water < (64u << 20));
 }
 
