@@ -36,10 +36,14 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   cos_cone_ = std::cos(deg2rad(p.contact_cone_deg));
   L_ = robot.gripper->max_opening;
   // Every seed samples the same angles: sin and cos once per plan, not once per seed.
-  for (int k = 0; k < p.approach_samples; ++k) {
-    const double phi = 2 * kPi * k / p.approach_samples;
+  // With an even count, sample k + n/2 is exactly the opposite approach (negated, not
+  // recomputed): generate() relies on that to share one footprint between the two.
+  const int n_approach = p.approach_samples, half = n_approach % 2 == 0 ? n_approach / 2 : n_approach;
+  for (int k = 0; k < half; ++k) {
+    const double phi = 2 * kPi * k / n_approach;
     approach_cos_[k] = std::cos(phi);
     approach_sin_[k] = std::sin(phi);
+    if (half != n_approach) approach_cos_[k + half] = -approach_cos_[k], approach_sin_[k + half] = -approach_sin_[k];
   }
   nbest_ = 0;
   stats_ = PlanStats{};
@@ -53,6 +57,9 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   auto footprint = arena.alloc_array<Contact>(n);
   if (!footprint) return footprint.error();
   footprint_ = *footprint;
+  auto ring_in = arena.alloc_array<std::int32_t>(n);
+  if (!ring_in) return ring_in.error();
+  ring_in_ = *ring_in;
   if (p.exhaustive) return ok_status();  // candidates are verified as they are made
   const std::size_t max_cand = n * static_cast<std::size_t>(p.approach_samples);
   auto cands = arena.alloc_array<Candidate>(max_cand);
@@ -186,93 +193,116 @@ void GraspPlanner::generate(std::int32_t a) {
   }
   if (t_last > max_w) return;
 
-  // Gather the voxels in the cylinder around the line that any pad rotation could touch.
+  // Gather the voxels in the cylinder around the line that some pad rotation could touch: a
+  // voxel centre farther than the pad's half diagonal from the line is in no footprint.
+  // Those within the pad's half width are in every footprint (the "core", kept at the front
+  // of local_); only the "ring" between (kept at the back) needs a per-approach test.
   const Vec3 u = x.unitOrthogonal(), v = x.cross(u);
-  const double rho = std::hypot(g.pad_length / 2, g.pad_width / 2) + 0.5 * m.h;
+  const float hl = static_cast<float>(g.pad_length / 2), hw = static_cast<float>(g.pad_width / 2);
+  const float rho_pad = std::sqrt(hl * hl + hw * hw) * 1.0001f, rho_core = std::min(hl, hw) * 0.999f;
+  const double rho_cell = rho_pad + 0.5 * m.h;
   const double x_lo = t_last - max_w - m.h, x_hi = max_w + m.h;
+  const Eigen::Vector3f pf = seed.p, xf = x.cast<float>(), uf = u.cast<float>(), vf = v.cast<float>();
+  const float xlo_f = static_cast<float>(x_lo), xhi_f = static_cast<float>(x_hi);
   // Walk the C cells rather than the dense grid: a cell whose bounding sphere misses the
   // cylinder holds nothing to gather (a diagonal line's grid box is ~20k cells; the C cells
-  // are a few hundred). min/max/count below do not depend on the gathering order.
-  std::size_t nl = 0;
+  // are a few hundred). Nothing below depends on the gathering order except the order of
+  // equal-key candidates.
+  std::size_t ncore = 0, back = local_.size();
+  float core_min = 1e9f, core_max = -1e9f;
   const Hierarchy& h = *h_;
+  auto sphere_meets = [&](const Cell& c) {
+    const Eigen::Vector3f q = c.centre - pf;
+    const double xc = q.dot(xf), r = c.radius + 1e-6;
+    if (xc < x_lo - r || xc > x_hi + r) return false;
+    const double uc = q.dot(uf), vc = q.dot(vf), reach = rho_cell + r;
+    return uc * uc + vc * vc <= reach * reach;
+  };
   for (const Cell& c : h.c) {
-    const Vec3 qc = c.centre.cast<double>() - p;
-    const double xc = qc.dot(x), r = c.radius + 1e-6;
-    if (xc < x_lo - r || xc > x_hi + r) continue;
-    const double uc = qc.dot(u), vc = qc.dot(v);
-    if (std::sqrt(uc * uc + vc * vc) > rho + r) continue;
+    if (!sphere_meets(c)) continue;
     // Same test on the C cell's B children (their A ranges tile the C range in order, so
-    // the gathered list is the same, just with fewer voxels tested).
+    // the gathered set is the same, just with fewer voxels tested).
     for (std::int32_t bi = c.first; bi < c.first + c.count; ++bi) {
       const Cell& b = h.b[bi];
-      const Vec3 qb = b.centre.cast<double>() - p;
-      const double xb = qb.dot(x), rb = b.radius + 1e-6;
-      if (xb < x_lo - rb || xb > x_hi + rb) continue;
-      const double ub = qb.dot(u), vb = qb.dot(v);
-      if (std::sqrt(ub * ub + vb * vb) > rho + rb) continue;
+      if (!sphere_meets(b)) continue;
       for (std::int32_t i = b.a_first; i < b.a_first + b.a_count; ++i) {
-        const std::int32_t vi = h.order[i];
-        const Vec3 q = m.voxels[vi].p.cast<double>() - p;
-        const double xl = q.dot(x);
-        if (xl < x_lo || xl > x_hi) continue;
-        const double qu = q.dot(u), qv = q.dot(v);
-        if (qu * qu + qv * qv > rho * rho) continue;
-        local_[nl++] = {static_cast<float>(xl), static_cast<float>(qu), static_cast<float>(qv),
-                        static_cast<double>(m.voxels[vi].n.cast<double>().dot(x)), vi};
+        const Voxel& vx = m.voxels[h.order[i]];
+        const Eigen::Vector3f q = vx.p - pf;
+        const float xl = q.dot(xf);
+        if (xl < xlo_f || xl > xhi_f) continue;
+        const float qu = q.dot(uf), qv = q.dot(vf), r2 = qu * qu + qv * qv;
+        if (r2 > rho_pad * rho_pad) continue;
+        const Local l{xl, qu, qv, vx.n.dot(xf)};
+        if (r2 <= rho_core * rho_core) {
+          local_[ncore++] = l;
+          core_min = std::min(core_min, xl);
+          core_max = std::max(core_max, xl);
+        } else {
+          local_[--back] = l;
+        }
       }
     }
   }
+  const std::size_t ring_first = back, ring_end = local_.size();
 
   const double pad_area = g.pad_length * g.pad_width;
   const double voxel_area = m.h * m.h;
-  const double half_length = g.pad_length / 2, half_width = g.pad_width / 2;
-  for (int k = 0; k < p_.approach_samples; ++k) {
+  const float band = static_cast<float>(m.h), cos_cone = static_cast<float>(cos_cone_);
+  // Approaches k and k + n/2 are opposite (z -> -z, exactly: see start()). The pad footprint
+  // |y| <= w/2, |z| <= l/2 is symmetric under that flip (y and z both change sign), so both
+  // have the same footprint, width, contacts, F1, F2 and friction verdict (the contacts'
+  // pad-plane coordinates and the tipping direction both change sign, their products do
+  // not): compute them once and emit the candidates of both.
+  const int n_approach = p_.approach_samples;
+  const bool paired = n_approach % 2 == 0;
+  const int n_pass = paired ? n_approach / 2 : n_approach;
+  const Local* loc = local_.data();
+  std::int32_t* ring_in = ring_in_.data();
+  Contact* foot = footprint_.data();
+  for (int k = 0; k < n_pass; ++k) {
     const double cp = approach_cos_[k], sp = approach_sin_[k];
     const Vec3 z = cp * u + sp * v;  // approach
-    if (z.z() > p_.max_approach_up) continue;
-    // Pad footprint |y| <= pad_width/2, |z| <= pad_length/2 in the plane across the line.
-    // One pass keeps the footprint's voxels (their pad-plane y, z) and the extent along x.
-    double xmin = 1e9, xmax = -1e9;
-    std::size_t nf = 0;
-    // Locals, not g's fields: the stores into footprint below would otherwise make the
-    // compiler reload them every iteration (this loop is a quarter of the planning time).
-    const Local* loc = local_.data();
-    Contact* foot = footprint_.data();
-    for (std::size_t i = 0; i < nl; ++i) {
-      const double zl = cp * loc[i].u + sp * loc[i].v;
-      if (std::abs(zl) > half_length) continue;
-      const double yl = sp * loc[i].u - cp * loc[i].v;
-      if (std::abs(yl) > half_width) continue;
-      xmin = std::min<double>(xmin, loc[i].x);
-      xmax = std::max<double>(xmax, loc[i].x);
-      foot[nf++] = {yl, zl, static_cast<std::int32_t>(i)};
+    // From under the object is out (the desk is there); the opposite approach may still do.
+    const bool want[2] = {z.z() <= p_.max_approach_up, paired && -z.z() <= p_.max_approach_up};
+    if (!want[0] && !want[1]) continue;
+    // The ring's voxels inside this footprint (branch-free: indices stored unconditionally,
+    // the count advanced by the test) and the footprint's extent along x.
+    const float cpf = static_cast<float>(cp), spf = static_cast<float>(sp);
+    float xmin = core_min, xmax = core_max;
+    std::size_t nr = 0;
+    for (std::size_t i = ring_first; i < ring_end; ++i) {
+      const float zl = cpf * loc[i].u + spf * loc[i].v;
+      const float yl = spf * loc[i].u - cpf * loc[i].v;
+      const bool in = std::abs(zl) <= hl && std::abs(yl) <= hw;
+      ring_in[nr] = static_cast<std::int32_t>(i);
+      nr += in;
+      xmin = in ? std::min(xmin, loc[i].x) : xmin;
+      xmax = in ? std::max(xmax, loc[i].x) : xmax;
     }
-    const double width = xmax - xmin;
+    const double width = double(xmax) - double(xmin);
     if (!(width >= 0) || width > max_w) continue;
-    // Contact voxels per pad, with their pad-plane (y, z) sums for the torsion estimate;
-    // compacted in place (side set) for holds_against_gravity.
+    // Contact voxels per pad (within a voxel of the pad's extreme, normal facing the pad),
+    // with their pad-plane (y, z) for the torsion estimate, for holds_against_gravity.
     int minus = 0, plus = 0;
     Vec2 sum_m = Vec2::Zero(), sum_p = Vec2::Zero();
     std::size_t nc = 0;
-    for (std::size_t i = 0; i < nf; ++i) {
-      Contact f = footprint_[i];
-      const Local& l = local_[f.side];
-      const double nx = l.nx;
-      if (l.x <= xmin + m.h && nx <= -cos_cone_) {
-        ++minus, sum_m += Vec2(f.y, f.z);
-        f.side = 0;
-        footprint_[nc++] = f;
-      } else if (l.x >= xmax - m.h && nx >= cos_cone_) {
-        ++plus, sum_p += Vec2(f.y, f.z);
-        f.side = 1;
-        footprint_[nc++] = f;
-      }
-    }
+    auto contact = [&](std::size_t i) {
+      const Local& l = loc[i];
+      const bool at_minus = l.x <= xmin + band && l.nx <= -cos_cone;
+      const bool at_plus = !at_minus && l.x >= xmax - band && l.nx >= cos_cone;
+      if (!at_minus && !at_plus) return;
+      const Contact f{spf * l.u - cpf * l.v, cpf * l.u + spf * l.v, at_minus ? 0 : 1};
+      (at_minus ? (++minus, sum_m) : (++plus, sum_p)) += Vec2(f.y, f.z);
+      foot[nc++] = f;
+    };
+    for (std::size_t i = 0; i < ncore; ++i) contact(i);
+    for (std::size_t j = 0; j < nr; ++j) contact(static_cast<std::size_t>(ring_in[j]));
     if (minus == 0 || plus == 0) continue;  // not antipodal: a pad would touch nothing it can hold
-    ++stats_.candidates;
+    const int n_want = int(want[0]) + int(want[1]);
+    stats_.candidates += n_want;
     const double area = std::min(minus, plus) * voxel_area;
     const double f1 = 1 - clamp01(area / pad_area);
-    const Vec3 centre = p + 0.5 * (xmin + xmax) * x;
+    const Vec3 centre = p + 0.5 * (double(xmin) + double(xmax)) * x;
     double d_axis, d_line;
     line_terms(m.mass.com, centre, x, d_axis, d_line);
     const double f2 = 0.5 * clamp01(d_axis / L_) + 0.5 * clamp01((m.mass.com - centre).norm() / L_);
@@ -282,17 +312,21 @@ void GraspPlanner::generate(std::int32_t a) {
     // never be verified; skip the friction check and the heap (the bound only falls).
     if (!p_.exhaustive && key >= threshold()) continue;
     if (!holds_against_gravity(x, centre, cp, sp, footprint_.first(nc), sum_m / minus, sum_p / plus)) {
-      ++stats_.weak;
+      stats_.weak += n_want;
       continue;
     }
-    Candidate c{centre.cast<float>(), x.cast<float>(), z.cast<float>(), static_cast<float>(width),
-                static_cast<float>(f1), static_cast<float>(f2)};
-    if (p_.exhaustive) {
-      verify(c);
-    } else if (ncand_ < cands_.size()) {
-      cands_[ncand_] = c;
-      push({static_cast<float>(key), 2, static_cast<std::int32_t>(ncand_)});
-      ++ncand_;
+    for (int s = 0; s < 2; ++s) {
+      if (!want[s]) continue;
+      const Vec3 zs = s == 0 ? z : Vec3(-z);
+      Candidate c{centre.cast<float>(), x.cast<float>(), zs.cast<float>(), static_cast<float>(width),
+                  static_cast<float>(f1), static_cast<float>(f2)};
+      if (p_.exhaustive) {
+        verify(c);
+      } else if (ncand_ < cands_.size()) {
+        cands_[ncand_] = c;
+        push({static_cast<float>(key), 2, static_cast<std::int32_t>(ncand_)});
+        ++ncand_;
+      }
     }
   }
 }

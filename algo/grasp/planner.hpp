@@ -97,15 +97,16 @@ class GraspPlanner {
     std::int32_t kind;  // 0 C cell, 1 B cell, 2 candidate
     std::int32_t index;
   };
+  // A gathered voxel in the seed's line frame: x along the closing axis, (u, v) across it,
+  // nx = the voxel normal along x. Floats: the footprint loop runs over these for every
+  // approach, and float halves its memory traffic (the model's positions are floats anyway).
   struct Local {
-    float x, u, v;
-    double nx;  // the voxel normal along the closing axis
-    std::int32_t voxel;
+    float x, u, v, nx;
   };
   // A voxel in a pad's footprint: pad-plane coordinates and which pad (0 = -x, 1 = +x; while
   // the footprint is gathered, the index into local_).
   struct Contact {
-    double y, z;
+    float y, z;
     std::int32_t side;
   };
 
@@ -134,6 +135,7 @@ class GraspPlanner {
   std::size_t nheap_ = 0;
   std::span<Local> local_;
   std::span<Contact> footprint_;
+  std::span<std::int32_t> ring_in_;  // the ring voxels inside the current footprint
   std::size_t cursor_ = 0;  // exhaustive: next A voxel
   bool overflow_ = false;
   Grasp best_[kMaxK];

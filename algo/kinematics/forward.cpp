@@ -5,11 +5,16 @@
 namespace magpie::kin {
 
 Pose3 dh_transform(const DhJoint& j, double q) {
-  Pose3 t = Pose3::Identity();
-  t.rotate(Eigen::AngleAxisd(j.alpha, Vec3::UnitX()));
-  t.translate(Vec3(j.a, 0, 0));
-  t.rotate(Eigen::AngleAxisd(q + j.theta_offset, Vec3::UnitZ()));
-  t.translate(Vec3(0, 0, j.d));
+  // RotX(alpha) TransX(a) RotZ(theta) TransZ(d) written out: the IK and the manipulability
+  // table evaluate this millions of times, and composing Eigen rotations costs several times
+  // the dozen multiplies below.
+  const double ca = std::cos(j.alpha), sa = std::sin(j.alpha);
+  const double ct = std::cos(q + j.theta_offset), st = std::sin(q + j.theta_offset);
+  Pose3 t;
+  t.matrix() << ct, -st, 0, j.a,  //
+      st * ca, ct * ca, -sa, -sa * j.d,  //
+      st * sa, ct * sa, ca, ca * j.d,  //
+      0, 0, 0, 1;
   return t;
 }
 
@@ -22,8 +27,9 @@ LinkFrames link_frames(const ArmModel& arm, const JointVector& q) {
 
 Pose3 flange_pose(const ArmModel& arm, const JointVector& q) { return link_frames(arm, q)[kArmJoints]; }
 
-Eigen::Matrix<double, 6, 6> jacobian(const ArmModel& arm, const JointVector& q) {
-  const LinkFrames f = link_frames(arm, q);
+Eigen::Matrix<double, 6, 6> jacobian(const ArmModel& arm, const JointVector& q) { return jacobian(link_frames(arm, q)); }
+
+Eigen::Matrix<double, 6, 6> jacobian(const LinkFrames& f) {
   const Vec3 pe = f[kArmJoints].translation();
   Eigen::Matrix<double, 6, 6> j;
   for (int i = 0; i < kArmJoints; ++i) {

@@ -14,6 +14,8 @@ Pose3 flange_pose(const ArmModel& arm, const JointVector& q);  // in the arm bas
 
 // 6x6 geometric Jacobian of the flange (rows: linear velocity, angular velocity) in base frame.
 Eigen::Matrix<double, 6, 6> jacobian(const ArmModel& arm, const JointVector& q);
+// The same from frames already computed (callers that need both the pose and J).
+Eigen::Matrix<double, 6, 6> jacobian(const LinkFrames& f);
 
 // Yoshikawa manipulability sqrt(det(J J^T)).
 double manipulability(const ArmModel& arm, const JointVector& q);
