@@ -22,6 +22,12 @@ class FrameSource {
   virtual ~FrameSource() = default;
   virtual int count() const = 0;
   virtual Result<Frame> load(int index) const = 0;
+  // Whether frame `index` can still be loaded once tracked: a bounded store may keep only a
+  // subset of a long stream for the dense stage.
+  virtual bool keeps(int index) const {
+    (void)index;
+    return true;
+  }
 };
 
 // PNG files named by a par file's image names, inside `dir`.

@@ -404,25 +404,26 @@ void ModelJob::start_dense() {
       }
   }
   std::vector<std::uint8_t> chosen(static_cast<std::size_t>(N * N), 0);
+  // Only frames whose pixels the source still holds can be densified (a frame store may keep
+  // a subset of a long stream: FrameSource::keeps).
+  auto usable = [&](int f) { return S.registered(f) && src_.keeps(f); };
   for (int a = 0; a < N; ++a) {
-    if (!S.registered(a)) continue;
-    int best = -1, best_n = 0;
-    Vec3 ca = camera_centre(S.camera(a));
-    for (int b = 0; b < N; ++b) {
-      if (b == a || !S.registered(b)) continue;
-      // Parallax at the scene: angle between the two optical axes is a fair proxy for rings.
-      Vec3 za = S.camera(a).R.row(2).transpose(), zb = S.camera(b).R.row(2).transpose();
-      double ang = angle_between_deg(za, zb);
-      (void)ca;
-      if (ang < cfg_.dense_min_deg || ang > cfg_.dense_max_deg) continue;
-      int n = common[static_cast<std::size_t>(a * N + b)];
-      if (n > best_n) best_n = n, best = b;
+    if (!usable(a)) continue;
+    for (int k = 0; k < cfg_.dense_partners; ++k) {
+      int best = -1, best_n = 0;
+      for (int b = 0; b < N; ++b) {
+        if (b == a || !usable(b) || chosen[static_cast<std::size_t>(std::min(a, b) * N + std::max(a, b))]) continue;
+        // Parallax at the scene: angle between the two optical axes is a fair proxy for rings.
+        Vec3 za = S.camera(a).R.row(2).transpose(), zb = S.camera(b).R.row(2).transpose();
+        double ang = angle_between_deg(za, zb);
+        if (ang < cfg_.dense_min_deg || ang > cfg_.dense_max_deg) continue;
+        int n = common[static_cast<std::size_t>(a * N + b)];
+        if (n > best_n) best_n = n, best = b;
+      }
+      if (best < 0 || best_n < 20) break;
+      chosen[static_cast<std::size_t>(std::min(a, best) * N + std::max(a, best))] = 1;
+      todo_.emplace_back(a, best);
     }
-    if (best < 0 || best_n < 20) continue;
-    int lo = std::min(a, best), hi = std::max(a, best);
-    if (chosen[static_cast<std::size_t>(lo * N + hi)]) continue;
-    chosen[static_cast<std::size_t>(lo * N + hi)] = 1;
-    todo_.emplace_back(a, best);
   }
 }
 

@@ -51,6 +51,7 @@ struct ModelConfig {
   int loop_max_pairs = 200;
   double dense_min_deg = 4;     // parallax range of a dense pair
   double dense_max_deg = 25;
+  int dense_partners = 1;       // dense pairs per view: its best partners by shared points
   int min_features = 60;        // median features per frame below this: no texture
   double min_registered_fraction = 0.5;
   std::size_t max_points = 600000;  // dense point capacity (fixed memory)
