@@ -10,7 +10,7 @@
 
 namespace magpie::fw {
 
-constexpr int kMaxGroups = 4;
+constexpr int kMaxGroups = 6;
 constexpr std::size_t kMaxLine = 256;
 
 class Dispatcher {

@@ -13,6 +13,7 @@ Status Firmware::init() {
   MAGPIE_TRY(memory_.init(d.memory));
   MAGPIE_TRY(dispatcher_.add_group(CommandGroup{core_commands(), this}));
   MAGPIE_TRY(dispatcher_.add_group(CommandGroup{model_commands(), this}));
+  MAGPIE_TRY(dispatcher_.add_group(CommandGroup{plan_commands(), this}));
   MAGPIE_TRY(dispatcher_.add_group(mission_.commands()));
   MAGPIE_TRY(scheduler_.init(firmware_task_table(), d.time.control_rate_hz, d.time.job_slice_us, board_.clock(), this));
   scheduler_.set_overrun_handler(&Firmware::on_overrun, this);

@@ -11,6 +11,7 @@
 #include "firmware/memory.hpp"
 #include "firmware/mission.hpp"
 #include "firmware/model_job.hpp"
+#include "firmware/plan_job.hpp"
 #include "firmware/scheduler.hpp"
 #include "hal/board.hpp"
 
@@ -57,6 +58,7 @@ class Firmware {
   Status start_job(BackgroundJob* job);
   ChecksumJob& checksum_job() { return checksum_; }
   ModelingJob& modeling() { return modeling_; }
+  PlanningJob& planning() { return planning_; }
   WaitState& wait_state() { return wait_; }
   bool job_running() const { return scheduler_.job() != nullptr; }
   void set_telemetry(std::uint32_t hz) { telem_hz_ = hz; }
@@ -84,6 +86,7 @@ class Firmware {
   int console_count_ = 0;
   ChecksumJob checksum_;
   ModelingJob modeling_{memory_};
+  PlanningJob planning_{board_, memory_};
   WaitState wait_;
   bool estop_ = false;
   std::uint64_t base_until_us_ = 0;
