@@ -12,6 +12,7 @@
 #include "algo/model/sift_features.hpp"
 
 namespace magpie::model {
+static_assert(MatchParams{}.ransac_method == cv::USAC_FAST, "the default named in pair_matcher.hpp");
 namespace {
 
 #if defined(__x86_64__)
@@ -210,7 +211,7 @@ void PairMatchJob::unit() {
       work_ = static_cast<long>(sa.size()) * std::max(1, p_.ransac_unit_iterations);
       ++ransac_units_;
       std::vector<std::uint8_t> inl;
-      cv::Mat F = cv::findFundamentalMat(sa, sb, cv::FM_RANSAC, p_.epipolar_px, 0.999, std::max(1, p_.ransac_unit_iterations), inl);
+      cv::Mat F = cv::findFundamentalMat(sa, sb, p_.ransac_method, p_.epipolar_px, 0.999, std::max(1, p_.ransac_unit_iterations), inl);
       if (F.rows == 3 && F.cols == 3) {
         cv::Matx33d Fm;
         F.convertTo(cv::Mat(3, 3, CV_64F, Fm.val), CV_64F);
@@ -225,7 +226,7 @@ void PairMatchJob::unit() {
       const double done_iters = static_cast<double>(ransac_units_) * std::max(1, p_.ransac_unit_iterations);
       // At least a few units even when the first looks confident: a unit's early stop counts
       // on its own sample, and the models after more draws are measurably better (temple arc).
-      const double min_iters = 3.0 * std::max(1, p_.ransac_unit_iterations);
+      const double min_iters = static_cast<double>(std::max(1, p_.ransac_min_units)) * std::max(1, p_.ransac_unit_iterations);
       if (done_iters >= std::min(std::max(need, min_iters), static_cast<double>(p_.ransac_iterations))) finish_ransac();
       return;
     }

@@ -26,6 +26,11 @@ struct MatchParams {
   int chunk_rows = 192;         // descriptors of frame a per matching unit (each against all of b)
   int ransac_sample = 512;      // each RANSAC unit sees at most this many putative matches (a fresh shuffle each unit)
   int ransac_unit_iterations = 200;  // hypotheses per unit; units repeat until confident or ransac_iterations
+  // Units run even when the first looks confident. One is enough with USAC's local
+  // optimisation and the LS refit after it (templeRing: 3 plain-RANSAC units 0.139 deg, 5.8 s of
+  // matching; 1 USAC unit 0.156 deg, 2.2-3.4 s).
+  int ransac_min_units = 1;
+  int ransac_method = 35;       // cv::USAC_FAST (checked in pair_matcher.cpp); cv::FM_RANSAC (8) also works
 };
 
 // Squared distance of b to the epipolar line of a and of a to that of b (b^T F a = 0), the

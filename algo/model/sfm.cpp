@@ -392,6 +392,7 @@ void Sfm::begin_adjust(int iterations) {
   BaOptions opt;
   opt.max_iterations = iterations;
   opt.huber_px = p_.huber_px;
+  opt.rel_tolerance = p_.ba_rel_tolerance;
   A.ba.emplace(A.cams, A.pts, A.obs, K_, opt, mr_);
 }
 

@@ -31,6 +31,9 @@ struct SfmParams {
   double max_reproj_px = 1.0;   // observations beyond this are outliers after each adjustment (~3 sigma of ~0.3 px corners; templeRing: 1.5 -> 1.0 px with the knee below: 0.204 -> 0.137 deg)
   int ba_iterations = 12;
   int final_ba_iterations = 40;
+  // An adjustment stops when its cost falls by less than this fraction: 1e-7 ran nearly every
+  // iteration for nothing (templeRing: same poses at 1e-5, SfM + refine 4.0 -> 2.5 s).
+  double ba_rel_tolerance = 1e-5;
   double huber_px = 0.3;        // Huber knee: the corners are good to ~0.3 px, so beyond that weigh down (templeRing: 0.5 -> 0.3 px: 0.204 -> 0.171 deg alone)
   double global_ba_growth = 1.15;  // adjust everything when the model grew by this factor
   double prior_gate_px = 12;    // --poses prior: first triangulation and adjustment accept this much (arm priors are off by mm and tenths of a degree)

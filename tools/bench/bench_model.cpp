@@ -77,6 +77,9 @@ Row run(const std::string& folder, const std::vector<ViewPose>* views, bool dens
   if (const char* e = std::getenv("BENCH_HUBER")) cfg.sfm.huber_px = std::atof(e);
   if (const char* e = std::getenv("BENCH_MAXREPROJ")) cfg.sfm.max_reproj_px = std::atof(e);
   if (const char* e = std::getenv("BENCH_PNP")) cfg.sfm.min_pnp_inliers = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_BA_TOL")) cfg.sfm.ba_rel_tolerance = std::atof(e);
+  if (const char* e = std::getenv("BENCH_RANSAC_MIN_UNITS")) cfg.match.ransac_min_units = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_RANSAC_METHOD")) cfg.match.ransac_method = std::atoi(e);
   cfg.dense_enabled = dense;
   std::vector<std::uint8_t> buf(64u << 20);
   Arena arena("modeling", buf.data(), buf.size());
