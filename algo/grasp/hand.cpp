@@ -91,6 +91,12 @@ bool hand_collides(const std::array<Box, 3>& boxes, const VoxelModel& m, const H
     if (((b.centre - ext).array() > (m.hi.array() + hc)).any() ||
         ((b.centre + ext).array() < (m.lo.array() - hc)).any())
       continue;
+    // Separating-axis early outs before GJK: the box's own axes (the cube's support along a
+    // box axis a is hc * |a|_1) and the world axes (the box's support there is ext). Either
+    // separating proves the two apart; what neither separates goes to libccd.
+    Vec3 reach_box;
+    for (int i = 0; i < 3; ++i) reach_box[i] = b.half[i] + hc * b.axes.col(i).cwiseAbs().sum();
+    const Vec3 reach_world = ext.array() + hc;
     CcdBox box_obj{&b, Vec3::Zero(), 0};
     CcdBox cube_obj{nullptr, Vec3::Zero(), hc};
     for (const Cell& c : h.c) {
@@ -110,6 +116,8 @@ bool hand_collides(const std::array<Box, 3>& boxes, const VoxelModel& m, const H
           const Vec3 a = q.cwiseAbs();
           if ((a.array() > b.half.array() + inflate).any()) continue;  // clear of the box
           if ((a.array() <= b.half.array()).all()) return true;        // centre inside the box
+          if ((a.array() > reach_box.array()).any()) continue;
+          if (((v.p.cast<double>() - b.centre).cwiseAbs().array() > reach_world.array()).any()) continue;
           cube_obj.cube_centre = v.p.cast<double>();
           if (ccdGJKIntersect(&box_obj, &cube_obj, &ccd)) return true;
         }

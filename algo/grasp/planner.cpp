@@ -60,12 +60,26 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   auto ring_in = arena.alloc_array<std::int32_t>(n);
   if (!ring_in) return ring_in.error();
   ring_in_ = *ring_in;
+  // The C cells' bounding spheres packed for generate()'s first cull.
+  const std::size_t n_c = h.c.size();
+  for (std::span<float>* dst : {&c_x_, &c_y_, &c_z_, &c_r_}) {
+    auto a = arena.alloc_array<float>(n_c);
+    if (!a) return a.error();
+    *dst = *a;
+  }
+  auto hit = arena.alloc_array<std::uint8_t>(n_c);
+  if (!hit) return hit.error();
+  c_hit_ = *hit;
+  for (std::size_t i = 0; i < n_c; ++i) {
+    c_x_[i] = h.c[i].centre.x(), c_y_[i] = h.c[i].centre.y(), c_z_[i] = h.c[i].centre.z();
+    c_r_[i] = h.c[i].radius;
+  }
   if (p.exhaustive) return ok_status();  // candidates are verified as they are made
   const std::size_t max_cand = n * static_cast<std::size_t>(p.approach_samples);
   auto cands = arena.alloc_array<Candidate>(max_cand);
   if (!cands) return cands.error();
   cands_ = *cands;
-  auto heap = arena.alloc_array<Entry>(max_cand + h.b.size() + h.c.size());
+  auto heap = arena.alloc_array<Entry>(max_cand + n + h.b.size() + h.c.size());
   if (!heap) return heap.error();
   heap_ = *heap;
   for (std::size_t i = 0; i < h.c.size(); ++i) push({cell_bound(h.c[i]), 0, static_cast<std::int32_t>(i)});
@@ -218,8 +232,29 @@ void GraspPlanner::generate(std::int32_t a) {
     const double uc = q.dot(uf), vc = q.dot(vf), reach = rho_cell + r;
     return uc * uc + vc * vc <= reach * reach;
   };
-  for (const Cell& c : h.c) {
-    if (!sphere_meets(c)) continue;
+  // The C cells first, all at once from their packed spheres (a loop the compiler
+  // vectorises; a float test with a 10 um margin only ever keeps more cells, and the voxel
+  // test below decides).
+  const std::size_t n_c = h.c.size();
+  {
+    const float xa = xf.x(), xb = xf.y(), xc = xf.z(), ua = uf.x(), ub = uf.y(), uc = uf.z(), va = vf.x(), vb = vf.y(),
+                vc = vf.z(), px = pf.x(), py = pf.y(), pz = pf.z(), reach0 = static_cast<float>(rho_cell) + 1e-5f;
+    const float* cx = c_x_.data();
+    const float* cy = c_y_.data();
+    const float* cz = c_z_.data();
+    const float* cr = c_r_.data();
+    std::uint8_t* hit = c_hit_.data();
+    for (std::size_t i = 0; i < n_c; ++i) {
+      const float qx = cx[i] - px, qy = cy[i] - py, qz = cz[i] - pz, r = cr[i] + 1e-5f;
+      const float along = qx * xa + qy * xb + qz * xc;
+      const float across_u = qx * ua + qy * ub + qz * uc, across_v = qx * va + qy * vb + qz * vc;
+      const float reach = reach0 + r;
+      hit[i] = (along >= xlo_f - r) & (along <= xhi_f + r) & (across_u * across_u + across_v * across_v <= reach * reach);
+    }
+  }
+  for (std::size_t ci = 0; ci < n_c; ++ci) {
+    if (!c_hit_[ci]) continue;
+    const Cell& c = h.c[ci];
     // Same test on the C cell's B children (their A ranges tile the C range in order, so
     // the gathered set is the same, just with fewer voxels tested).
     for (std::int32_t bi = c.first; bi < c.first + c.count; ++bi) {
@@ -412,10 +447,16 @@ StepState GraspPlanner::step(const Budget& budget) {
     } else if (e.kind == 1) {
       ++stats_.cells_visited;
       const Cell& c = h_->b[e.index];
+      // Seeds go on the heap by their own bound rather than being generated now: a seed is
+      // generated only once everything with a lower bound (cells, seeds, candidates) has been
+      // dealt with, by which time the best grasp may already prove it cannot win.
       for (std::int32_t i = c.a_first; i < c.a_first + c.a_count; ++i) {
         const std::int32_t a = h_->order[i];
-        if (seed_bound(m_->voxels[a]) < threshold()) generate(a);
+        const float key = seed_bound(m_->voxels[a]);
+        if (key < threshold()) push({key, 3, a});
       }
+    } else if (e.kind == 3) {
+      generate(e.index);
     } else {
       verify(cands_[e.index]);
     }

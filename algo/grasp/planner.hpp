@@ -94,7 +94,7 @@ class GraspPlanner {
   };
   struct Entry {
     float key;
-    std::int32_t kind;  // 0 C cell, 1 B cell, 2 candidate
+    std::int32_t kind;  // 0 C cell, 1 B cell, 2 candidate, 3 A seed
     std::int32_t index;
   };
   // A gathered voxel in the seed's line frame: x along the closing axis, (u, v) across it,
@@ -136,6 +136,8 @@ class GraspPlanner {
   std::span<Local> local_;
   std::span<Contact> footprint_;
   std::span<std::int32_t> ring_in_;  // the ring voxels inside the current footprint
+  std::span<float> c_x_, c_y_, c_z_, c_r_;  // C cell spheres, packed
+  std::span<std::uint8_t> c_hit_;
   std::size_t cursor_ = 0;  // exhaustive: next A voxel
   bool overflow_ = false;
   Grasp best_[kMaxK];

@@ -63,16 +63,23 @@ double best_F_direct(const std::vector<pc::OrientedPoint>& pts) {
   return job->planner().grasps()[0].F;
 }
 
+// A booted emulator firmware with the can's points stored as can.ply.
+std::unique_ptr<test::Booted> booted_with_can(const char* storage, const std::vector<pc::OrientedPoint>& pts) {
+  auto b = std::make_unique<test::Booted>(1, test::temp_dir(storage));
+  std::string why;
+  REQUIRE(b->boot(why));
+  const std::string ply = ply_bytes(pts);
+  REQUIRE(b->fw.board().storage().write_atomic("can.ply", ply.data(), ply.size()).ok());
+  return b;
+}
+
 }  // namespace
 
 TEST_CASE("plan start/status/export runs the planner as the background job", "[grasp][firmware]") {
   MAGPIE_REQUIRE_DATA("ycb/005_tomato_soup_can/textured.obj");
-  test::Booted b(1, test::temp_dir("plan-console-storage"));
-  std::string why;
-  REQUIRE(b.boot(why));
   const auto pts = can_points();
-  const std::string ply = ply_bytes(pts);
-  REQUIRE(b.fw.board().storage().write_atomic("can.ply", ply.data(), ply.size()).ok());
+  auto booted = booted_with_can("plan-console-storage", pts);
+  test::Booted& b = *booted;
 
   CHECK(test::final_line(b.send("plan status")).rfind("ok plan state=idle", 0) == 0);
   CHECK(test::final_line(b.send("plan export early.json")).rfind("error:5 ", 0) == 0);  // nothing planned yet
@@ -108,11 +115,10 @@ TEST_CASE("plan start/status/export runs the planner as the background job", "[g
 
 TEST_CASE("plan start rejects a missing or corrupt file and keeps the previous plan", "[grasp][firmware]") {
   MAGPIE_REQUIRE_DATA("ycb/005_tomato_soup_can/textured.obj");
-  test::Booted b(1, test::temp_dir("plan-console-bad"));
-  std::string why;
-  REQUIRE(b.boot(why));
-  const std::string ply = ply_bytes(can_points());
-  REQUIRE(b.fw.board().storage().write_atomic("can.ply", ply.data(), ply.size()).ok());
+  const auto pts = can_points();
+  auto booted = booted_with_can("plan-console-bad", pts);
+  test::Booted& b = *booted;
+  const std::string ply = ply_bytes(pts);
   REQUIRE(test::final_line(b.send("plan start can.ply")).rfind("ok ", 0) == 0);
   run_until_idle(b);
   const std::string before = test::final_line(b.send("plan status"));
@@ -137,11 +143,8 @@ TEST_CASE("plan start rejects a missing or corrupt file and keeps the previous p
 
 TEST_CASE("plan start with a deadline stops at it and says it was cut", "[grasp][firmware]") {
   MAGPIE_REQUIRE_DATA("ycb/005_tomato_soup_can/textured.obj");
-  test::Booted b(1, test::temp_dir("plan-console-deadline"));
-  std::string why;
-  REQUIRE(b.boot(why));
-  const std::string ply = ply_bytes(can_points());
-  REQUIRE(b.fw.board().storage().write_atomic("can.ply", ply.data(), ply.size()).ok());
+  auto booted = booted_with_can("plan-console-deadline", can_points());
+  test::Booted& b = *booted;
   // 1 ms of board time is less than one tick: the search is stopped after its first slice.
   REQUIRE(test::final_line(b.send("plan start can.ply 1")).rfind("ok ", 0) == 0);
   run_until_idle(b);

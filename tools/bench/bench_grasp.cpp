@@ -147,9 +147,10 @@ int main(int argc, char** argv) {
     objects.push_back({"builtin:wide_box_200mm", mesh::make_box(Eigen::Vector3f(0.2f, 0.2f, 0.1f), 1, false), 1.0, false});
 
   const bool do_h = mode != "exh", do_e = mode != "hier";
-  std::printf("| object | A | B | C | candidates | verified hier / exh | hier: weak/coll/unreach | exh: weak/coll/unreach | hier ms (model) | exh ms | ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-  double worst_h = 0, worst_ratio = 1e30, worst_gap = 0;
+  std::printf("| object | A | B | C | candidates | seeds hier / exh | verified hier / exh | hier: weak/coll/unreach | exh: weak/coll/unreach | model ms | hier search ms | exh search ms | search ratio | hier total ms | exh total ms | total ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  double worst_h = 0, worst_ratio = 1e30, worst_gap = 0, worst_search_ratio = 1e30;
+  std::vector<double> all_h, all_ratio, all_search_ratio;
   std::size_t worst_arena = 0;
   int ycb_total = 0, ycb_hold = 0;
   bool wide_ok = true;
@@ -168,16 +169,20 @@ int main(int argc, char** argv) {
     const double fh = gh.empty() ? 0 : gh[0].F, fe = ge.empty() ? 0 : ge[0].F;
     const std::string verdict = judge && do_h ? verdict_of(o, sp, gh) : "-";
     const double ratio = h.ms > 0 && do_e ? e.ms / h.ms : 0.0;
+    const double h_search = h.ms - h.model_ms, e_search = e.ms - e.model_ms;
+    const double search_ratio = h_search > 0 && do_e ? e_search / h_search : 0.0;
     const double gap = fe > 0 && do_h ? 100.0 * (fh - fe) / fe : 0.0;
     const auto& mdl = any.job->model();
     const auto& hi = any.job->hierarchy();
     grasp::PlanStats sh = do_h ? h.job->planner().stats() : grasp::PlanStats{};
     grasp::PlanStats se = do_e ? e.job->planner().stats() : grasp::PlanStats{};
-    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d/%d/%d | %d/%d/%d | %.1f (%.1f) | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
-                o.name.c_str(), mdl.voxels.size(), hi.kept_b, hi.kept_c, any.job->planner().stats().candidates,
-                sh.verified, se.verified, sh.weak, sh.collisions, sh.unreachable, se.weak, se.collisions,
-                se.unreachable, h.ms,
-                h.model_ms, e.ms, ratio, fh, fe, gap, std::max(h.high_water, e.high_water) / 1024, verdict.c_str());
+    // Candidates: every candidate of every A voxel, as exhaustive search generates them.
+    const int candidates = do_e ? se.candidates : sh.candidates;
+    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d / %d | %d/%d/%d | %d/%d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
+                o.name.c_str(), mdl.voxels.size(), hi.kept_b, hi.kept_c, candidates, sh.seeds, se.seeds, sh.verified,
+                se.verified, sh.weak, sh.collisions, sh.unreachable, se.weak, se.collisions, se.unreachable,
+                any.model_ms, h_search, e_search, search_ratio, h.ms, e.ms, ratio, fh, fe, gap,
+                std::max(h.high_water, e.high_water) / 1024, verdict.c_str());
     std::fflush(stdout);
     const bool wide = o.name == "builtin:wide_box_200mm";
     if (wide) {
@@ -185,7 +190,13 @@ int main(int argc, char** argv) {
       continue;  // nothing to search: its time and ratio say nothing about the hierarchy
     }
     worst_h = std::max(worst_h, h.ms);
-    if (do_e && do_h) worst_ratio = std::min(worst_ratio, ratio);
+    all_h.push_back(h.ms);
+    if (do_e && do_h) {
+      worst_ratio = std::min(worst_ratio, ratio);
+      worst_search_ratio = std::min(worst_search_ratio, search_ratio);
+      all_ratio.push_back(ratio);
+      all_search_ratio.push_back(search_ratio);
+    }
     worst_gap = std::max(worst_gap, gap);
     worst_arena = std::max({worst_arena, h.high_water, e.high_water});
     if (o.ycb) {
@@ -193,13 +204,18 @@ int main(int argc, char** argv) {
       ycb_hold += verdict.rfind("holds", 0) == 0;
     }
   }
-  std::printf("\nmedians of %d (hier) / %d (exh) runs; 'verified' = candidates that reached collision + IK\n", runs,
-              std::max(1, runs / 2 + 1));
+  std::printf("\nthread CPU ms, medians of %d (hier) / %d (exh) runs. 'model ms' = voxels, fill, mass and hierarchy\n"
+              "(shared by both searches); 'search ms' = the grasp search alone; 'total ms' = model + search (what the\n"
+              "targets judge). 'seeds' = A voxels whose candidates were generated; 'verified' = candidates that reached\n"
+              "collision + IK. Medians over objects: hier total %.1f ms, total ratio %.2f, search ratio %.2f\n",
+              runs, std::max(1, runs / 2 + 1), median(all_h), median(all_ratio), median(all_search_ratio));
   auto met = [](bool b) { return b ? "met" : "MISSED"; };
   std::printf("targets (the wide box excluded from time and ratio):\n");
-  if (do_h) std::printf("  hierarchical <= 20 ms per object: worst %.1f ms  %s\n", worst_h, met(worst_h <= 20));
+  if (do_h) std::printf("  hierarchical <= 20 ms per object (total, model included): worst %.1f ms  %s\n", worst_h, met(worst_h <= 20));
   if (do_h && do_e) {
-    std::printf("  exhaustive / hierarchical >= 7: worst %.1f  %s\n", worst_ratio, met(worst_ratio >= 7));
+    std::printf("  exhaustive / hierarchical >= 7 (total): worst %.2f  %s\n", worst_ratio, met(worst_ratio >= 7));
+    std::printf("  exhaustive / hierarchical >= 7 (search alone): worst %.2f  %s\n", worst_search_ratio,
+                met(worst_search_ratio >= 7));
     std::printf("  hierarchical best F within 1%% of exhaustive: worst %.2f%%  %s\n", worst_gap, met(worst_gap <= 1));
   }
   std::printf("  planning arena <= 16 MiB: worst %.1f MiB  %s\n", worst_arena / 1048576.0,
