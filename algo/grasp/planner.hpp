@@ -10,8 +10,9 @@
 // Both searches use the same candidates. Exhaustive evaluates every candidate of every A
 // voxel in full. Hierarchical is a branch and bound over C -> B -> A cells: a cell's bound on
 // F2 (from its bounding sphere and normal cone; F1, F3 >= 0) orders the walk and prunes cells
-// that cannot beat the current best, and collision and IK run only on candidates whose
-// F1 + F2 could still win. Both return the same best grasp (rank 1 is exact); the hierarchy's
+// that cannot beat the current best; seeds enter the heap by their own F2 bound and are
+// generated only when they come first; collision and IK run only on candidates whose F1 + F2
+// could still win (F3 >= 0 is the only bound on F3). Both return the same best grasp (rank 1 is exact); the hierarchy's
 // ranks 2..k are the best of the grasps it verified on the way, not necessarily the global
 // 2nd..k-th (exhaustive's are).
 // A resumable step(budget) machine; all working memory is in the arena given to start().

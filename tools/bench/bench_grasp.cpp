@@ -7,12 +7,16 @@
 //   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge]
 // --only and --mode exist for profiling one object under callgrind or perf.
 //
-// Measured 2026-12-14 (shared 2-core machine, load ~2.5, thread CPU ms, medians of 5 hier /
-// 3 exh runs, model building included): hier 9.2-44.7 ms (median over objects 23.6; target
-// <= 20 MISSED), exh / hier 0.9-7.0 (median 1.05; target >= 7 MISSED), gap 0.00% (met),
-// arena <= 5.1 MiB (met), 7/7 YCB top grasps hold on the true mesh (met). Why the ratio stays
-// near 1: 95-99% of candidates collide, F1 + F2 of nearly all of them are below the optimum's
-// F, and F3 has no valid lower bound yet, so the hierarchy must verify what exhaustive does.
+// Measured 2026-12-14 10:40 (shared 2-core machine, load ~5.3, thread CPU ms, medians of 5 hier /
+// 3 exh runs): hier total 8.1-39.4 ms (median over objects 20.1; target <= 20 MISSED: cracker
+// box 39.4, drill 29.8, mustard 21.3, soup can and potted meat 20.1), exh / hier 0.93-6.9 total
+// and 0.93-7.9 search alone (median 1.07 / 1.08; target >= 7 MISSED), gap 0.00% (met), arena
+// <= 3.9 MiB (met), 7/7 YCB top grasps hold on the true mesh (met), wide box: no grasp (met).
+// Why the ratio stays near 1: 95-99% of candidates collide, F1 + F2 of nearly all of them are
+// below the optimum's F (whose F3 is 0.2-0.5), and F3 has no useful lower bound: an upper
+// bound on manipulability over the flange's position alone (any orientation) is the arm's
+// peak in this whole region, so it bounds F3 by 0; a useful one needs the approach direction
+// too (a 4-D table). So the hierarchy still verifies almost what exhaustive does.
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
