@@ -291,11 +291,13 @@ int main(int argc, char** argv) {
   };
   struct Result2 {
     Row ours;
-    std::vector<double> times;
+    std::vector<double> times, sfm_times;
     ColmapRow theirs;
   };
   std::vector<Result2> results;
-  for (const Set& set : {Set{"templeRing", "templeR_par.txt"}, Set{"templeSparseRing", "templeSR_par.txt"}}) {
+  // The sparse ring first: measured, its SIFT stage runs ~3x slower (3 -> 10 s) in a process that
+  // has just run the 47-view ring, while the ring's figures do not depend on the order.
+  for (const Set& set : {Set{"templeSparseRing", "templeSR_par.txt"}, Set{"templeRing", "templeR_par.txt"}}) {
     if (!only.empty() && only != set.folder) continue;
     Result2 r;
     const std::string dir = data_dir() + "/middlebury/" + set.folder;
@@ -309,9 +311,11 @@ int main(int argc, char** argv) {
     for (int k = 0; k < runs; ++k) {
       Row row = run(set.folder, &*views, dense, slice_ms);
       r.times.push_back(row.seconds);
+      r.sfm_times.push_back(row.sfm_seconds);
       if (k == 0) r.ours = row;
     }
     r.ours.seconds = median(r.times);
+    r.ours.sfm_seconds = median(r.sfm_times);
     if (have_colmap) {
       std::fprintf(stderr, "[%s] running colmap ...\n", set.folder);
       r.theirs = run_colmap(set.folder, *views);
