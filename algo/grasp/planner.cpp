@@ -37,10 +37,14 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   cos_seat_ = std::cos(deg2rad(p.max_patch_lean_deg));
   L_ = robot.gripper->max_opening;
   // Every seed samples the same angles: sin and cos once per plan, not once per seed.
-  for (int k = 0; k < p.approach_samples; ++k) {
-    const double phi = 2 * kPi * k / p.approach_samples;
+  // With an even count, sample k + n/2 is exactly the opposite approach (negated, not
+  // recomputed): generate() relies on that to share one footprint between the two.
+  const int n_approach = p.approach_samples, half = n_approach % 2 == 0 ? n_approach / 2 : n_approach;
+  for (int k = 0; k < half; ++k) {
+    const double phi = 2 * kPi * k / n_approach;
     approach_cos_[k] = std::cos(phi);
     approach_sin_[k] = std::sin(phi);
+    if (half != n_approach) approach_cos_[k + half] = -approach_cos_[k], approach_sin_[k + half] = -approach_sin_[k];
   }
   nbest_ = 0;
   stats_ = PlanStats{};
@@ -54,12 +58,29 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   auto footprint = arena.alloc_array<Contact>(n);
   if (!footprint) return footprint.error();
   footprint_ = *footprint;
+  auto ring_in = arena.alloc_array<std::int32_t>(n);
+  if (!ring_in) return ring_in.error();
+  ring_in_ = *ring_in;
+  // The C cells' bounding spheres packed for generate()'s first cull.
+  const std::size_t n_c = h.c.size();
+  for (std::span<float>* dst : {&c_x_, &c_y_, &c_z_, &c_r_}) {
+    auto a = arena.alloc_array<float>(n_c);
+    if (!a) return a.error();
+    *dst = *a;
+  }
+  auto hit = arena.alloc_array<std::uint8_t>(n_c);
+  if (!hit) return hit.error();
+  c_hit_ = *hit;
+  for (std::size_t i = 0; i < n_c; ++i) {
+    c_x_[i] = h.c[i].centre.x(), c_y_[i] = h.c[i].centre.y(), c_z_[i] = h.c[i].centre.z();
+    c_r_[i] = h.c[i].radius;
+  }
   if (p.exhaustive) return ok_status();  // candidates are verified as they are made
   const std::size_t max_cand = n * static_cast<std::size_t>(p.approach_samples);
   auto cands = arena.alloc_array<Candidate>(max_cand);
   if (!cands) return cands.error();
   cands_ = *cands;
-  auto heap = arena.alloc_array<Entry>(max_cand + h.b.size() + h.c.size());
+  auto heap = arena.alloc_array<Entry>(max_cand + n + h.b.size() + h.c.size());
   if (!heap) return heap.error();
   heap_ = *heap;
   for (std::size_t i = 0; i < h.c.size(); ++i) push({cell_bound(h.c[i]), 0, static_cast<std::int32_t>(i)});
@@ -186,116 +207,160 @@ void GraspPlanner::generate(std::int32_t a) {
   }
   if (t_last > max_w) return;
 
-  // Gather the voxels in the cylinder around the line that any pad rotation could touch.
+  // Gather the voxels in the cylinder around the line that some pad rotation could touch: a
+  // voxel centre farther than the pad's half diagonal from the line is in no footprint.
+  // Those within the pad's half width are in every footprint (the "core", kept at the front
+  // of local_); only the "ring" between (kept at the back) needs a per-approach test.
   const Vec3 u = x.unitOrthogonal(), v = x.cross(u);
-  const double rho = std::hypot(g.pad_length / 2, g.pad_width / 2) + 0.5 * m.h;
+  const float hl = static_cast<float>(g.pad_length / 2), hw = static_cast<float>(g.pad_width / 2);
+  const float rho_pad = std::sqrt(hl * hl + hw * hw) * 1.0001f, rho_core = std::min(hl, hw) * 0.999f;
+  const double rho_cell = rho_pad + 0.5 * m.h;
   const double x_lo = t_last - max_w - m.h, x_hi = max_w + m.h;
+  const Eigen::Vector3f pf = seed.p, xf = x.cast<float>(), uf = u.cast<float>(), vf = v.cast<float>();
+  const float xlo_f = static_cast<float>(x_lo), xhi_f = static_cast<float>(x_hi);
   // Walk the C cells rather than the dense grid: a cell whose bounding sphere misses the
   // cylinder holds nothing to gather (a diagonal line's grid box is ~20k cells; the C cells
-  // are a few hundred). min/max/count below do not depend on the gathering order.
-  std::size_t nl = 0;
+  // are a few hundred). Nothing below depends on the gathering order except the order of
+  // equal-key candidates.
+  std::size_t ncore = 0, back = local_.size();
+  float core_min = 1e9f, core_max = -1e9f;
   const Hierarchy& h = *h_;
-  for (const Cell& c : h.c) {
-    const Vec3 qc = c.centre.cast<double>() - p;
-    const double xc = qc.dot(x), r = c.radius + 1e-6;
-    if (xc < x_lo - r || xc > x_hi + r) continue;
-    const double uc = qc.dot(u), vc = qc.dot(v);
-    if (std::sqrt(uc * uc + vc * vc) > rho + r) continue;
+  auto sphere_meets = [&](const Cell& c) {
+    const Eigen::Vector3f q = c.centre - pf;
+    const double xc = q.dot(xf), r = c.radius + 1e-6;
+    if (xc < x_lo - r || xc > x_hi + r) return false;
+    const double uc = q.dot(uf), vc = q.dot(vf), reach = rho_cell + r;
+    return uc * uc + vc * vc <= reach * reach;
+  };
+  // The C cells first, all at once from their packed spheres (a loop the compiler
+  // vectorises; a float test with a 10 um margin only ever keeps more cells, and the voxel
+  // test below decides).
+  const std::size_t n_c = h.c.size();
+  {
+    const float xa = xf.x(), xb = xf.y(), xc = xf.z(), ua = uf.x(), ub = uf.y(), uc = uf.z(), va = vf.x(), vb = vf.y(),
+                vc = vf.z(), px = pf.x(), py = pf.y(), pz = pf.z(), reach0 = static_cast<float>(rho_cell) + 1e-5f;
+    const float* cx = c_x_.data();
+    const float* cy = c_y_.data();
+    const float* cz = c_z_.data();
+    const float* cr = c_r_.data();
+    std::uint8_t* hit = c_hit_.data();
+    for (std::size_t i = 0; i < n_c; ++i) {
+      const float qx = cx[i] - px, qy = cy[i] - py, qz = cz[i] - pz, r = cr[i] + 1e-5f;
+      const float along = qx * xa + qy * xb + qz * xc;
+      const float across_u = qx * ua + qy * ub + qz * uc, across_v = qx * va + qy * vb + qz * vc;
+      const float reach = reach0 + r;
+      hit[i] = (along >= xlo_f - r) & (along <= xhi_f + r) & (across_u * across_u + across_v * across_v <= reach * reach);
+    }
+  }
+  for (std::size_t ci = 0; ci < n_c; ++ci) {
+    if (!c_hit_[ci]) continue;
+    const Cell& c = h.c[ci];
     // Same test on the C cell's B children (their A ranges tile the C range in order, so
-    // the gathered list is the same, just with fewer voxels tested).
+    // the gathered set is the same, just with fewer voxels tested).
     for (std::int32_t bi = c.first; bi < c.first + c.count; ++bi) {
       const Cell& b = h.b[bi];
-      const Vec3 qb = b.centre.cast<double>() - p;
-      const double xb = qb.dot(x), rb = b.radius + 1e-6;
-      if (xb < x_lo - rb || xb > x_hi + rb) continue;
-      const double ub = qb.dot(u), vb = qb.dot(v);
-      if (std::sqrt(ub * ub + vb * vb) > rho + rb) continue;
+      if (!sphere_meets(b)) continue;
       for (std::int32_t i = b.a_first; i < b.a_first + b.a_count; ++i) {
-        const std::int32_t vi = h.order[i];
-        const Vec3 q = m.voxels[vi].p.cast<double>() - p;
-        const double xl = q.dot(x);
-        if (xl < x_lo || xl > x_hi) continue;
-        const double qu = q.dot(u), qv = q.dot(v);
-        if (qu * qu + qv * qv > rho * rho) continue;
-        local_[nl++] = {static_cast<float>(xl), static_cast<float>(qu), static_cast<float>(qv),
-                        static_cast<double>(m.voxels[vi].n.cast<double>().dot(x)), vi};
+        const Voxel& vx = m.voxels[h.order[i]];
+        const Eigen::Vector3f q = vx.p - pf;
+        const float xl = q.dot(xf);
+        if (xl < xlo_f || xl > xhi_f) continue;
+        const float qu = q.dot(uf), qv = q.dot(vf), r2 = qu * qu + qv * qv;
+        if (r2 > rho_pad * rho_pad) continue;
+        const Local l{xl, qu, qv, vx.n.dot(xf), vx.n.dot(uf), vx.n.dot(vf)};
+        if (r2 <= rho_core * rho_core) {
+          local_[ncore++] = l;
+          core_min = std::min(core_min, xl);
+          core_max = std::max(core_max, xl);
+        } else {
+          local_[--back] = l;
+        }
       }
     }
   }
+  const std::size_t ring_first = back, ring_end = local_.size();
 
   const double pad_area = g.pad_length * g.pad_width;
   const double voxel_area = m.h * m.h;
-  const double half_length = g.pad_length / 2, half_width = g.pad_width / 2;
-  for (int k = 0; k < p_.approach_samples; ++k) {
+  const float band = static_cast<float>(m.h), cos_cone = static_cast<float>(cos_cone_);
+  // Approaches k and k + n/2 are opposite (z -> -z, exactly: see start()). The pad footprint
+  // |y| <= w/2, |z| <= l/2 is symmetric under that flip (y and z both change sign), so both
+  // have the same footprint, width, contacts, F1, F2 and friction verdict (the contacts'
+  // pad-plane coordinates and the tipping direction both change sign, their products do
+  // not): compute them once and emit the candidates of both.
+  const int n_approach = p_.approach_samples;
+  const bool paired = n_approach % 2 == 0;
+  const int n_pass = paired ? n_approach / 2 : n_approach;
+  const Local* loc = local_.data();
+  std::int32_t* ring_in = ring_in_.data();
+  Contact* foot = footprint_.data();
+  for (int k = 0; k < n_pass; ++k) {
     const double cp = approach_cos_[k], sp = approach_sin_[k];
     const Vec3 z = cp * u + sp * v;  // approach
-    if (z.z() > p_.max_approach_up) continue;
-    if (p_.seen_only && unseen_side(z)) continue;
-    // Pad footprint |y| <= pad_width/2, |z| <= pad_length/2 in the plane across the line.
-    // One pass keeps the footprint's voxels (their pad-plane y, z) and the extent along x.
-    double xmin = 1e9, xmax = -1e9;
-    std::size_t nf = 0;
-    // Locals, not g's fields: the stores into footprint below would otherwise make the
-    // compiler reload them every iteration (this loop is a quarter of the planning time).
-    const Local* loc = local_.data();
-    Contact* foot = footprint_.data();
-    for (std::size_t i = 0; i < nl; ++i) {
-      const double zl = cp * loc[i].u + sp * loc[i].v;
-      if (std::abs(zl) > half_length) continue;
-      const double yl = sp * loc[i].u - cp * loc[i].v;
-      if (std::abs(yl) > half_width) continue;
-      xmin = std::min<double>(xmin, loc[i].x);
-      xmax = std::max<double>(xmax, loc[i].x);
-      foot[nf++] = {yl, zl, static_cast<std::int32_t>(i)};
+    // From under the object is out (the desk is there); the opposite approach may still do.
+    // With seen_only, an approach from the side nobody saw is out too.
+    const bool want[2] = {z.z() <= p_.max_approach_up && !(p_.seen_only && unseen_side(z)),
+                          paired && -z.z() <= p_.max_approach_up && !(p_.seen_only && unseen_side(-z))};
+    if (!want[0] && !want[1]) continue;
+    // The ring's voxels inside this footprint (branch-free: indices stored unconditionally,
+    // the count advanced by the test) and the footprint's extent along x.
+    const float cpf = static_cast<float>(cp), spf = static_cast<float>(sp);
+    float xmin = core_min, xmax = core_max;
+    std::size_t nr = 0;
+    for (std::size_t i = ring_first; i < ring_end; ++i) {
+      const float zl = cpf * loc[i].u + spf * loc[i].v;
+      const float yl = spf * loc[i].u - cpf * loc[i].v;
+      const bool in = std::abs(zl) <= hl && std::abs(yl) <= hw;
+      ring_in[nr] = static_cast<std::int32_t>(i);
+      nr += in;
+      xmin = in ? std::min(xmin, loc[i].x) : xmin;
+      xmax = in ? std::max(xmax, loc[i].x) : xmax;
     }
-    if (!(xmax >= xmin) || xmax - xmin > max_w) continue;
-    // Contact voxels per pad, with their pad-plane (y, z) sums for the torsion estimate;
-    // compacted in place (side set) for holds_against_gravity.
+    if (!(xmax >= xmin) || double(xmax) - double(xmin) > max_w) continue;
+    // Contact voxels per pad (within a voxel of the pad's extreme, normal facing the pad),
+    // with their pad-plane (y, z) for the torsion estimate, for holds_against_gravity.
     int minus = 0, plus = 0;
     Vec2 sum_m = Vec2::Zero(), sum_p = Vec2::Zero();
-    Vec3 normal_m = Vec3::Zero(), normal_p = Vec3::Zero();
+    Vec3 normal_m = Vec3::Zero(), normal_p = Vec3::Zero();  // patch normal sums, (x, u, v) frame
     std::size_t nc = 0;
-    for (std::size_t i = 0; i < nf; ++i) {
-      Contact f = footprint_[i];
-      const Local& l = local_[f.side];
-      const double nx = l.nx;
-      if (l.x <= xmin + m.h && nx <= -cos_cone_) {
-        ++minus, sum_m += Vec2(f.y, f.z);
-        normal_m += m.voxels[l.voxel].n.cast<double>();
-        f.side = 0;
-        footprint_[nc++] = f;
-      } else if (l.x >= xmax - m.h && nx >= cos_cone_) {
-        ++plus, sum_p += Vec2(f.y, f.z);
-        normal_p += m.voxels[l.voxel].n.cast<double>();
-        f.side = 1;
-        footprint_[nc++] = f;
-      }
-    }
+    auto contact = [&](std::size_t i) {
+      const Local& l = loc[i];
+      const bool at_minus = l.x <= xmin + band && l.nx <= -cos_cone;
+      const bool at_plus = !at_minus && l.x >= xmax - band && l.nx >= cos_cone;
+      if (!at_minus && !at_plus) return;
+      const Contact f{spf * l.u - cpf * l.v, cpf * l.u + spf * l.v, at_minus ? 0 : 1};
+      (at_minus ? (++minus, sum_m) : (++plus, sum_p)) += Vec2(f.y, f.z);
+      (at_minus ? normal_m : normal_p) += Vec3(l.nx, l.nu, l.nv);
+      foot[nc++] = f;
+    };
+    for (std::size_t i = 0; i < ncore; ++i) contact(i);
+    for (std::size_t j = 0; j < nr; ++j) contact(static_cast<std::size_t>(ring_in[j]));
     if (minus == 0 || plus == 0) continue;  // not antipodal: a pad would touch nothing it can hold
+    const int n_want = int(want[0]) + int(want[1]);
     // Flat pads seat on a surface only when they are parallel to it: closing along one seed
     // voxel's normal (a few degrees of noise) touches the patch along an edge (3 degrees across
     // a 20 mm pad leave 1 mm of air, the pad's whole compliance). The closing axis is turned to
     // the two patches' mean normals; patches leaning further apart than max_patch_lean_deg
-    // (not parallel faces) are not a seat for parallel jaws.
-    const Vec3 seat = (normal_p - normal_m).normalized();
-    if (-normal_m.normalized().dot(seat) < cos_seat_ || normal_p.normalized().dot(seat) < cos_seat_) {
-      ++stats_.weak;
+    // (not parallel faces) are no seat for parallel jaws.
+    const Vec3 seat_l = (normal_p - normal_m).normalized();
+    if (-normal_m.normalized().dot(seat_l) < cos_seat_ || normal_p.normalized().dot(seat_l) < cos_seat_) {
+      stats_.weak += n_want;
       continue;
     }
+    const Vec3 seat = seat_l.x() * x + seat_l.y() * u + seat_l.z() * v;
     // The jaws close along `seat` now: the opening they need is the footprint's extent along
     // it (the footprint itself barely moves for a few degrees of turn).
-    const double sx = seat.dot(x), su = seat.dot(u), sv = seat.dot(v);
     double smin = 1e9, smax = -1e9;
-    for (std::size_t i = 0; i < nl; ++i) {
-      const Local& l = local_[i];
-      if (std::abs(cp * l.u + sp * l.v) > half_length || std::abs(sp * l.u - cp * l.v) > half_width) continue;
-      const double s_l = sx * l.x + su * l.u + sv * l.v;
-      smin = std::min(smin, s_l);
-      smax = std::max(smax, s_l);
-    }
+    auto extent = [&](std::size_t i) {
+      const double s_i = seat_l.x() * loc[i].x + seat_l.y() * loc[i].u + seat_l.z() * loc[i].v;
+      smin = std::min(smin, s_i);
+      smax = std::max(smax, s_i);
+    };
+    for (std::size_t i = 0; i < ncore; ++i) extent(i);
+    for (std::size_t j = 0; j < nr; ++j) extent(static_cast<std::size_t>(ring_in[j]));
     const double width = smax - smin;
     if (width > max_w) continue;
-    ++stats_.candidates;
+    stats_.candidates += n_want;
     const double area = std::min(minus, plus) * voxel_area;
     const double f1 = 1 - clamp01(area / pad_area);
     const Vec3 centre = p + 0.5 * (smin + smax) * seat;
@@ -309,17 +374,21 @@ void GraspPlanner::generate(std::int32_t a) {
     if (!p_.exhaustive && key >= threshold()) continue;
     const Vec3 z_seat = (z - z.dot(seat) * seat).normalized();
     if (!holds_against_gravity(seat, centre, z_seat, footprint_.first(nc), sum_m / minus, sum_p / plus)) {
-      ++stats_.weak;
+      stats_.weak += n_want;
       continue;
     }
-    Candidate c{centre.cast<float>(), seat.cast<float>(), z_seat.cast<float>(), static_cast<float>(width),
-                static_cast<float>(f1), static_cast<float>(f2)};
-    if (p_.exhaustive) {
-      verify(c);
-    } else if (ncand_ < cands_.size()) {
-      cands_[ncand_] = c;
-      push({static_cast<float>(key), 2, static_cast<std::int32_t>(ncand_)});
-      ++ncand_;
+    for (int s = 0; s < 2; ++s) {
+      if (!want[s]) continue;
+      const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
+      Candidate c{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
+                  static_cast<float>(f1), static_cast<float>(f2)};
+      if (p_.exhaustive) {
+        verify(c);
+      } else if (ncand_ < cands_.size()) {
+        cands_[ncand_] = c;
+        push({static_cast<float>(key), 2, static_cast<std::int32_t>(ncand_)});
+        ++ncand_;
+      }
     }
   }
 }
@@ -405,10 +474,16 @@ StepState GraspPlanner::step(const Budget& budget) {
     } else if (e.kind == 1) {
       ++stats_.cells_visited;
       const Cell& c = h_->b[e.index];
+      // Seeds go on the heap by their own bound rather than being generated now: a seed is
+      // generated only once everything with a lower bound (cells, seeds, candidates) has been
+      // dealt with, by which time the best grasp may already prove it cannot win.
       for (std::int32_t i = c.a_first; i < c.a_first + c.a_count; ++i) {
         const std::int32_t a = h_->order[i];
-        if (seed_bound(m_->voxels[a]) < threshold()) generate(a);
+        const float key = seed_bound(m_->voxels[a]);
+        if (key < threshold()) push({key, 3, a});
       }
+    } else if (e.kind == 3) {
+      generate(e.index);
     } else {
       verify(cands_[e.index]);
     }

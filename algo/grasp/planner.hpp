@@ -10,8 +10,9 @@
 // Both searches use the same candidates. Exhaustive evaluates every candidate of every A
 // voxel in full. Hierarchical is a branch and bound over C -> B -> A cells: a cell's bound on
 // F2 (from its bounding sphere and normal cone; F1, F3 >= 0) orders the walk and prunes cells
-// that cannot beat the current best, and collision and IK run only on candidates whose
-// F1 + F2 could still win. Both return the same best grasp (rank 1 is exact); the hierarchy's
+// that cannot beat the current best; seeds enter the heap by their own F2 bound and are
+// generated only when they come first; collision and IK run only on candidates whose F1 + F2
+// could still win (F3 >= 0 is the only bound on F3). Both return the same best grasp (rank 1 is exact); the hierarchy's
 // ranks 2..k are the best of the grasps it verified on the way, not necessarily the global
 // 2nd..k-th (exhaustive's are).
 // A resumable step(budget) machine; all working memory is in the arena given to start().
@@ -107,18 +108,20 @@ class GraspPlanner {
   };
   struct Entry {
     float key;
-    std::int32_t kind;  // 0 C cell, 1 B cell, 2 candidate
+    std::int32_t kind;  // 0 C cell, 1 B cell, 2 candidate, 3 A seed
     std::int32_t index;
   };
+  // A gathered voxel in the seed's line frame: x along the closing axis, (u, v) across it,
+  // nx = the voxel normal along x. Floats: the footprint loop runs over these for every
+  // approach, and float halves its memory traffic (the model's positions are floats anyway).
   struct Local {
     float x, u, v;
-    double nx;  // the voxel normal along the closing axis
-    std::int32_t voxel;
+    float nx, nu, nv;  // the voxel normal in the line's (x, u, v) frame
   };
   // A voxel in a pad's footprint: pad-plane coordinates and which pad (0 = -x, 1 = +x; while
   // the footprint is gathered, the index into local_).
   struct Contact {
-    double y, z;
+    float y, z;
     std::int32_t side;
   };
 
@@ -148,6 +151,9 @@ class GraspPlanner {
   std::size_t nheap_ = 0;
   std::span<Local> local_;
   std::span<Contact> footprint_;
+  std::span<std::int32_t> ring_in_;  // the ring voxels inside the current footprint
+  std::span<float> c_x_, c_y_, c_z_, c_r_;  // C cell spheres, packed
+  std::span<std::uint8_t> c_hit_;
   std::size_t cursor_ = 0;  // exhaustive: next A voxel
   bool overflow_ = false;
   Grasp best_[kMaxK];

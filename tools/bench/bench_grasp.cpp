@@ -7,12 +7,16 @@
 //   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge]
 // --only and --mode exist for profiling one object under callgrind or perf.
 //
-// Measured 2026-12-14 (shared 2-core machine, load ~2.5, thread CPU ms, medians of 5 hier /
-// 3 exh runs, model building included): hier 9.2-44.7 ms (median over objects 23.6; target
-// <= 20 MISSED), exh / hier 0.9-7.0 (median 1.05; target >= 7 MISSED), gap 0.00% (met),
-// arena <= 5.1 MiB (met), 7/7 YCB top grasps hold on the true mesh (met). Why the ratio stays
-// near 1: 95-99% of candidates collide, F1 + F2 of nearly all of them are below the optimum's
-// F, and F3 has no valid lower bound yet, so the hierarchy must verify what exhaustive does.
+// Measured 2026-12-14 10:40 (shared 2-core machine, load ~5.3, thread CPU ms, medians of 5 hier /
+// 3 exh runs): hier total 8.1-39.4 ms (median over objects 20.1; target <= 20 MISSED: cracker
+// box 39.4, drill 29.8, mustard 21.3, soup can and potted meat 20.1), exh / hier 0.93-6.9 total
+// and 0.93-7.9 search alone (median 1.07 / 1.08; target >= 7 MISSED), gap 0.00% (met), arena
+// <= 3.9 MiB (met), 7/7 YCB top grasps hold on the true mesh (met), wide box: no grasp (met).
+// Why the ratio stays near 1: 95-99% of candidates collide, F1 + F2 of nearly all of them are
+// below the optimum's F (whose F3 is 0.2-0.5), and F3 has no useful lower bound: an upper
+// bound on manipulability over the flange's position alone (any orientation) is the arm's
+// peak in this whole region, so it bounds F3 by 0; a useful one needs the approach direction
+// too (a 4-D table). So the hierarchy still verifies almost what exhaustive does.
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
@@ -147,9 +151,10 @@ int main(int argc, char** argv) {
     objects.push_back({"builtin:wide_box_200mm", mesh::make_box(Eigen::Vector3f(0.2f, 0.2f, 0.1f), 1, false), 1.0, false});
 
   const bool do_h = mode != "exh", do_e = mode != "hier";
-  std::printf("| object | A | B | C | candidates | verified hier / exh | hier: weak/coll/unreach | exh: weak/coll/unreach | hier ms (model) | exh ms | ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-  double worst_h = 0, worst_ratio = 1e30, worst_gap = 0;
+  std::printf("| object | A | B | C | candidates | seeds hier / exh | verified hier / exh | hier: weak/coll/unreach | exh: weak/coll/unreach | model ms | hier search ms | exh search ms | search ratio | hier total ms | exh total ms | total ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  double worst_h = 0, worst_ratio = 1e30, worst_gap = 0, worst_search_ratio = 1e30;
+  std::vector<double> all_h, all_ratio, all_search_ratio;
   std::size_t worst_arena = 0;
   int ycb_total = 0, ycb_hold = 0;
   bool wide_ok = true;
@@ -168,16 +173,20 @@ int main(int argc, char** argv) {
     const double fh = gh.empty() ? 0 : gh[0].F, fe = ge.empty() ? 0 : ge[0].F;
     const std::string verdict = judge && do_h ? verdict_of(o, sp, gh) : "-";
     const double ratio = h.ms > 0 && do_e ? e.ms / h.ms : 0.0;
+    const double h_search = h.ms - h.model_ms, e_search = e.ms - e.model_ms;
+    const double search_ratio = h_search > 0 && do_e ? e_search / h_search : 0.0;
     const double gap = fe > 0 && do_h ? 100.0 * (fh - fe) / fe : 0.0;
     const auto& mdl = any.job->model();
     const auto& hi = any.job->hierarchy();
     grasp::PlanStats sh = do_h ? h.job->planner().stats() : grasp::PlanStats{};
     grasp::PlanStats se = do_e ? e.job->planner().stats() : grasp::PlanStats{};
-    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d/%d/%d | %d/%d/%d | %.1f (%.1f) | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
-                o.name.c_str(), mdl.voxels.size(), hi.kept_b, hi.kept_c, any.job->planner().stats().candidates,
-                sh.verified, se.verified, sh.weak, sh.collisions, sh.unreachable, se.weak, se.collisions,
-                se.unreachable, h.ms,
-                h.model_ms, e.ms, ratio, fh, fe, gap, std::max(h.high_water, e.high_water) / 1024, verdict.c_str());
+    // Candidates: every candidate of every A voxel, as exhaustive search generates them.
+    const int candidates = do_e ? se.candidates : sh.candidates;
+    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d / %d | %d/%d/%d | %d/%d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
+                o.name.c_str(), mdl.voxels.size(), hi.kept_b, hi.kept_c, candidates, sh.seeds, se.seeds, sh.verified,
+                se.verified, sh.weak, sh.collisions, sh.unreachable, se.weak, se.collisions, se.unreachable,
+                any.model_ms, h_search, e_search, search_ratio, h.ms, e.ms, ratio, fh, fe, gap,
+                std::max(h.high_water, e.high_water) / 1024, verdict.c_str());
     std::fflush(stdout);
     const bool wide = o.name == "builtin:wide_box_200mm";
     if (wide) {
@@ -185,7 +194,13 @@ int main(int argc, char** argv) {
       continue;  // nothing to search: its time and ratio say nothing about the hierarchy
     }
     worst_h = std::max(worst_h, h.ms);
-    if (do_e && do_h) worst_ratio = std::min(worst_ratio, ratio);
+    all_h.push_back(h.ms);
+    if (do_e && do_h) {
+      worst_ratio = std::min(worst_ratio, ratio);
+      worst_search_ratio = std::min(worst_search_ratio, search_ratio);
+      all_ratio.push_back(ratio);
+      all_search_ratio.push_back(search_ratio);
+    }
     worst_gap = std::max(worst_gap, gap);
     worst_arena = std::max({worst_arena, h.high_water, e.high_water});
     if (o.ycb) {
@@ -193,13 +208,18 @@ int main(int argc, char** argv) {
       ycb_hold += verdict.rfind("holds", 0) == 0;
     }
   }
-  std::printf("\nmedians of %d (hier) / %d (exh) runs; 'verified' = candidates that reached collision + IK\n", runs,
-              std::max(1, runs / 2 + 1));
+  std::printf("\nthread CPU ms, medians of %d (hier) / %d (exh) runs. 'model ms' = voxels, fill, mass and hierarchy\n"
+              "(shared by both searches); 'search ms' = the grasp search alone; 'total ms' = model + search (what the\n"
+              "targets judge). 'seeds' = A voxels whose candidates were generated; 'verified' = candidates that reached\n"
+              "collision + IK. Medians over objects: hier total %.1f ms, total ratio %.2f, search ratio %.2f\n",
+              runs, std::max(1, runs / 2 + 1), median(all_h), median(all_ratio), median(all_search_ratio));
   auto met = [](bool b) { return b ? "met" : "MISSED"; };
   std::printf("targets (the wide box excluded from time and ratio):\n");
-  if (do_h) std::printf("  hierarchical <= 20 ms per object: worst %.1f ms  %s\n", worst_h, met(worst_h <= 20));
+  if (do_h) std::printf("  hierarchical <= 20 ms per object (total, model included): worst %.1f ms  %s\n", worst_h, met(worst_h <= 20));
   if (do_h && do_e) {
-    std::printf("  exhaustive / hierarchical >= 7: worst %.1f  %s\n", worst_ratio, met(worst_ratio >= 7));
+    std::printf("  exhaustive / hierarchical >= 7 (total): worst %.2f  %s\n", worst_ratio, met(worst_ratio >= 7));
+    std::printf("  exhaustive / hierarchical >= 7 (search alone): worst %.2f  %s\n", worst_search_ratio,
+                met(worst_search_ratio >= 7));
     std::printf("  hierarchical best F within 1%% of exhaustive: worst %.2f%%  %s\n", worst_gap, met(worst_gap <= 1));
   }
   std::printf("  planning arena <= 16 MiB: worst %.1f MiB  %s\n", worst_arena / 1048576.0,
