@@ -33,13 +33,15 @@ Result<JointVector> solve_ik(const ArmModel& arm, const Pose3& target, std::span
   for (const JointVector& seed : seeds) {
     JointVector q = seed;
     for (int it = 0; it < p.max_iterations; ++it) {
-      const Pose3 cur = kin::flange_pose(arm, q);
+      // One forward pass gives both the pose and the Jacobian (it was computed twice).
+      const kin::LinkFrames frames = kin::link_frames(arm, q);
+      const Pose3& cur = frames[kArmJoints];
       const Eigen::Matrix<double, 6, 1> e = pose_error(target, cur);
       if (e.head<3>().norm() < p.pos_tol && e.tail<3>().norm() < p.rot_tol) {
         if (kin::within_limits(arm, q)) return q;
         break;
       }
-      const Eigen::Matrix<double, 6, 6> j = kin::jacobian(arm, q);
+      const Eigen::Matrix<double, 6, 6> j = kin::jacobian(frames);
       const Eigen::Matrix<double, 6, 6> jjt =
           j * j.transpose() + p.damping * p.damping * Eigen::Matrix<double, 6, 6>::Identity();
       Eigen::Matrix<double, 6, 1> dq = j.transpose() * jjt.ldlt().solve(e);

@@ -7,11 +7,11 @@
 //   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge]
 // --only and --mode exist for profiling one object under callgrind or perf.
 //
-// Measured 2026-12-14 10:40 (shared 2-core machine, load ~5.3, thread CPU ms, medians of 5 hier /
-// 3 exh runs): hier total 8.1-39.4 ms (median over objects 20.1; target <= 20 MISSED: cracker
-// box 39.4, drill 29.8, mustard 21.3, soup can and potted meat 20.1), exh / hier 0.93-6.9 total
-// and 0.93-7.9 search alone (median 1.07 / 1.08; target >= 7 MISSED), gap 0.00% (met), arena
-// <= 3.9 MiB (met), 7/7 YCB top grasps hold on the true mesh (met), wide box: no grasp (met).
+// Measured 2026-12-14 10:50 (shared 2-core machine, load ~5, thread CPU ms, medians of 5 hier /
+// 3 exh runs): hier total 7.2-36.9 ms (median over objects 18.6; 7 of 10 objects <= 20, target
+// MISSED: cracker box 36.9, drill 31.3, mustard 20.5), exh / hier 0.93-6.1 total and 0.94-6.9
+// search alone (median 1.16 / 1.18; target >= 7 MISSED), gap 0.00% (met), arena <= 3.9 MiB
+// (met), 7/7 YCB top grasps hold on the true mesh (met), wide box: no grasp (met).
 // Why the ratio stays near 1: 95-99% of candidates collide, F1 + F2 of nearly all of them are
 // below the optimum's F (whose F3 is 0.2-0.5), and F3 has no useful lower bound: an upper
 // bound on manipulability over the flange's position alone (any orientation) is the arm's
