@@ -1,5 +1,6 @@
 #include "firmware/model_job.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <opencv2/imgproc.hpp>
@@ -10,61 +11,72 @@
 namespace magpie::fw {
 
 // ---- frame store ----------------------------------------------------------------------------
-Status FrameStore::reset(Arena& arena, int width, int height, int capacity) {
+Status FrameStore::reset(Arena& arena, int width, int height, int capacity, int keep) {
   count_ = 0;
-  if (width <= 0 || height <= 0 || capacity <= 0)
-    return Error::make(Err::bad_argument, "frame store %dx%d x %d", width, height, capacity);
+  if (width <= 0 || height <= 0 || capacity <= 0 || keep < 0)
+    return Error::make(Err::bad_argument, "frame store %dx%d x %d (keep %d)", width, height, capacity, keep);
   w_ = width;
   h_ = height;
   capacity_ = capacity;
-  auto g = arena.alloc_array<std::uint8_t>(static_cast<std::size_t>(w_) * h_ * capacity_);
+  every_ = keep == 0 || keep >= capacity ? 1 : (capacity + keep - 1) / keep;
+  kept_slots_ = (capacity + every_ - 1) / every_;
+  const int slots = kept_slots_ + (every_ > 1 ? kPassSlots : 0);
+  auto g = arena.alloc_array<std::uint8_t>(static_cast<std::size_t>(w_) * h_ * slots);
   if (!g) return g.error();
   const std::size_t cw = static_cast<std::size_t>(w_ / kColourDiv), ch = static_cast<std::size_t>(h_ / kColourDiv);
-  auto c = arena.alloc_array<std::uint8_t>(cw * ch * 3 * static_cast<std::size_t>(capacity_));
+  auto c = arena.alloc_array<std::uint8_t>(cw * ch * 3 * static_cast<std::size_t>(slots));
   if (!c) return c.error();
+  auto o = arena.alloc_array<std::int32_t>(static_cast<std::size_t>(slots));
+  if (!o) return o.error();
   gray_ = *g;
   colour_ = *c;
+  owner_ = *o;
+  std::fill(owner_.begin(), owner_.end(), -1);
   return ok_status();
 }
 
-Status FrameStore::add(const std::uint8_t* rgb, int width, int height) {
+int FrameStore::slot_of(int index) const {
+  return index % every_ == 0 ? index / every_ : kept_slots_ + index % kPassSlots;
+}
+
+Status FrameStore::add(const std::uint8_t* rgb, int width, int height, int tracked) {
   if (rgb == nullptr || width != w_ || height != h_)
     return Error::make(Err::bad_argument, "frame %dx%d, the store holds %dx%d", width, height, w_, h_);
   if (count_ >= capacity_) return Error::make(Err::pool_exhausted, "frame store full (%d frames)", capacity_);
+  const int slot = slot_of(count_);
+  const int prev = owner_[static_cast<std::size_t>(slot)];
+  if (prev >= tracked && prev >= 0)
+    return Error::make(Err::busy, "frame store: frame %d not yet tracked (tracking %d frames behind)", prev, count_ - tracked);
   try {
     // Views of the arena: cvtColor and resize write into them without allocating.
     cv::Mat src(h_, w_, CV_8UC3, const_cast<std::uint8_t*>(rgb));
-    cv::Mat gray(h_, w_, CV_8UC1, gray_.data() + static_cast<std::size_t>(count_) * w_ * h_);
+    cv::Mat gray(h_, w_, CV_8UC1, gray_.data() + static_cast<std::size_t>(slot) * w_ * h_);
     cv::cvtColor(src, gray, cv::COLOR_RGB2GRAY);
     const int cw = w_ / kColourDiv, ch = h_ / kColourDiv;
-    cv::Mat colour(ch, cw, CV_8UC3, colour_.data() + static_cast<std::size_t>(count_) * cw * ch * 3);
+    cv::Mat colour(ch, cw, CV_8UC3, colour_.data() + static_cast<std::size_t>(slot) * cw * ch * 3);
     cv::resize(src, colour, colour.size(), 0, 0, cv::INTER_AREA);
   } catch (const cv::Exception& e) {
     return Error::make(Err::internal, "frame %d: %s", count_, e.what());
   }
+  owner_[static_cast<std::size_t>(slot)] = count_;
   ++count_;
   return ok_status();
 }
 
 Result<model::Frame> FrameStore::load(int index) const {
   if (index < 0 || index >= count_) return Error::make(Err::out_of_range, "frame %d of %d stored", index, count_);
+  const int slot = slot_of(index);
+  if (owner_[static_cast<std::size_t>(slot)] != index)
+    return Error::make(Err::not_found, "frame %d no longer stored (every %d-th frame is kept)", index, every_);
   const int cw = w_ / kColourDiv, ch = h_ / kColourDiv;
   model::Frame f;
-  f.gray = cv::Mat(h_, w_, CV_8UC1, const_cast<std::uint8_t*>(gray_.data()) + static_cast<std::size_t>(index) * w_ * h_);
-  f.rgb = cv::Mat(ch, cw, CV_8UC3, const_cast<std::uint8_t*>(colour_.data()) + static_cast<std::size_t>(index) * cw * ch * 3);
+  f.gray = cv::Mat(h_, w_, CV_8UC1, const_cast<std::uint8_t*>(gray_.data()) + static_cast<std::size_t>(slot) * w_ * h_);
+  f.rgb = cv::Mat(ch, cw, CV_8UC3, const_cast<std::uint8_t*>(colour_.data()) + static_cast<std::size_t>(slot) * cw * ch * 3);
   return f;
 }
 
 // ---- job ------------------------------------------------------------------------------------
-Status ModelingJob::start(const ModelingConfig& cfg) {
-  job_.reset();
-  state_ = StepState::running;
-  error_ = Error{};
-  auto a = memory_.arena("modeling");
-  if (!a) return a.error();
-  arena_ = *a;
-  arena_->reset();
-  MAGPIE_TRY(frames_.reset(*arena_, cfg.width, cfg.height, cfg.max_frames));
+model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   model::ModelConfig mc;
   mc.K = cfg.K;
   mc.poses = cfg.poses;
@@ -80,14 +92,26 @@ Status ModelingJob::start(const ModelingConfig& cfg) {
   mc.max_frames = cfg.max_frames;
   mc.given_R.reserve(static_cast<std::size_t>(cfg.max_frames));
   mc.given_t.reserve(static_cast<std::size_t>(cfg.max_frames));
-  job_.emplace(frames_, *arena_, std::move(mc));
+  return mc;
+}
+
+Status ModelingJob::start(const ModelingConfig& cfg) {
+  job_.reset();
+  state_ = StepState::running;
+  error_ = Error{};
+  auto a = memory_.arena("modeling");
+  if (!a) return a.error();
+  arena_ = *a;
+  arena_->reset();
+  MAGPIE_TRY(frames_.reset(*arena_, cfg.width, cfg.height, cfg.max_frames, cfg.keep_frames));
+  job_.emplace(frames_, *arena_, streaming_model_config(cfg));
   return ok_status();
 }
 
 Status ModelingJob::add_frame(const std::uint8_t* rgb, int width, int height, const Mat3& R, const Vec3& t) {
   if (!job_) return Error::make(Err::busy, "model: no capture started");
   if (!job_->capture_open()) return Error::make(Err::busy, "model: capture already finished");
-  MAGPIE_TRY(frames_.add(rgb, width, height));
+  MAGPIE_TRY(frames_.add(rgb, width, height, job_->summary().frames));
   return job_->add_pose(R, t);
 }
 

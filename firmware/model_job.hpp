@@ -36,22 +36,40 @@ struct ModelingConfig {
   Vec3 object = Vec3::Zero();
   double segment_radius = 0.15;
   int max_features = 1500;  // per frame; bounds the features kept in the arena
+  // Frames whose pixels are kept for the dense stage (FrameStore); a longer stream keeps every
+  // k-th. 72 VGA frames are 26 MiB of the 64 MiB arena, leaving room for features, SfM and points.
+  int keep_frames = 72;
 };
 
+// The pipeline's configuration for a firmware capture: a stream of frames (KLT between
+// consecutive ones) with arm-pose priors, growing while the job runs. Benchmarks build the
+// same job from it, so what they measure is what the robot runs.
+model::ModelConfig streaming_model_config(const ModelingConfig& cfg);
+
 // Captured frames in the arena: grey at full size (tracking, dense matching) and colour at a
-// quarter of each side (point colours only), 364 KiB per VGA frame.
+// quarter of each side (point colours only), 364 KiB per VGA frame. A stream longer than
+// `keep` frames keeps every k-th frame for the dense stage (k = ceil(capacity / keep)); the
+// others pass through a small ring of slots that is reused once the job has tracked them
+// (tracking needs each frame once; 134 VGA frames would not fit the arena beside the model).
 class FrameStore final : public model::FrameSource {
  public:
   static constexpr int kColourDiv = 4;
-  Status reset(Arena& arena, int width, int height, int capacity);
-  Status add(const std::uint8_t* rgb, int width, int height);
+  static constexpr int kPassSlots = 4;  // frames in flight between capture and tracking
+  Status reset(Arena& arena, int width, int height, int capacity, int keep = 0 /* 0: every frame */);
+  // `tracked`: frames the job has finished tracking (a pass-through slot holding a frame not yet
+  // tracked is never overwritten: Err::busy).
+  Status add(const std::uint8_t* rgb, int width, int height, int tracked);
   int count() const override { return count_; }
   int capacity() const { return capacity_; }
+  int kept_every() const { return every_; }
+  bool keeps(int index) const override { return index >= 0 && index < count_ && index % every_ == 0; }
   Result<model::Frame> load(int index) const override;
 
  private:
+  int slot_of(int index) const;
   std::span<std::uint8_t> gray_, colour_;
-  int w_ = 0, h_ = 0, count_ = 0, capacity_ = 0;
+  std::span<std::int32_t> owner_;  // per slot: the frame it holds, -1 none
+  int w_ = 0, h_ = 0, count_ = 0, capacity_ = 0, every_ = 1, kept_slots_ = 0;
 };
 
 class ModelingJob final : public BackgroundJob {

@@ -116,6 +116,7 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
     const Vec3& X0 = in_.X[static_cast<std::size_t>(id[0])];
     const Vec3& X1 = in_.X[static_cast<std::size_t>(id[1])];
     const Vec3& X2 = in_.X[static_cast<std::size_t>(id[2])];
+    if (std::max({(X1 - X0).norm(), (X2 - X1).norm(), (X0 - X2).norm()}) > p_.max_edge_m) return;
     Vec3 n = (X1 - X0).cross(X2 - X0);
     if (n.norm() < 1e-15) return;
     n.normalize();

@@ -28,6 +28,8 @@ struct DenseParams {
   double min_ncc = 0.85;       // photo-consistency
   double min_texture = 3.0;    // grey-level std dev of the window
   double max_edge_px = 45;     // longer Delaunay edges span gaps or depth jumps
+  double max_edge_m = 0.03;    // so do triangles whose corners lie far apart in space: a rim
+                               // corner and a desk corner behind it give a plane in mid-air
   double max_grazing_deg = 78; // triangle normal vs viewing ray
   double plane_tol = 0.004;    // point-to-triangle-plane distance, in units of depth
 };

@@ -28,9 +28,13 @@ DeskSegmentStats segment_on_desk(std::pmr::vector<pc::OrientedPoint>& pts, const
       Vec3 n = (b - a).cross(c - a);
       if (n.norm() < 1e-9) continue;
       n.normalize();
+      // Orient the plane towards the object (the object stands on the desk, so its position is
+      // on the desk's upper side); with up known, that side must also be up: a face of the
+      // object above its centre (a box top) is no desk.
+      if (n.dot(object - a) < 0) n = -n;
       const double d = -n.dot(a);
-      if (std::abs(n.dot(object) + d) < p.min_object_height) continue;
-      if (p.up.norm() > 0 && std::abs(n.dot(p.up.normalized())) < std::cos(p.max_tilt_deg * M_PI / 180)) continue;
+      if (n.dot(object) + d < p.min_object_height) continue;
+      if (p.up.norm() > 0 && n.dot(p.up.normalized()) < std::cos(p.max_tilt_deg * M_PI / 180)) continue;
       long count = 0;
       for (const Vec3& x : sample) count += std::abs(n.dot(x) + d) < p.plane_tol;
       if (count > best) best = count, best_n = n, best_d = d;
@@ -52,16 +56,8 @@ DeskSegmentStats segment_on_desk(std::pmr::vector<pc::OrientedPoint>& pts, const
     if (nn.dot(best_n) < 0) nn = -nn;
     best_n = nn;
     best_d = -nn.dot(mean);
-    // The object's side: where most of the off-plane points near the position are.
-    long up = 0, down = 0;
-    for (const Vec3& x : sample) {
-      const double h = best_n.dot(x) + best_d;
-      if (std::abs(h) < p.above_margin) continue;
-      Vec3 foot = x - h * best_n;
-      if ((foot - (object - (best_n.dot(object) + best_d) * best_n)).norm() > p.radius) continue;
-      (h > 0 ? up : down) += 1;
-    }
-    if (down > up) best_n = -best_n, best_d = -best_d;
+    // The object's side, as in the hypotheses: where its position is.
+    if (best_n.dot(object) + best_d < 0) best_n = -best_n, best_d = -best_d;
     st.plane_found = true;
     st.normal = best_n;
     st.offset = best_d;

@@ -21,11 +21,11 @@ struct DeskSegmentParams {
   int sample = 3000;           // points the RANSAC scores each hypothesis on (spread over all)
   double min_inlier_fraction = 0.05;
   std::uint32_t seed = 1;
-  // The desk is below the object: planes passing nearer than this to the object position are
-  // its own faces, not the desk.
+  // The desk is below the object: planes passing nearer than this to the object position, or
+  // above it, are its own faces, not the desk.
   double min_object_height = 0.01;
-  // World up when known (the arm's frame): planes tilted more than max_tilt_deg from it are
-  // rejected. Zero: unknown (poses from images only).
+  // World up when known (the arm's frame): planes tilted more than max_tilt_deg from it, or
+  // with the object below them, are rejected. Zero: unknown (poses from images only).
   Vec3 up = Vec3::Zero();
   double max_tilt_deg = 15;
 };

@@ -1,0 +1,160 @@
+// Modeling on rendered objects, judged from the TRUE mesh (issue 4): every YCB scan in the
+// shared data and the built-in textured objects, standing on the emulator's desk, seen by
+// 134 (and 60) wrist-camera views on three rings at 0.3 m, fed to the firmware's streaming
+// modeling job with arm-like pose priors (2 mm / 0.3 deg per view), in 3 ms slices on one core.
+// Prints per object: views, registered, points, median / p90 distance to the true surface,
+// coverage of the true surface above the desk within 5 mm, median normal error, the job's
+// thread CPU and wall time (and after the last frame), arena high-water, worst slice lateness.
+//
+// Options: --only NAME (substring), --views N (one view count instead of 134 and 60),
+//          --seed S, --no-segment, --prior-mm MM --prior-deg DEG (prior noise, 1 sigma),
+//          --known (take the priors as the poses: no refinement).
+#include <opencv2/core.hpp>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "tools/bench/rendered_model.hpp"
+
+using namespace magpie;
+
+namespace {
+
+std::string data_dir() {
+  if (const char* e = std::getenv("MAGPIE_DATA"); e && *e) return e;
+  return std::string(MAGPIE_SOURCE_DIR) + "/../shared/data";
+}
+
+const char* mark(bool met) { return met ? "met" : "MISSED"; }
+
+struct Totals {
+  int rows = 0, missed = 0;
+};
+
+void print_row(const std::string& name, const rendered::RunResult& r, const rendered::Scores& s, Totals& tot) {
+  const bool acc = s.median_mm <= 1.0 && s.p90_mm <= 3.0;
+  const bool cov = s.coverage_pct >= 80.0;
+  const bool nrm = s.normal_median_deg <= 15.0;
+  const bool spd = r.views < 134 || r.cpu_s <= 5.0;
+  const bool mem = r.high_water_mib <= 64.0;
+  const bool lat = r.after_last_cpu_s <= 1.0;
+  ++tot.rows;
+  tot.missed += !(acc && cov && nrm && spd && mem && lat);
+  std::printf("%-22s %4d %4d %7ld  %5.2f/%5.2f %-6s %5.1f %-6s %5.1f %-6s %5.2f/%5.2f %-6s %5.2f/%5.2f %-6s %5.1f %-6s %6.1f\n",
+              name.c_str(), r.views, r.registered, r.points, s.median_mm, s.p90_mm, mark(acc), s.coverage_pct, mark(cov),
+              s.normal_median_deg, mark(nrm), r.cpu_s, r.wall_s, mark(spd), r.after_last_cpu_s, r.after_last_wall_s,
+              mark(lat), r.high_water_mib, mark(mem), r.worst_late_ms);
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);  // the one-core figure
+  cv::setRNGSeed(1);
+  std::string only;
+  std::vector<int> view_counts{134, 60};
+  std::uint64_t seed = 1;
+  bool segment = true, known = false;
+  double prior_mm = 2.0, prior_deg = 0.3;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--only" && i + 1 < argc) only = argv[++i];
+    else if (a == "--views" && i + 1 < argc) view_counts = {std::atoi(argv[++i])};
+    else if (a == "--seed" && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
+    else if (a == "--no-segment") segment = false;
+    else if (a == "--known") known = true;
+    else if (a == "--prior-mm" && i + 1 < argc) prior_mm = std::atof(argv[++i]);
+    else if (a == "--prior-deg" && i + 1 < argc) prior_deg = std::atof(argv[++i]);
+    else {
+      std::fprintf(stderr, "usage: bench_model_rendered [--only NAME] [--views N] [--seed S] [--no-segment] [--prior-mm MM] [--prior-deg DEG] [--known]\n");
+      return 2;
+    }
+  }
+
+  std::vector<std::string> objects;
+  const std::string ycb = data_dir() + "/ycb";
+  std::error_code ec;
+  if (std::filesystem::is_directory(ycb, ec)) {
+    std::vector<std::string> found;
+    for (const auto& e : std::filesystem::directory_iterator(ycb, ec))
+      if (std::filesystem::exists(e.path() / "textured.obj")) found.push_back(e.path().string());
+    std::sort(found.begin(), found.end());
+    objects.insert(objects.end(), found.begin(), found.end());
+  }
+  if (objects.empty()) std::printf("SKIPPED: YCB objects not found at %s (built-in objects only)\n", ycb.c_str());
+  for (const char* b : {"builtin:box", "builtin:can", "builtin:bottle"}) objects.emplace_back(b);
+
+  std::printf("Targets: median <= 1 mm and p90 <= 3 mm to the true surface; coverage >= 80%% within 5 mm; median normal\n"
+              "error <= 15 deg; 134 frames in <= 5 s thread CPU (one core); <= 1 s after the last frame; arena <= 64 MiB.\n"
+              "Priors: true pose + N(0, 2 mm) per axis, N(0, 0.3 deg) about camera x and y; 3 ms slices; seed %llu.\n\n",
+              static_cast<unsigned long long>(seed));
+  std::printf("%-22s %4s %4s %7s  %-18s %-12s %-12s %-23s %-23s %-12s %6s\n", "object", "view", "reg", "points",
+              "med/p90 mm", "cover %", "normal deg", "cpu/wall s", "after last cpu/wall s", "arena MiB", "late ms");
+  Totals tot;
+  for (const std::string& obj : objects) {
+    const std::string name = obj.rfind("builtin:", 0) == 0 ? obj : std::filesystem::path(obj).filename().string();
+    if (!only.empty() && name.find(only) == std::string::npos) continue;
+    auto scene = rendered::load_scene(obj, seed);
+    if (!scene) {
+      std::printf("%-22s error:%d %s\n", name.c_str(), static_cast<int>(scene.error().code), scene.error().text);
+      ++tot.missed;
+      continue;
+    }
+    const rendered::SurfaceTruth truth((*scene)->meshes[0], (*scene)->object_pose);
+    for (int views : view_counts) {
+      rendered::RunSpec spec;
+      spec.capture.views = views;
+      spec.capture.seed = seed;
+      spec.capture.prior_mm = prior_mm;
+      spec.capture.prior_deg = prior_deg;
+      spec.segment = segment;
+      if (known) spec.poses = model::PoseMode::known;
+      const rendered::RunResult r = rendered::run_capture(**scene, spec);
+      const model::ModelSummary& m = r.summary;
+      if (!r.status) {
+        std::printf("%-22s %4d error:%d %s\n", name.c_str(), views, static_cast<int>(r.status.code()), r.status.error().text);
+        ++tot.missed;
+      } else {
+        print_row(name, r, rendered::score(**scene, truth, r.model), tot);
+        long low = 0, far = 0;
+        long zh[8] = {};
+        for (const auto& p : r.model) {
+          low += p.z < (*scene)->table_z + 0.003;
+          const bool f = truth.distance(Vec3(p.x, p.y, p.z)) > 0.01;
+          far += f;
+          if (f) ++zh[std::clamp(static_cast<int>((p.z - (*scene)->table_z) / 0.02), 0, 7)];
+        }
+        std::fprintf(stderr, "  far points by height above the desk (2 cm bands):");
+        for (long c : zh) std::fprintf(stderr, " %ld", c);
+        std::fprintf(stderr, "\n");
+        std::fprintf(stderr, "  [%s/%d] points on the desk %ld, over 10 mm off the surface %ld\n", name.c_str(), views, low, far);
+      }
+      std::fprintf(stderr, "  [%s/%d] stages cpu-wall s:", name.c_str(), views);
+      for (int k = 0; k < model::kStages - 2; ++k)
+        std::fprintf(stderr, " %s %.2f", model::stage_name(static_cast<model::Stage>(k)), m.stage_us[k] * 1e-6);
+      std::fprintf(stderr, " | late %.1f ms in %s | dense pairs %d px %ld acc %ld rej tex %ld ncc %ld edge %ld plane %ld | seg %s (inliers %ld, normal z %.3f) kept %ld removed %ld\n",
+                   r.worst_late_ms, model::stage_name(r.worst_late_stage), m.dense_pairs, m.dense.pixels, m.dense.accepted,
+                   m.dense.rej_texture, m.dense.rej_ncc, m.dense.rej_edge, m.dense.rej_plane,
+                   m.segment.plane_found ? "plane" : "no-plane", m.segment.plane_inliers, m.segment.normal.z(), m.segment.kept, m.segment.removed);
+      std::fprintf(stderr, "  [%s/%d] features %ld (median %d) tracks %d sparse %d rms %.2f px, arena %.1f MiB\n", name.c_str(),
+                   views, m.features, m.median_features, m.tracks, m.sparse_points, m.rms_px, r.high_water_mib);
+    }
+  }
+  // The untextured object must be refused with the texture error, not modeled.
+  if (only.empty() || std::string("builtin:plain").find(only) != std::string::npos) {
+    auto plain = rendered::load_scene("builtin:plain", seed);
+    rendered::RunSpec spec;
+    spec.capture.views = 24;
+    const rendered::RunResult r = plain ? rendered::run_capture(**plain, spec) : rendered::RunResult{};
+    const bool refused = plain && !r.status && r.status.code() == Err::no_texture;
+    std::printf("%-22s %4d refused with no_texture: %s (%s)\n", "builtin:plain", spec.capture.views, mark(refused),
+                plain ? (r.status ? "modeled" : r.status.error().text) : plain.error().text);
+    tot.missed += !refused;
+  }
+  std::printf("\n%d rows, %d with a target MISSED\n", tot.rows, tot.missed);
+  return 0;
+}

@@ -1,0 +1,392 @@
+// Modeling judged against the TRUE mesh: an object on the emulator's desk is rendered from
+// rings of wrist-camera views, the firmware's modeling job is fed those frames with arm-like
+// pose priors (true pose perturbed per view), and the model is scored from the object's own
+// mesh — distance of each model point to the true surface, coverage of the true surface above
+// the desk, normal error against the nearest true face. Shared by bench_model_rendered and
+// tests/model/test_model_rendered.cpp (header-only: both link the same libraries and neither
+// owns a library of its own).
+#pragma once
+#include <time.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <random>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "algo/capture/capture_plan.hpp"
+#include "algo/mesh/builtin_objects.hpp"
+#include "algo/mesh/mesh.hpp"
+#include "algo/mesh/surface_sampling.hpp"
+#include "algo/model/model_job.hpp"
+#include "boards/emulator/board_desc.hpp"
+#include "boards/emulator/renderer.hpp"
+#include "boards/emulator/renderer_environment.hpp"
+#include "firmware/model_job.hpp"
+
+namespace magpie::rendered {
+
+// ---- capture ------------------------------------------------------------------------------
+
+struct CaptureSpec {
+  int views = 134;
+  double radius = 0.30;                         // camera to object centre [m]
+  std::array<double, 3> elevations_deg{25, 40, 55};
+  double prior_mm = 2.0;                        // per-view pose prior noise (1 sigma): position
+  double prior_deg = 0.3;                       // and orientation, about x and y of the camera
+  std::uint64_t seed = 1;                       // render noise and prior noise
+};
+
+// Full rings around the object (the base drives round it between rings), views spread over the
+// rings in proportion to their circumference, walked as one serpentine stream so consecutive
+// frames stay close for KLT (each ring starts where the previous one ended).
+inline std::vector<Pose3> ring_capture(const Vec3& centre, const CaptureSpec& c) {
+  const std::size_t R = c.elevations_deg.size();
+  std::vector<double> w(R);
+  double sum = 0;
+  for (std::size_t r = 0; r < R; ++r) sum += w[r] = std::cos(deg2rad(c.elevations_deg[r]));
+  std::vector<int> n(R);
+  int given = 0;
+  for (std::size_t r = 0; r < R; ++r) given += n[r] = static_cast<int>(std::floor(c.views * w[r] / sum));
+  for (std::size_t r = 0; given < c.views; r = (r + 1) % R, ++given) ++n[r];
+  std::vector<Pose3> poses;
+  double az0 = 0;
+  for (std::size_t r = 0; r < R; ++r) {
+    const double el = deg2rad(c.elevations_deg[r]);
+    const double dir = r % 2 == 0 ? 1.0 : -1.0;
+    for (int k = 0; k < n[r]; ++k) {
+      const double az = az0 + dir * 2 * kPi * k / n[r];
+      const Vec3 eye = centre + c.radius * Vec3(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      poses.push_back(capture::look_at(eye, centre));
+    }
+    az0 += dir * 2 * kPi * (n[r] - 1) / n[r];
+  }
+  return poses;
+}
+
+struct Prior {
+  Mat3 R;  // x_cam = R x_world + t
+  Vec3 t;
+};
+
+// What the arm's joint encoders and the base odometry would give: the true camera pose off by
+// a small independent error per view.
+inline std::vector<Prior> perturbed_priors(const std::vector<Pose3>& camera_world, const CaptureSpec& c) {
+  std::mt19937_64 rng(c.seed * 7919 + 17);
+  std::normal_distribution<double> mm(0, c.prior_mm * 1e-3), rad(0, deg2rad(c.prior_deg));
+  std::vector<Prior> out;
+  for (const Pose3& cw : camera_world) {
+    const double ax = rad(rng), ay = rad(rng);
+    const Vec3 dt(mm(rng), mm(rng), mm(rng));
+    const Mat3 R = (Eigen::AngleAxisd(ax, Vec3::UnitX()) * Eigen::AngleAxisd(ay, Vec3::UnitY())).toRotationMatrix() *
+                   cw.linear().transpose();
+    const Vec3 t = -cw.linear().transpose() * cw.translation() + dt;
+    out.push_back({R, t});
+  }
+  return out;
+}
+
+// ---- truth --------------------------------------------------------------------------------
+
+// Closest point on a triangle (Ericson, Real-Time Collision Detection 5.1.5).
+inline Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
+  const double den = 1 / (va + vb + vc);
+  return a + ab * (vb * den) + ac * (vc * den);
+}
+
+// The object's true surface in the world frame, with a uniform grid of its faces so the nearest
+// face of a point is found by searching shells of cells outwards.
+class SurfaceTruth {
+ public:
+  static constexpr double kCell = 0.004;  // [m]
+  static constexpr double kMax = 0.05;    // distances beyond are reported as this (far outliers)
+
+  SurfaceTruth(const mesh::Mesh& m, const Pose3& pose) {
+    for (const auto& v : m.vertices) v_.push_back(pose * v.cast<double>());
+    for (std::size_t f = 0; f < m.faces.size(); ++f) {
+      const auto& F = m.faces[f];
+      const Vec3 &a = v_[static_cast<std::size_t>(F[0])], &b = v_[static_cast<std::size_t>(F[1])],
+                 &c = v_[static_cast<std::size_t>(F[2])];
+      const Vec3 n = (b - a).cross(c - a);
+      if (n.norm() < 1e-18) continue;
+      faces_.push_back(F);
+      normals_.push_back(n.normalized());
+    }
+    lo_ = Vec3::Constant(1e9);
+    Vec3 hi = Vec3::Constant(-1e9);
+    for (const auto& v : v_) lo_ = lo_.cwiseMin(v), hi = hi.cwiseMax(v);
+    for (int k = 0; k < 3; ++k) dims_[k] = std::max(1, static_cast<int>(std::ceil((hi[k] - lo_[k]) / kCell)));
+    cells_.assign(static_cast<std::size_t>(dims_[0]) * dims_[1] * dims_[2], {});
+    for (std::size_t f = 0; f < faces_.size(); ++f) {
+      Vec3 flo = Vec3::Constant(1e9), fhi = Vec3::Constant(-1e9);
+      for (int k = 0; k < 3; ++k) flo = flo.cwiseMin(vert(f, k)), fhi = fhi.cwiseMax(vert(f, k));
+      const auto a = cell_of(flo), b = cell_of(fhi);
+      for (int z = a[2]; z <= b[2]; ++z)
+        for (int y = a[1]; y <= b[1]; ++y)
+          for (int x = a[0]; x <= b[0]; ++x) cells_[index(x, y, z)].push_back(static_cast<int>(f));
+    }
+  }
+
+  // Distance to the nearest face (capped at kMax) and that face's outward normal.
+  double distance(const Vec3& p, Vec3* normal = nullptr) const {
+    const auto c = cell_of(p);
+    double best = kMax;
+    int best_f = -1;
+    const int rmax = static_cast<int>(std::ceil(kMax / kCell)) + 1;
+    for (int r = 0; r <= rmax; ++r) {
+      for (int z = c[2] - r; z <= c[2] + r; ++z)
+        for (int y = c[1] - r; y <= c[1] + r; ++y)
+          for (int x = c[0] - r; x <= c[0] + r; ++x) {
+            if (std::max({std::abs(x - c[0]), std::abs(y - c[1]), std::abs(z - c[2])}) != r) continue;
+            if (x < 0 || y < 0 || z < 0 || x >= dims_[0] || y >= dims_[1] || z >= dims_[2]) continue;
+            for (int f : cells_[index(x, y, z)]) {
+              const double d = (p - closest_on_triangle(p, vert(f, 0), vert(f, 1), vert(f, 2))).norm();
+              if (d < best) best = d, best_f = f;
+            }
+          }
+      // Faces in cells further out are at least r cells away (also for points off the grid:
+      // projecting onto the grid's box brings a point no nearer to the faces inside it).
+      if (best <= r * kCell) break;
+    }
+    if (normal) *normal = best_f >= 0 ? normals_[static_cast<std::size_t>(best_f)] : Vec3::Zero();
+    return best;
+  }
+
+ private:
+  const Vec3& vert(std::size_t f, int k) const { return v_[static_cast<std::size_t>(faces_[f][static_cast<std::size_t>(k)])]; }
+  std::array<int, 3> cell_of(const Vec3& p) const {
+    std::array<int, 3> c{};
+    for (int k = 0; k < 3; ++k) c[static_cast<std::size_t>(k)] = std::clamp(static_cast<int>(std::floor((p[k] - lo_[k]) / kCell)), 0, dims_[k] - 1);
+    return c;
+  }
+  std::size_t index(int x, int y, int z) const {
+    return (static_cast<std::size_t>(z) * dims_[1] + static_cast<std::size_t>(y)) * dims_[0] + static_cast<std::size_t>(x);
+  }
+
+  std::vector<Vec3> v_;
+  std::vector<std::array<std::int32_t, 3>> faces_;
+  std::vector<Vec3> normals_;
+  Vec3 lo_;
+  std::array<int, 3> dims_{};
+  std::vector<std::vector<int>> cells_;
+};
+
+struct Scores {
+  long points = 0;             // model points scored
+  double median_mm = 0, p90_mm = 0;
+  double coverage_pct = 0;     // true surface above the desk within 5 mm of a model point
+  double normal_median_deg = 0;
+  long truth_samples = 0;
+};
+
+// Hash grid of model points: "is any point within r of q" for the coverage figure.
+class PointGrid {
+ public:
+  PointGrid(std::span<const pc::OrientedPoint> pts, double cell) : cell_(cell) {
+    for (std::size_t i = 0; i < pts.size(); ++i) map_[key(Vec3(pts[i].x, pts[i].y, pts[i].z))].push_back(i);
+    pts_ = pts;
+  }
+  bool any_within(const Vec3& q, double r) const {
+    const auto k = cell3(q);
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          auto it = map_.find(pack(k[0] + dx, k[1] + dy, k[2] + dz));
+          if (it == map_.end()) continue;
+          for (std::size_t i : it->second)
+            if ((Vec3(pts_[i].x, pts_[i].y, pts_[i].z) - q).squaredNorm() <= r * r) return true;
+        }
+    return false;
+  }
+
+ private:
+  std::array<long, 3> cell3(const Vec3& p) const {
+    return {static_cast<long>(std::floor(p.x() / cell_)), static_cast<long>(std::floor(p.y() / cell_)),
+            static_cast<long>(std::floor(p.z() / cell_))};
+  }
+  static std::uint64_t pack(long x, long y, long z) {
+    return (static_cast<std::uint64_t>(x & 0x1fffff) << 42) | (static_cast<std::uint64_t>(y & 0x1fffff) << 21) |
+           static_cast<std::uint64_t>(z & 0x1fffff);
+  }
+  std::uint64_t key(const Vec3& p) const {
+    const auto c = cell3(p);
+    return pack(c[0], c[1], c[2]);
+  }
+  double cell_;
+  std::span<const pc::OrientedPoint> pts_;
+  std::unordered_map<std::uint64_t, std::vector<std::size_t>> map_;
+};
+
+inline double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+// Every model point is scored (a point left on the desk or in the background counts against
+// the model). Coverage samples the true surface area-weighted, above the desk top only (the
+// face standing on the desk cannot be seen).
+inline Scores score(const emu::StudioScene& S, const SurfaceTruth& truth, std::span<const pc::OrientedPoint> pts,
+                    std::size_t samples = 40000) {
+  Scores s;
+  std::vector<double> d, ang;
+  d.reserve(pts.size());
+  ang.reserve(pts.size());
+  for (const auto& p : pts) {
+    Vec3 n;
+    d.push_back(truth.distance(Vec3(p.x, p.y, p.z), &n));
+    const Vec3 m(p.nx, p.ny, p.nz);
+    if (n.squaredNorm() > 0 && m.squaredNorm() > 0) ang.push_back(rad2deg(std::acos(std::clamp(n.dot(m.normalized()), -1.0, 1.0))));
+  }
+  s.points = static_cast<long>(pts.size());
+  s.median_mm = quantile(d, 0.5) * 1e3;
+  s.p90_mm = quantile(d, 0.9) * 1e3;
+  s.normal_median_deg = quantile(ang, 0.5);
+  const PointGrid grid(pts, 0.005);
+  long seen = 0, covered = 0;
+  for (const auto& q : mesh::sample_surface(S.meshes[0], samples, 12345, S.object_pose)) {
+    if (q.z < S.table_z + 0.003) continue;
+    ++seen;
+    covered += grid.any_within(Vec3(q.x, q.y, q.z), 0.005) ? 1 : 0;
+  }
+  s.truth_samples = seen;
+  s.coverage_pct = seen ? 100.0 * static_cast<double>(covered) / static_cast<double>(seen) : 0;
+  return s;
+}
+
+// ---- the run ------------------------------------------------------------------------------
+
+inline double thread_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+inline std::uint64_t wall_us(const void*) {
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
+}
+
+struct RunResult {
+  Status status = ok_status();
+  int views = 0, registered = 0;
+  long points = 0;
+  double cpu_s = 0, wall_s = 0;                 // the job's own work, frames fed as they come
+  double after_last_cpu_s = 0, after_last_wall_s = 0;  // from finish_capture() to done
+  double worst_late_ms = 0;
+  model::Stage worst_late_stage = model::Stage::track;
+  double high_water_mib = 0, capacity_mib = 0;
+  model::ModelSummary summary;
+  std::vector<pc::OrientedPoint> model;
+};
+
+struct RunSpec {
+  CaptureSpec capture;
+  double slice_ms = 3;             // the firmware's background slice
+  std::size_t arena_bytes = 64u << 20;  // the emulator board's modeling arena
+  bool segment = true;             // desk segmentation around the object, as the firmware does it
+  model::PoseMode poses = model::PoseMode::prior;
+};
+
+// Renders the capture and feeds the firmware's streaming job frame by frame (the job tracks
+// each as it arrives, in slices), then finishes the capture and runs the job to the end. The
+// frame store and every job container live in one arena of the board's modeling size.
+inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
+  RunResult out;
+  const CameraModel& cam = emu::kEmulatorBoard.camera;
+  const std::vector<Pose3> poses = ring_capture(S.object_centre(), spec.capture);
+  const std::vector<Prior> priors = perturbed_priors(poses, spec.capture);
+  out.views = static_cast<int>(poses.size());
+  std::vector<std::uint8_t> buf(spec.arena_bytes);
+  Arena arena("modeling", buf.data(), buf.size());
+  fw::FrameStore store;
+  fw::ModelingConfig fc;
+  fc.K = model::Intrinsics{cam.fx, cam.fy, cam.cx, cam.cy};
+  fc.width = cam.width;
+  fc.height = cam.height;
+  fc.max_frames = out.views;
+  fc.segment = spec.segment;
+  fc.poses = spec.poses;
+  fc.object = S.object_centre();
+  if (Status st = store.reset(arena, cam.width, cam.height, out.views, fc.keep_frames); !st) {
+    out.status = st;
+    return out;
+  }
+  model::ModelJob job(store, arena, fw::streaming_model_config(fc));
+  emu::Renderer renderer(cam);
+  std::vector<std::uint8_t> rgb(static_cast<std::size_t>(cam.width) * cam.height * 3);
+  const auto slice = static_cast<std::uint64_t>(spec.slice_ms * 1000);
+  StepState st = StepState::running;
+  auto run_slices = [&](bool until_waiting) {
+    const double c0 = thread_cpu_s();
+    const auto w0 = wall_us(nullptr);
+    do {
+      st = job.step(Budget{wall_us, nullptr, wall_us(nullptr) + slice});
+    } while (st == StepState::running && !(until_waiting && job.waiting()));
+    out.cpu_s += thread_cpu_s() - c0;
+    out.wall_s += static_cast<double>(wall_us(nullptr) - w0) * 1e-6;
+  };
+  for (int i = 0; i < out.views && st == StepState::running; ++i) {
+    emu::RenderOptions ro;
+    ro.noise_seed = spec.capture.seed * 1000003ull + static_cast<std::uint64_t>(i);
+    if (Status r = renderer.render(S.view(), poses[static_cast<std::size_t>(i)], rgb.data(), ro); !r) {
+      out.status = r;
+      return out;
+    }
+    Status a = store.add(rgb.data(), cam.width, cam.height, job.summary().frames);
+    if (a) a = job.add_pose(priors[static_cast<std::size_t>(i)].R, priors[static_cast<std::size_t>(i)].t);
+    if (!a) {
+      out.status = a;
+      return out;
+    }
+    run_slices(true);  // the arm moves to the next view meanwhile
+  }
+  job.end_capture();
+  const double c_before = out.cpu_s, w_before = out.wall_s;
+  if (st == StepState::running) run_slices(false);
+  out.after_last_cpu_s = out.cpu_s - c_before;
+  out.after_last_wall_s = out.wall_s - w_before;
+  out.summary = job.summary();
+  out.registered = out.summary.registered;
+  out.worst_late_ms = out.summary.max_late_us * 1e-3;
+  out.worst_late_stage = out.summary.max_late_stage;
+  out.high_water_mib = static_cast<double>(arena.high_water()) / (1 << 20);
+  out.capacity_mib = static_cast<double>(arena.capacity()) / (1 << 20);
+  if (st == StepState::failed) {
+    out.status = job.error();
+    return out;
+  }
+  out.model.assign(job.points().begin(), job.points().end());
+  out.points = static_cast<long>(out.model.size());
+  return out;
+}
+
+// A YCB folder (textured.obj inside) or "builtin:NAME", standing on the emulator's desk.
+inline Result<std::unique_ptr<emu::StudioScene>> load_scene(const std::string& spec, std::uint64_t seed) {
+  Result<mesh::Mesh> m = spec.rfind("builtin:", 0) == 0 ? mesh::make_builtin(std::string_view(spec).substr(8), seed)
+                                                         : mesh::load_obj(spec + "/textured.obj");
+  if (!m) return m.error();
+  return emu::make_studio_scene(std::move(*m), seed);
+}
+
+}  // namespace magpie::rendered
