@@ -37,8 +37,10 @@ struct ModelingConfig {
   double segment_radius = 0.15;
   int max_features = 1500;  // per frame; bounds the features kept in the arena
   // Frames whose pixels are kept for the dense stage (FrameStore); a longer stream keeps every
-  // k-th. 72 VGA frames are 26 MiB of the 64 MiB arena, leaving room for features, SfM and points.
-  int keep_frames = 72;
+  // k-th. 60 keeps all of a 60-view capture (21 MiB) and every 3rd of 134 (45 + 4 pass-through
+  // slots, 17 MiB): 72 kept every 2nd of 134 (71 slots, 25 MiB), and refine / dense then
+  // exhausted the 64 MiB arena on the cracker box, banana and apple.
+  int keep_frames = 60;
 };
 
 // The pipeline's configuration for a firmware capture: a stream of frames (KLT between

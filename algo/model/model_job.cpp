@@ -208,6 +208,12 @@ void ModelJob::unit(const Budget& budget) {
           dp.radius = cfg_.crop_radius;
           sum_.segment = segment_on_desk(points_, cfg_.crop_centre, dp);
           sum_.dense_points = static_cast<long>(points_.size());
+          const long need = std::max(cfg_.min_object_points, cfg_.min_object_points_per_pair * sum_.dense_pairs);
+          if (sum_.segment.kept < need)
+            return fail(Error::make(Err::no_texture,
+                                    "%ld model points on the object after desk segmentation (need %ld over %d dense "
+                                    "pairs; %ld on the desk or outside the crop; median %d features per frame)",
+                                    sum_.segment.kept, need, sum_.dense_pairs, sum_.segment.removed, sum_.median_features));
         }
         stage_ = Stage::done;
         return;

@@ -62,6 +62,15 @@ struct ModelConfig {
   DeskSegmentParams segment;
   Vec3 crop_centre = Vec3::Zero();
   double crop_radius = 0.15;
+  // With crop: fewer model points than this left on the object (standing on the desk within
+  // the crop) is no texture. The frame-level feature count cannot see it: an untextured object
+  // on a textured desk has plenty of features per frame, all on the desk and the room, and its
+  // dense points are the desk's (segmented away) plus a few along its silhouette. A textured
+  // object gives tens of thousands (cracker box, 60 views: > 20000).
+  // The count grows with the dense pairs (more views, more silhouette points: the plain box at
+  // 24 views keeps ~185 per pair, the textured box ~1750), so the need is per pair as well.
+  long min_object_points = 2000;
+  long min_object_points_per_pair = 500;
   // Frames arriving while the job runs (the firmware's capture): the source grows, frames are
   // tracked (and, when sequential, matched to their predecessors) as they come, and the job
   // goes on past tracking only after end_capture(). max_frames bounds the source's growth.
