@@ -45,6 +45,28 @@ Cost evaluate(std::span<const BaCamera> cams, std::span<const Vec3> pts, std::sp
   return c;
 }
 
+Vec3 centre_of(const BaCamera& c) { return -c.R.transpose() * c.t; }
+
+// log(R R_prior^T) as a rotation vector: the rotation error in the world frame, which is the
+// frame of the adjuster's left perturbation R <- exp(w) R.
+Vec3 rot_error(const Mat3& R, const Mat3& Rp) {
+  const Eigen::AngleAxisd aa(Mat3(R * Rp.transpose()));
+  return aa.angle() * aa.axis();
+}
+
+// Sum of squared weighted prior residuals; plain least squares, as arm poses are Gaussian and
+// never outliers in the way a mistracked corner is.
+double prior_cost(std::span<const BaCamera> cams, std::span<const BaPrior> priors) {
+  double c = 0;
+  for (std::size_t i = 0; i < priors.size(); ++i) {
+    const BaPrior& p = priors[i];
+    if (cams[i].fixed) continue;
+    if (p.centre_w > 0) c += (p.centre_w * (centre_of(cams[i]) - p.centre)).squaredNorm();
+    if (p.rot_w > 0) c += (p.rot_w * rot_error(cams[i].R, p.R)).squaredNorm();
+  }
+  return c;
+}
+
 }  // namespace
 
 // Work per chunk between deadline checks: about 0.1-0.3 ms each on this machine.
@@ -53,8 +75,10 @@ constexpr std::size_t kPointChunk = 1024;
 constexpr long kSchurBlocksPerChunk = 6000;  // 6x6 block products in the Schur complement
 
 BundleAdjuster::BundleAdjuster(std::span<BaCamera> cams, std::span<Vec3> points, std::span<const BaObs> obs,
-                               const Intrinsics& K, const BaOptions& opt, std::pmr::memory_resource* mr)
-    : cams_(cams), pts_(points), obs_(obs), K_(K), opt_(opt),
+                               const Intrinsics& K, const BaOptions& opt, std::pmr::memory_resource* mr,
+                               std::span<const BaPrior> priors)
+    : cams_(cams), pts_(points), obs_(obs), priors_(priors.size() == cams.size() ? priors : std::span<const BaPrior>()),
+      K_(K), opt_(opt),
       var_(cams.size(), -1, mr), pstart_(points.size() + 1, 0, mr), pidx_(obs.size(), 0, mr),
       U_(mr), bc_(mr), V_(points.size(), mr), Vinv_(points.size(), mr), bp_(points.size(), mr),
       W_(obs.size(), mr), valid_(obs.size(), 0, mr), S_(mr), rhs_(mr), dc_(mr),
@@ -94,6 +118,34 @@ void BundleAdjuster::begin_iteration() {
   pos_ = 0;
 }
 
+// Gauss-Newton terms of the pose priors, into the camera blocks only. With R' = exp(w) R and
+// t' = t + dt the centre C = -R^T t moves by -R^T [t]x w - R^T dt; the rotation error moves by
+// w (the inverse left Jacobian of log is I to within the square of a few milliradians).
+void BundleAdjuster::add_priors() {
+  for (std::size_t i = 0; i < priors_.size(); ++i) {
+    const int ci = var_[i];
+    if (ci < 0) continue;
+    const BaPrior& p = priors_[i];
+    const BaCamera& cam = cams_[i];
+    Mat6& U = U_[static_cast<std::size_t>(ci)];
+    Vec6& b = bc_[static_cast<std::size_t>(ci)];
+    if (p.centre_w > 0) {
+      Eigen::Matrix<double, 3, 6> J;
+      J.leftCols<3>() = -cam.R.transpose() * skew(cam.t);
+      J.rightCols<3>() = -cam.R.transpose();
+      J *= p.centre_w;
+      const Vec3 r = p.centre_w * (centre_of(cam) - p.centre);
+      U.noalias() += J.transpose() * J;
+      b.noalias() -= J.transpose() * r;
+    }
+    if (p.rot_w > 0) {
+      const double w2 = p.rot_w * p.rot_w;
+      U.topLeftCorner<3, 3>() += w2 * Mat3::Identity();
+      b.head<3>() -= w2 * rot_error(cam.R, p.R);
+    }
+  }
+}
+
 bool BundleAdjuster::chunk() {
   const std::size_t nobs = obs_.size(), npt = pts_.size();
   const Eigen::Index n = 6 * nv_;
@@ -113,7 +165,10 @@ bool BundleAdjuster::chunk() {
       pos_ = std::min(nobs, pos_ + kObsChunk);
       if (pos_ < nobs) return true;
       pos_ = 0;
+      new_prior_ = prior_cost(cams, priors_);
+      new_robust_ += new_prior_;
       if (first) {
+        rep_.prior_cost = new_prior_;
         cost_robust_ = new_robust_, cost_plain_ = new_plain_, cost_n_ = new_n_;
         rep_.rms_before = cost_n_ ? std::sqrt(cost_plain_ / cost_n_) : 0;
         if (opt_.max_iterations <= 0) return false;
@@ -159,7 +214,10 @@ bool BundleAdjuster::chunk() {
         W_[k].noalias() = w * Jc.transpose() * Jp;
       }
       pos_ = end;
-      if (pos_ == nobs) begin_iteration();
+      if (pos_ == nobs) {
+        add_priors();
+        begin_iteration();
+      }
       return true;
     }
     case Phase::schur: {
@@ -279,6 +337,7 @@ bool BundleAdjuster::chunk() {
         std::copy(cams_new_.begin(), cams_new_.end(), cams_.begin());
         std::copy(pts_new_.begin(), pts_new_.end(), pts_.begin());
         cost_robust_ = new_robust_, cost_plain_ = new_plain_, cost_n_ = new_n_;
+        rep_.prior_cost = new_prior_;
         lambda_ = std::max(lambda_ / 3, 1e-9);
         if (gain < opt_.rel_tolerance || it_ >= opt_.max_iterations) return false;
         phase_ = Phase::linearise;
@@ -297,8 +356,9 @@ bool BundleAdjuster::chunk() {
 }
 
 Result<BaReport> bundle_adjust(std::span<BaCamera> cams, std::span<Vec3> points, std::span<const BaObs> obs,
-                               const Intrinsics& K, const BaOptions& opt, std::pmr::memory_resource* mr) {
-  BundleAdjuster ba(cams, points, obs, K, opt, mr);
+                               const Intrinsics& K, const BaOptions& opt, std::pmr::memory_resource* mr,
+                               std::span<const BaPrior> priors) {
+  BundleAdjuster ba(cams, points, obs, K, opt, mr, priors);
   ba.step(Budget::unlimited());
   return ba.report();
 }

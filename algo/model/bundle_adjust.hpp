@@ -30,6 +30,16 @@ struct BaObs {
   Vec2 uv;  // measured pixel
 };
 
+// A soft prior on one camera (camera frame as BaCamera): its centre C = -R^T t and rotation.
+// The residuals are (C - centre) * centre_w and log(R R_prior^T) * rot_w, in pixel-equivalent
+// units so that they add to the reprojection cost as they stand (centre_w = sigma_px /
+// sigma_centre [px/m], rot_w = sigma_px / sigma_rot [px/rad]); a weight of 0 leaves it out.
+struct BaPrior {
+  Mat3 R = Mat3::Identity();
+  Vec3 centre = Vec3::Zero();
+  double centre_w = 0, rot_w = 0;
+};
+
 struct BaOptions {
   int max_iterations = 20;
   double huber_px = 1.0;
@@ -41,6 +51,7 @@ struct BaReport {
   double rms_before = 0, rms_after = 0;  // plain (non-robust) reprojection RMS [px]
   int observations = 0;
   int cameras_free = 0;
+  double prior_cost = 0;  // final sum of squared pose-prior residuals [px^2 equivalent]
 };
 
 // Projects X through camera c; false when behind the camera.
@@ -55,8 +66,10 @@ class BundleAdjuster {
  public:
   // The spans are adjusted in place when the adjustment finishes (accepted steps are copied in
   // as they are accepted). They and `mr` must outlive the adjuster; buffers come from `mr`.
+  // `priors` is empty or one per camera; pose priors only add to the 6x6 camera blocks, so
+  // the Schur structure is unchanged, and they fix the gauge (no camera need be fixed).
   BundleAdjuster(std::span<BaCamera> cams, std::span<Vec3> points, std::span<const BaObs> obs, const Intrinsics& K,
-                 const BaOptions& opt, std::pmr::memory_resource* mr);
+                 const BaOptions& opt, std::pmr::memory_resource* mr, std::span<const BaPrior> priors = {});
   StepState step(const Budget& budget);
   const BaReport& report() const { return rep_; }
 
@@ -64,10 +77,12 @@ class BundleAdjuster {
   enum class Phase { cost0, linearise, schur, factor, solve, backsub, cost_new, decide, done };
   bool chunk();  // one chunk of the current phase; false when the adjustment is finished
   void begin_iteration();
+  void add_priors();
 
   std::span<BaCamera> cams_;
   std::span<Vec3> pts_;
   std::span<const BaObs> obs_;
+  std::span<const BaPrior> priors_;
   Intrinsics K_;
   BaOptions opt_;
   BaReport rep_;
@@ -75,7 +90,7 @@ class BundleAdjuster {
   std::size_t pos_ = 0;  // progress inside the phase (observation, point or block column)
   int nv_ = 0, it_ = 0;
   double lambda_ = 1e-4;
-  double cost_robust_ = 0, cost_plain_ = 0, new_robust_ = 0, new_plain_ = 0;
+  double cost_robust_ = 0, cost_plain_ = 0, new_robust_ = 0, new_plain_ = 0, new_prior_ = 0;
   int cost_n_ = 0, new_n_ = 0;
   bool factor_ok_ = true;
   std::pmr::vector<int> var_, pstart_, pidx_;
@@ -92,6 +107,7 @@ class BundleAdjuster {
 
 // Runs a BundleAdjuster to the end in one call.
 Result<BaReport> bundle_adjust(std::span<BaCamera> cams, std::span<Vec3> points, std::span<const BaObs> obs,
-                               const Intrinsics& K, const BaOptions& opt, std::pmr::memory_resource* mr);
+                               const Intrinsics& K, const BaOptions& opt, std::pmr::memory_resource* mr,
+                               std::span<const BaPrior> priors = {});
 
 }  // namespace magpie::model

@@ -40,11 +40,13 @@ Sfm::Sfm(const Tracks& tracks, int frames, const Intrinsics& K, const SfmParams&
 void Sfm::set_poses(const std::vector<Mat3>& R, const std::vector<Vec3>& t, const std::vector<bool>& have, PoseMode mode) {
   mode_ = mode;
   prior_centre_.assign(static_cast<std::size_t>(frames_), Vec3::Zero());
+  prior_R_.assign(static_cast<std::size_t>(frames_), Mat3::Identity());
   has_prior_.assign(static_cast<std::size_t>(frames_), 0);
   for (int f = 0; f < frames_; ++f) {
     std::size_t i = static_cast<std::size_t>(f);
     if (i >= have.size() || !have[i]) continue;
     prior_centre_[i] = -R[i].transpose() * t[i];
+    prior_R_[i] = R[i];
     has_prior_[i] = 1;
     cams_[i].R = R[i];
     cams_[i].t = t[i];
@@ -52,7 +54,9 @@ void Sfm::set_poses(const std::vector<Mat3>& R, const std::vector<Vec3>& t, cons
     registered_[i] = 1;
     if (fixed_frame_ < 0) fixed_frame_ = f;
   }
-  if (fixed_frame_ >= 0) cams_[static_cast<std::size_t>(fixed_frame_)].fixed = true;
+  // With the priors in the adjustment they hold the gauge; fixing one camera would instead
+  // make its prior error exact and bend the rest to it.
+  if (fixed_frame_ >= 0 && !priors_in_ba()) cams_[static_cast<std::size_t>(fixed_frame_)].fixed = true;
 }
 
 StepState Sfm::step(const Budget& budget) {
@@ -120,7 +124,7 @@ void Sfm::unit(const Budget& budget) {
       return;
     case Phase::final_ba:
       for (Op op : {Op::filter, Op::adjust_final, Op::filter, Op::triangulate_all, Op::adjust_final, Op::filter}) push(op);
-      if (mode_ == PoseMode::prior) push(Op::align_to_prior);
+      if (mode_ == PoseMode::prior && (!priors_in_ba() || p_.prior_realign)) push(Op::align_to_prior);
       phase_ = Phase::done;  // finished once the queue above has drained
       return;
     case Phase::done:
@@ -389,11 +393,21 @@ void Sfm::begin_adjust(int iterations) {
     A.pt_of[ti] = pi;
     A.pts.push_back(X_[ti]);
   }
+  if (priors_in_ba()) {
+    const double cw = p_.prior_sigma_px / p_.prior_centre_sigma_m;
+    const double rw = p_.prior_sigma_px / deg2rad(p_.prior_rot_sigma_deg);
+    A.priors.assign(A.cams.size(), BaPrior{});
+    for (int f = 0; f < frames_; ++f) {
+      const std::size_t i = static_cast<std::size_t>(f);
+      if (A.cam_of[i] < 0 || !has_prior_[i]) continue;
+      A.priors[static_cast<std::size_t>(A.cam_of[i])] = BaPrior{prior_R_[i], prior_centre_[i], cw, rw};
+    }
+  }
   BaOptions opt;
   opt.max_iterations = iterations;
   opt.huber_px = p_.huber_px;
   opt.rel_tolerance = p_.ba_rel_tolerance;
-  A.ba.emplace(A.cams, A.pts, A.obs, K_, opt, mr_);
+  A.ba.emplace(A.cams, A.pts, A.obs, K_, opt, mr_, A.priors);
 }
 
 void Sfm::end_adjust() {
@@ -412,10 +426,11 @@ void Sfm::end_adjust() {
   adjusting_.reset();
 }
 
-// The adjustment fixes one camera and leaves the rest of the gauge (scale, and the fixed
-// camera's own prior error) free; the arm's priors are metric and unbiased in the world, so
-// the refined model is put back onto them by the similarity that best maps the refined camera
-// centres onto the prior centres (Umeyama).
+// Only with the pose priors off (SfmParams sigmas <= 0) or prior_realign: the adjustment then
+// fixes one camera and leaves the rest of the gauge (scale, and the fixed camera's own prior
+// error) free; the arm's priors are metric and unbiased in the world, so the refined model is
+// put back onto them by the similarity that best maps the refined camera centres onto the
+// prior centres (Umeyama).
 void Sfm::align_to_prior() {
   std::vector<int> use;
   for (int f = 0; f < frames_; ++f)

@@ -2,7 +2,8 @@
 //  --poses none : two-view start (essential matrix + recoverPose on the best-scoring pair),
 //                 growth by PnP RANSAC + LM refinement, multi-view triangulation of new tracks,
 //                 Huber bundle adjustment on a geometric schedule, outlier filtering.
-//  --poses prior: given poses are metric initial values; triangulate, then adjust everything.
+//  --poses prior: given poses are metric initial values and soft priors (centre, rotation) in
+//                 every adjustment, which hold the gauge; triangulate, then adjust everything.
 //  --poses known: given poses are kept; only the points are triangulated and adjusted.
 // step(budget) works until the budget's deadline in small units (one start-pair candidate,
 // one view registered, a chunk of tracks triangulated, a chunk of a bundle adjustment) so a
@@ -37,6 +38,17 @@ struct SfmParams {
   double huber_px = 0.3;        // Huber knee: the corners are good to ~0.3 px, so beyond that weigh down (templeRing: 0.5 -> 0.3 px: 0.204 -> 0.171 deg alone)
   double global_ba_growth = 1.15;  // adjust everything when the model grew by this factor
   double prior_gate_px = 12;    // --poses prior: first triangulation and adjustment accept this much (arm priors are off by mm and tenths of a degree)
+  // --poses prior: each camera's prior pose is a soft constraint in every adjustment (sigma of
+  // the centre and of the rotation, weighed against reprojection residuals of prior_sigma_px),
+  // which fixes the gauge metrically; with the gauge free and a similarity fitted afterwards a
+  // one-sided arc let the structure drift (rendered soup can, 60 views, exact priors: 1.05 / 9.6
+  // mm median / p90 before, 0.37 / 2.1 mm with the priors; known poses 0.16 / 0.52 mm).
+  // A sigma <= 0 turns the priors off (one camera fixed, then the similarity realignment); a
+  // second pass that takes a --poses none result as "priors" in arbitrary units should do so.
+  double prior_centre_sigma_m = 0.002;
+  double prior_rot_sigma_deg = 0.3;
+  double prior_sigma_px = 0.3;  // the corners' noise, as for huber_px
+  bool prior_realign = false;   // also fit the similarity after adjusting with priors (no help measured: soup 0.41 -> 0.34 mm median, box 0.38 -> 0.67)
 };
 
 enum class PoseMode { none, prior, known };
@@ -78,12 +90,13 @@ class Sfm {
   // A bundle adjustment in progress: its problem lives in scratch memory of the arena until it
   // finishes (nothing else allocates from the arena meanwhile: SfM runs after capture).
   struct Adjusting {
-    explicit Adjusting(std::pmr::memory_resource* mr) : scope(mr), cam_of(mr), pt_of(mr), cams(mr), pts(mr), obs(mr) {}
+    explicit Adjusting(std::pmr::memory_resource* mr) : scope(mr), cam_of(mr), pt_of(mr), cams(mr), pts(mr), obs(mr), priors(mr) {}
     ScratchScope scope;  // first member: rewinds the arena after everything below is gone
     std::pmr::vector<int> cam_of, pt_of;
     std::pmr::vector<BaCamera> cams;
     std::pmr::vector<Vec3> pts;
     std::pmr::vector<BaObs> obs;
+    std::pmr::vector<BaPrior> priors;
     std::optional<BundleAdjuster> ba;
   };
   struct StartCandidate {
@@ -101,10 +114,14 @@ class Sfm {
   void filter_observations();
   void align_to_prior();
   void push(Op op) { ops_.push_back(op); }
+  bool priors_in_ba() const {
+    return mode_ == PoseMode::prior && p_.prior_centre_sigma_m > 0 && p_.prior_rot_sigma_deg > 0;
+  }
 
   std::vector<Op> ops_;
   double gate_px_ = 0;  // reprojection gate in use (p_.max_reproj_px, or looser on arm priors)
   std::vector<Vec3> prior_centre_;  // camera centres of the prior poses (prior mode)
+  std::vector<Mat3> prior_R_;
   std::vector<std::uint8_t> has_prior_;
   std::size_t op_pos_ = 0;   // progress inside the front op (tracks triangulated)
   std::optional<Adjusting> adjusting_;
