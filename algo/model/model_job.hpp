@@ -67,10 +67,11 @@ struct ModelConfig {
   // on a textured desk has plenty of features per frame, all on the desk and the room, and its
   // dense points are the desk's (segmented away) plus a few along its silhouette. A textured
   // object gives tens of thousands (cracker box, 60 views: > 20000).
-  // The count grows with the dense pairs (more views, more silhouette points: the plain box at
-  // 24 views keeps ~185 per pair, the textured box ~1750), so the need is per pair as well.
+  // Optional need per dense pair (the silhouette points grow with the pairs). Off: the plain box
+  // at 24 views keeps 215 per pair, but the textured banana only 77 and the apple 228 (45 pairs
+  // at 134 views), so a per-pair need refused real objects; a small object is no plain one.
   long min_object_points = 2000;
-  long min_object_points_per_pair = 500;
+  long min_object_points_per_pair = 0;
   // Frames arriving while the job runs (the firmware's capture): the source grows, frames are
   // tracked (and, when sequential, matched to their predecessors) as they come, and the job
   // goes on past tracking only after end_capture(). max_frames bounds the source's growth.

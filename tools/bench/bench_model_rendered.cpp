@@ -148,7 +148,7 @@ int main(int argc, char** argv) {
   if (only.empty() || std::string("builtin:plain").find(only) != std::string::npos) {
     auto plain = rendered::load_scene("builtin:plain", seed);
     rendered::RunSpec spec;
-    spec.capture.views = 24;
+    spec.capture.views = view_counts.size() == 1 ? view_counts[0] : 24;  // --views N: the plain box at N too
     const rendered::RunResult r = plain ? rendered::run_capture(**plain, spec) : rendered::RunResult{};
     const bool refused = plain && !r.status && r.status.code() == Err::no_texture;
     std::printf("%-22s %4d refused with no_texture: %s (%s)\n", "builtin:plain", spec.capture.views, mark(refused),
