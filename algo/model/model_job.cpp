@@ -156,7 +156,12 @@ void ModelJob::unit(const Budget& budget) {
           t[static_cast<std::size_t>(f)] = sfm1_->camera(f).t;
           have[static_cast<std::size_t>(f)] = true;
         }
-      sfm2_.emplace(*tracks2_, N, cfg_.K, cfg_.sfm, &mr_);
+      // The first pass's poses seed the second. From images alone they are in arbitrary units,
+      // so they must not become metric soft priors (sigma 0: free gauge, then a similarity
+      // back onto them); arm priors keep their weights.
+      SfmParams refine = cfg_.sfm;
+      if (cfg_.poses == PoseMode::none) refine.prior_centre_sigma_m = refine.prior_rot_sigma_deg = 0;
+      sfm2_.emplace(*tracks2_, N, cfg_.K, refine, &mr_);
       sfm2_->set_poses(R, t, have, cfg_.poses == PoseMode::known ? PoseMode::known : PoseMode::prior);
       stage_ = Stage::refine;
       return;
