@@ -87,19 +87,16 @@ void Mission::enter(MissionState s) {
 }
 
 void Mission::fail(Err code, const char* fmt, ...) {
-  Error e;
-  e.code = code;
   va_list ap;
   va_start(ap, fmt);
-  std::vsnprintf(e.text, sizeof e.text, fmt, ap);
+  error_ = Error::vmake(code, fmt, ap);
   va_end(ap);
-  error_ = e;
   const MissionState where = state_;
   (void)fw_.command_base(0, 0, 0.1);
   fw_.board().arm().stop();
   if (fw_.scheduler().job() == &work_) fw_.scheduler().set_job(nullptr);
   enter(MissionState::failed);
-  fw_.emit("mission failed in=%s error:%d %s", mission_state_name(where), static_cast<int>(code), e.text);
+  fw_.emit("mission failed in=%s error:%d %s", mission_state_name(where), static_cast<int>(code), error_.text);
 }
 
 bool Mission::timed_out(double seconds, const char* what) {

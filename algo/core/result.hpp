@@ -42,12 +42,17 @@ struct Error {
   char text[120] = {};
 
   static Error make(Err c, const char* fmt, ...) __attribute__((format(printf, 2, 3))) {
-    Error e;
-    e.code = c;
     va_list ap;
     va_start(ap, fmt);
-    std::vsnprintf(e.text, sizeof e.text, fmt, ap);
+    Error e = vmake(c, fmt, ap);
     va_end(ap);
+    return e;
+  }
+  // For functions that take their own printf-style arguments and pass them on.
+  static Error vmake(Err c, const char* fmt, va_list ap) __attribute__((format(printf, 2, 0))) {
+    Error e;
+    e.code = c;
+    std::vsnprintf(e.text, sizeof e.text, fmt, ap);
     return e;
   }
 };
