@@ -13,7 +13,7 @@ add_library(magpie_algo_mesh STATIC mesh/obj_loader.cpp mesh/mesh_geometry.cpp m
 target_link_libraries(magpie_algo_mesh PUBLIC magpie_algo_image magpie_algo_core)
 set_property(GLOBAL APPEND PROPERTY MAGPIE_ALGO_LIBS magpie_algo_mesh)
 
-add_library(magpie_algo_nav STATIC nav/floor_map.cpp nav/potential_field.cpp)
+add_library(magpie_algo_nav STATIC nav/floor_map.cpp nav/potential_field.cpp nav/route.cpp)
 target_link_libraries(magpie_algo_nav PUBLIC magpie_algo_core)
 set_property(GLOBAL APPEND PROPERTY MAGPIE_ALGO_LIBS magpie_algo_nav)
 

@@ -67,6 +67,8 @@ constexpr double kMinHeldWidth = 0.002;   // [m] jaws not closed on nothing
 constexpr double kHandoverDistance = 0.85;  // base centre to the person [m]
 constexpr double kHoldForPersonS = 1.0;   // the person takes hold before the jaws open
 constexpr int kFrameRetries = 3;
+constexpr double kFarDriveLimitS = 60;      // to the far standoff, before the far leg is dropped
+constexpr double kWaypointReachedM = 0.08;  // a route waypoint counts as passed this close
 
 }  // namespace
 
@@ -83,6 +85,7 @@ void Mission::enter(MissionState s) {
   entered_ = false;
   step_ = 0;
   path_step_ = 0;
+  route_step_ = 0;
   if (!finished()) fw_.emit("mission %s t=%.3f", mission_state_name(s), static_cast<double>(t) * 1e-6);
 }
 
@@ -168,12 +171,14 @@ bool Mission::holding() const {
   return g.contact[0] && g.contact[1] && g.width > kMinHeldWidth;
 }
 
-bool Mission::drive_to(const Pose2& goal, double final_clearance) {
+bool Mission::drive_to(const Pose2& goal, double final_clearance, bool pass_through) {
   const hal::Odometry o = fw_.board().wheels().odometry();
   if (o.bumper) {
     fail(Err::hardware, "%s: base bumped into something at %.3f,%.3f", mission_state_name(state_), o.pose.x, o.pose.y);
     return false;
   }
+  // A waypoint on the way is passed, not stopped at: the next one's command follows at once.
+  if (pass_through && std::hypot(goal.x - o.pose.x, goal.y - o.pose.y) < kWaypointReachedM) return true;
   nav::FieldParams p;
   p.robot_radius = fw_.board().desc().base.radius;
   // A goal close to an obstacle (the desk) must not be pushed away by that obstacle.
@@ -190,6 +195,29 @@ bool Mission::drive_to(const Pose2& goal, double final_clearance) {
     return false;
   }
   return false;
+}
+
+bool Mission::drive_route(const nav::Route& route, bool reverse, const Pose2& goal, double final_clearance) {
+  // Forward: the route's waypoints, its last being `goal`; reverse: back along them to `goal`.
+  const int legs = route.count;
+  if (reverse && route_step_ == 0) {
+    // Back from wherever the base stopped along the route: from its nearest waypoint on.
+    const hal::Odometry o = fw_.board().wheels().odometry();
+    double best = 1e9;
+    for (int i = 0; i + 1 < legs; ++i) {
+      const double d = (route.points[static_cast<std::size_t>(i)] - Vec2(o.pose.x, o.pose.y)).norm();
+      if (d < best) best = d, route_step_ = legs - 2 - i;
+    }
+  }
+  while (route_step_ < legs - 1) {
+    const int i = reverse ? legs - 2 - route_step_ : route_step_;
+    const Vec2 w = route.points[static_cast<std::size_t>(i)];
+    const hal::Odometry o = fw_.board().wheels().odometry();
+    const Pose2 via{w.x(), w.y(), std::atan2(w.y() - o.pose.y, w.x() - o.pose.x)};
+    if (!drive_to(via, nav::FieldParams{}.influence + 0.01, true)) return false;
+    ++route_step_;
+  }
+  return drive_to(goal, final_clearance);
 }
 
 // Starts `k` once per state (step_ 0 -> 1); true once it finished well.
@@ -266,8 +294,17 @@ void Mission::step_state() {
         if (!command_arm(b.desc().arm_home, "home")) return;
         entered_ = true;
       }
-      const double clearance = work_.site().map.clearance(Vec2(work_.standoff().x, work_.standoff().y)) - b.desc().base.radius;
-      if (drive_to(work_.standoff(), clearance) && arm_at(b.desc().arm_home)) enter(MissionState::capture);
+      const Pose2& goal = work_.standoff(work_.leg());
+      if (work_.leg() > 0 && in_state_s() > kFarDriveLimitS) {
+        // The far side only completes the model: without it the near leg still makes one.
+        fw_.emit("mission capture far leg skipped: standoff not reached within %.0f s", kFarDriveLimitS);
+        work_.drop_current_leg();
+        enter(MissionState::model);
+        return;
+      }
+      const double clearance = work_.site().map.clearance(Vec2(goal.x, goal.y)) - b.desc().base.radius;
+      const bool there = work_.leg() == 0 ? drive_to(goal, clearance) : drive_route(work_.far_route(), false, goal, clearance);
+      if (there && arm_at(b.desc().arm_home)) enter(MissionState::capture);
       return;
     }
     case MissionState::capture:
@@ -290,7 +327,14 @@ void Mission::step_state() {
       return;
     case MissionState::drive_grasp: {
       const Pose2 goal = work_.grasps()[0].base;
-      if (step_ == 0) {
+      if (step_ == 0 && work_.at_far_side()) {
+        // Back round the desk to the near standoff first, the way the base came.
+        const Pose2& near = work_.standoff(0);
+        const double clearance = work_.site().map.clearance(Vec2(near.x, near.y)) - b.desc().base.radius;
+        if (drive_route(work_.far_route(), true, near, clearance)) step_ = 1;
+        return;
+      }
+      if (step_ <= 1) {
         if (drive_to(goal, 0.02)) step_ = 10;
         return;
       }
@@ -411,6 +455,11 @@ void Mission::step_capture() {
       return;
     case 1:
       if (!job_finished("capture_plan")) return;
+      if (views.count == 0) {  // a far leg without reachable viewpoints
+        work_.drop_current_leg();
+        enter(MissionState::model);
+        return;
+      }
       step_ = 2;
       mark_us_ = 0;  // view index
       entered_ = false;
@@ -445,8 +494,8 @@ void Mission::step_capture() {
         return;
       }
       frame_retries_ = 0;
-      if (v == 0 && work_.detail()[0]) fw_.emit("mission capture %s", work_.detail());
-      if (v == 0 && work_.reused()) {
+      if (v == 0 && work_.leg() == 0 && work_.detail()[0]) fw_.emit("mission capture %s", work_.detail());
+      if (v == 0 && work_.leg() == 0 && work_.reused()) {
         fw_.emit("mission library hit %s similarity=%.2f: modeling skipped", work_.library_hit()->id,
                  work_.hit_similarity());
         enter(MissionState::plan);
@@ -458,7 +507,12 @@ void Mission::step_capture() {
         step_ = 2;
         return;
       }
-      fw_.emit("mission capture frames=%d", work_.frames());
+      fw_.emit("mission capture leg=%d frames=%d", work_.leg(), work_.frames());
+      if (work_.leg() + 1 < work_.legs()) {
+        work_.set_leg(work_.leg() + 1);
+        enter(MissionState::drive_standoff);  // the arm folds before the base moves
+        return;
+      }
       enter(MissionState::model);
       return;
     }

@@ -23,7 +23,8 @@ enum class MissionState {
   idle,
   prepare,         // job: site map, library, standoff pose, capture plan
   drive_standoff,  // potential field to the standoff pose facing the object
-  capture,         // arm through the capture plan, a frame per viewpoint
+  capture,         // arm through the capture plan, a frame per viewpoint; then again from the
+                   // far standoff (drive_standoff, capture) when the map leaves room there
   model,           // job: images + arm poses -> oriented points
   plan,            // job: oriented points -> ranked grasps with base poses
   stow,            // arm folded before the base moves
@@ -76,7 +77,10 @@ class Mission {
   // Steps along a path, one posture at a time; true once the last one is reached.
   bool follow(const JointPath& path, const char* what);
   bool command_arm(const JointVector& q, const char* what);
-  bool drive_to(const Pose2& goal, double final_clearance);
+  // pass_through: true within kWaypointReachedM of goal's position, without stopping there.
+  bool drive_to(const Pose2& goal, double final_clearance, bool pass_through = false);
+  // Along a route's waypoints (or back along them), then to `goal`; true once there.
+  bool drive_route(const nav::Route& route, bool reverse, const Pose2& goal, double final_clearance);
   bool job_finished(const char* what);
   bool holding() const;
   void step_state();
@@ -97,6 +101,7 @@ class Mission {
   std::uint64_t paused_at_us_ = 0;
   int step_ = 0;           // sub-step within a state (viewpoint, waypoint, phase)
   int path_step_ = 0;      // postures of the state's path reached (follow)
+  int route_step_ = 0;     // route waypoints passed (drive_route)
   std::uint64_t mark_us_ = 0;
   JointVector arm_goal_{};
   std::uint64_t arm_goal_settle_us_ = 0;

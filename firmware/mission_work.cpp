@@ -19,6 +19,13 @@ constexpr double kCropRadius = 0.14;   // points kept within this of the given p
 constexpr double kCropAbove = 0.012;   // and this far above the desk top (desk points are noisy) [m]
 constexpr int kMinObjectPoints = 200;
 constexpr double kStandoffMargin = 0.04;  // footprint to nearest obstacle at the standoff [m]
+constexpr double kMaxStandoffDistance = 1.2;  // base centre to the object [m]
+// The far standoff's bearing from the object lies within this of the opposite of the near
+// one's, so the two legs together see every side.
+constexpr double kFarSpreadDeg = 70;
+// The far leg's arm reaches over the desk from further away: lower rings swing the wrist and
+// fingers down into the desk between viewpoints.
+constexpr std::array<double, 3> kFarLegElevationsDeg{35, 50, 65};
 
 Pose3 camera_world_of(hal::Board& b, const JointVector& q, const Pose2& base) {
   const hal::BoardDesc& d = b.desc();
@@ -60,6 +67,10 @@ void MissionWork::begin_mission() {
   points_ = {};
   views_ = capture::CapturePlan{};
   frames_.reset({}, 0, 0, 0);
+  legs_ = 1;
+  leg_ = 0;
+  went_far_ = false;
+  far_route_ = nav::Route{};
   look_ = Appearance{};
   camera_failures_ = 0;
 }
@@ -112,28 +123,63 @@ Status MissionWork::do_prepare() {
     // An unreadable library costs the reuse, not the mission.
     std::snprintf(detail_, sizeof detail_, "library: %.140s", s.message());
   }
-  // The standoff: nearest spot facing the object whose footprint clears every obstacle,
-  // searched on circles around the object, towards where the robot is now.
+  // The near standoff: nearest spot facing the object whose footprint clears every obstacle,
+  // towards where the robot is now; then one on the far side, if the map leaves room there.
   const Pose2 now = board_.wheels().odometry().pose;
-  const double radius = board_.desc().base.radius;
   const double toward = std::atan2(now.y - object_.y(), now.x - object_.x());
-  bool found = false;
-  for (double d = 0.35; d <= 1.2 && !found; d += 0.01) {
-    for (int k = 0; k <= 36 && !found; ++k) {
-      const double a = toward + deg2rad(5.0 * ((k + 1) / 2) * (k % 2 ? 1 : -1));
-      const Vec2 p = object_.head<2>() + d * Vec2(std::cos(a), std::sin(a));
-      if (site_.map.clearance(p) >= radius + kStandoffMargin) {
-        standoff_ = Pose2{p.x(), p.y(), std::atan2(object_.y() - p.y(), object_.x() - p.x())};
-        found = true;
-      }
+  auto near = find_standoff(toward, 90);
+  if (!near) return Error::make(Err::infeasible, "no standoff pose within 1.2 m of the object clears the obstacles");
+  standoffs_[0] = *near;
+  legs_ = 1;
+  if (auto far = find_standoff(toward + kPi, kFarSpreadDeg)) {
+    auto route = route_between(standoffs_[0], *far);
+    if (route) {
+      standoffs_[1] = *far;
+      far_route_ = *route;
+      legs_ = 2;
+    } else {
+      std::snprintf(detail_ + std::strlen(detail_), sizeof detail_ - std::strlen(detail_), "%sfar side: %.100s",
+                    detail_[0] ? " " : "", route.error().text);
     }
   }
-  if (!found) return Error::make(Err::infeasible, "no standoff pose within 1.2 m of the object clears the obstacles");
   if (manip_ref_ == 0) manip_ref_ = grasp::reference_manipulability(board_.desc().arm);
   std::snprintf(detail_ + std::strlen(detail_), sizeof detail_ - std::strlen(detail_),
-                "%sstandoff=%.3f,%.3f,%.3f library=%d", detail_[0] ? " " : "", standoff_.x, standoff_.y,
-                standoff_.yaw, library_.count());
+                "%sstandoff=%.3f,%.3f,%.3f far=%s library=%d", detail_[0] ? " " : "", standoffs_[0].x, standoffs_[0].y,
+                standoffs_[0].yaw, legs_ > 1 ? "yes" : "none", library_.count());
+  if (legs_ > 1)
+    std::snprintf(detail_ + std::strlen(detail_), sizeof detail_ - std::strlen(detail_),
+                  " far_standoff=%.3f,%.3f,%.3f route=%d waypoints %.2fm", standoffs_[1].x, standoffs_[1].y,
+                  standoffs_[1].yaw, far_route_.count, far_route_.length);
   return {};
+}
+
+Result<nav::Route> MissionWork::route_between(const Pose2& from, const Pose2& to) {
+  nav::RouteParams rp;
+  rp.robot_radius = board_.desc().base.radius;
+  rp.margin = kStandoffMargin;
+  const Vec2 a(from.x, from.y), b(to.x, to.y);
+  auto a_job = arena("job");
+  if (!a_job) return a_job.error();
+  (*a_job)->reset();
+  auto cells = (*a_job)->alloc_array<nav::RouteCell>(nav::route_cells(a, b, rp));
+  if (!cells) return cells.error();
+  return nav::plan_route(site_.map, a, b, rp, *cells);
+}
+
+// Nearest pose facing the object, on circles of growing radius around it, at bearings within
+// spread_deg of `toward` (nearest bearing first), whose footprint clears every obstacle.
+std::optional<Pose2> MissionWork::find_standoff(double toward, double spread_deg) const {
+  const double radius = board_.desc().base.radius;
+  const int steps = static_cast<int>(spread_deg / 5.0);
+  for (double d = 0.35; d <= kMaxStandoffDistance; d += 0.01) {
+    for (int k = 0; k <= 2 * steps; ++k) {
+      const double a = toward + deg2rad(5.0 * ((k + 1) / 2) * (k % 2 ? 1 : -1));
+      const Vec2 p = object_.head<2>() + d * Vec2(std::cos(a), std::sin(a));
+      if (site_.map.clearance(p) >= radius + kStandoffMargin)
+        return Pose2{p.x(), p.y(), std::atan2(object_.y() - p.y(), object_.x() - p.x())};
+    }
+  }
+  return std::nullopt;
 }
 
 Status MissionWork::do_capture_plan() {
@@ -142,25 +188,46 @@ Status MissionWork::do_capture_plan() {
   capture::CaptureParams cp;
   cp.tip_reach = d.gripper.flange_to_tip;
   cp.tip_half_span = 0.5 * d.gripper.max_opening + d.gripper.finger_thickness;
+  if (leg_ > 0) {
+    // The far half only, at the near leg's spacing (260 deg in 11 steps): the sides are seen.
+    cp.half_arc_deg = 70;
+    cp.per_ring = 6;
+    cp.elevations_deg = kFarLegElevationsDeg;
+    cp.max_views = std::min(kFarLegViews, frames_.capacity() - frames_.count());
+  }
   auto plan = capture::plan_capture(d.arm, d.camera, base, object_, site_.desk.height, d.arm_home, cp);
-  if (!plan) return plan.error();
+  if (!plan) {
+    if (leg_ == 0) return plan.error();
+    // The near leg's frames still make a model; the far one only completes it.
+    views_ = capture::CapturePlan{};
+    std::snprintf(detail_, sizeof detail_, "far leg skipped: %.120s", plan.error().text);
+    return {};
+  }
   views_ = *plan;
-  // Frames go to the head of the modeling arena; the model job takes the rest.
+  if (leg_ > 0) {
+    std::snprintf(detail_, sizeof detail_, "leg=%d views=%d unreachable=%d near_desk=%d", leg_, views_.count,
+                  views_.rejected_unreachable, views_.rejected_desk);
+    return {};
+  }
+  // Frames go to the head of the modeling arena (room for every leg); the model job takes
+  // the rest.
   auto a = arena("modeling");
   if (!a) return a.error();
   model_.reset();
   (*a)->reset();
+  const int capacity = views_.count + (legs_ > 1 ? kFarLegViews : 0);
   const std::size_t bytes = static_cast<std::size_t>(d.camera.width) * d.camera.height * 3;
-  auto px = (*a)->alloc_array<std::uint8_t>(bytes * static_cast<std::size_t>(views_.count));
+  auto px = (*a)->alloc_array<std::uint8_t>(bytes * static_cast<std::size_t>(capacity));
   if (!px) return px.error();
-  frames_.reset(*px, d.camera.width, d.camera.height, views_.count);
-  std::snprintf(detail_, sizeof detail_, "views=%d unreachable=%d near_desk=%d", views_.count,
+  frames_.reset(*px, d.camera.width, d.camera.height, capacity);
+  std::snprintf(detail_, sizeof detail_, "leg=0 views=%d unreachable=%d near_desk=%d", views_.count,
                 views_.rejected_unreachable, views_.rejected_desk);
   return {};
 }
 
 Status MissionWork::do_capture_frame() {
-  if (frames_.count() >= frames_.capacity()) return Error::make(Err::internal, "capture: frame slots full");
+  if (frames_.count() >= frames_.capacity() || frames_.count() >= kMaxMissionFrames)
+    return Error::make(Err::internal, "capture: frame slots full");
   auto f = board_.camera().capture();
   if (!f) {
     ++camera_failures_;
@@ -276,6 +343,9 @@ StepState MissionWork::do_plan(const Budget& b) {
       req.scene.obstacles[static_cast<std::size_t>(req.scene.obstacle_count++)] = {r.center.x(), r.center.y(), r.half.norm()};
     }
     req.planner.manip_ref = manip_ref_;
+    // The hand reaches in from the near side or from above: seen from one side only, a hand
+    // from the other would pass through surfaces the model does not hold; seen all round, it
+    // would still reach over the object from a base on the near side of the desk.
     req.planner.seen_only = true;
     req.planner.seen_dir = seen_direction();
     req.planner.top_k = kMaxMissionGrasps;
@@ -338,9 +408,7 @@ Status MissionWork::do_motions() {
   grasp::IkParams ik;
   ik.max_iterations = 80;
   char why[96] = "no grasps";
-  // The robot modeled the object from the side it stands on: a hand coming from the far side
-  // would pass through surfaces it never saw, so only grasps reaching in from the seen side or
-  // from above are tried.
+  // Only grasps reaching in from the near side or from above are tried (see do_plan).
   const Vec2 seen = seen_direction();
   for (int r = 0; r < ngrasps_; ++r) {
     const grasp::Grasp& g = grasps_[static_cast<std::size_t>(r)];

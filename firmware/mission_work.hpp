@@ -1,8 +1,9 @@
 // The mission's background job: the parts of the mission that take long or allocate. The
 // mission task asks for one piece of work at a time (request()), the scheduler steps it with
 // what is left of each tick, and the task reads the result once done() says so.
-//   prepare       site map from Storage, the library index, the standoff pose
-//   capture_plan  viewpoints around the object from where the base really stands
+//   prepare       site map from Storage, the library index, the standoff poses (the near one
+//                 and, where the map leaves room, one on the far side of the object)
+//   capture_plan  viewpoints around the object from where the base really stands (per leg)
 //   capture_frame one camera frame at the current viewpoint (+ its pose prior; the first one
 //                 also gives the appearance signature and the library look-up)
 //   model         ModelJob over the captured frames, arm poses as priors -> oriented points
@@ -16,6 +17,7 @@
 // planner in "planning"; each is reset when its work starts. OpenCV's temporaries and the
 // JSON/PLY text are outside the arenas (job context, never a control task).
 #pragma once
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -25,6 +27,7 @@
 #include "algo/core/arena.hpp"
 #include "algo/grasp/plan_job.hpp"
 #include "algo/model/model_job.hpp"
+#include "algo/nav/route.hpp"
 #include "firmware/object_library.hpp"
 #include "firmware/scheduler.hpp"
 #include "firmware/site.hpp"
@@ -51,6 +54,12 @@ class CapturedFrames final : public model::FrameSource {
 };
 
 constexpr int kMaxMissionGrasps = 16;
+// Capture legs: from the near standoff the arm sees the object's near half and its sides; the
+// faces a grasp closes on across the object's depth need the far side, seen from a second
+// standoff beyond the desk. Its leg is shorter: the sides are already seen.
+constexpr int kMaxCaptureLegs = 2;
+constexpr int kFarLegViews = 18;
+constexpr int kMaxMissionFrames = capture::kMaxViewpoints + kFarLegViews;
 constexpr int kApproachSteps = 4;
 constexpr int kPathSteps = 6;
 constexpr double kMaxPathJointStep = 0.6;  // [rad] between neighbouring path postures
@@ -97,9 +106,28 @@ class MissionWork : public BackgroundJob {
 
   // Results
   const Site& site() const { return site_; }
-  const Pose2& standoff() const { return standoff_; }
-  // The way the camera looked at the object while capturing it: from the standoff.
-  Vec2 seen_direction() const { return (object_.head<2>() - Vec2(standoff_.x, standoff_.y)).normalized(); }
+  int legs() const { return legs_; }
+  const Pose2& standoff(int leg) const {
+    return standoffs_[static_cast<std::size_t>(leg > 0 && leg < legs_ && leg < kMaxCaptureLegs ? leg : 0)];
+  }
+  void set_leg(int leg) {
+    leg_ = leg > 0 && leg < legs_ ? leg : 0;
+    went_far_ = went_far_ || leg_ > 0;
+  }
+  int leg() const { return leg_; }
+  // The current (far) leg cannot be captured: the model is made from the legs before it.
+  void drop_current_leg() {
+    legs_ = std::max(1, leg_);
+    leg_ = legs_ - 1;
+  }
+  // Near standoff -> far standoff round the desk (the potential field alone would drive into it).
+  const nav::Route& far_route() const { return far_route_; }
+  // The base set off for the far side (and may stand anywhere along far_route): it goes back
+  // along that route before anything else.
+  bool at_far_side() const { return went_far_; }
+  // The way the camera looked at the object while capturing the near leg: grasps reach in
+  // from this side or from above.
+  Vec2 seen_direction() const { return (object_.head<2>() - Vec2(standoffs_[0].x, standoffs_[0].y)).normalized(); }
   const capture::CapturePlan& views() const { return views_; }
   int frames() const { return frames_.count(); }
   bool reused() const { return hit_ != nullptr; }
@@ -115,6 +143,8 @@ class MissionWork : public BackgroundJob {
 
  private:
   Status do_prepare();
+  std::optional<Pose2> find_standoff(double toward, double spread_deg) const;
+  Result<nav::Route> route_between(const Pose2& from, const Pose2& to);
   Status do_capture_plan();
   Status do_capture_frame();
   StepState do_model(const Budget& b);
@@ -130,14 +160,18 @@ class MissionWork : public BackgroundJob {
   Kind kind_ = Kind::none;
   bool done_ = true;
   Status result_;
-  char detail_[160] = {};
+  char detail_[256] = {};
 
   Vec3 object_ = Vec3::Zero();
   Site site_;
-  Pose2 standoff_;
-  capture::CapturePlan views_;
-  CapturedFrames frames_;
-  std::array<Pose3, capture::kMaxViewpoints> camera_world_{};  // measured pose of each frame
+  std::array<Pose2, kMaxCaptureLegs> standoffs_{};
+  int legs_ = 1;
+  int leg_ = 0;
+  bool went_far_ = false;
+  nav::Route far_route_;
+  capture::CapturePlan views_;  // the current leg's viewpoints
+  CapturedFrames frames_;       // every leg's frames, in capture order
+  std::array<Pose3, kMaxMissionFrames> camera_world_{};  // measured pose of each frame
   Appearance look_;
   ObjectLibrary library_;
   const LibraryEntry* hit_ = nullptr;

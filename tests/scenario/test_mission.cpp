@@ -7,7 +7,10 @@
 #include <filesystem>
 #include <vector>
 
+#include <fstream>
+
 #include "tests/firmware/fixture.hpp"
+#include "tests/support/test_data.hpp"
 
 using magpie::test::Booted;
 using magpie::test::final_line;
@@ -134,6 +137,40 @@ TEST_CASE("mission: pick-and-carry succeeds on the default scene whatever the no
     CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
     CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
   }
+}
+
+TEST_CASE("mission: a can whose narrow side faces the robot is grasped across its depth, seen from the far side too",
+          "[mission]") {
+  // The potted meat can stands with its 5 cm depth along the line from the robot: the faces
+  // a grasp closes on are the near and the far one. From the near standoff alone the far face
+  // is never seen and no grasp fits; the second capture leg, from beyond the desk, sees it.
+  const std::string rel = "ycb/010_potted_meat_can/textured.obj";
+  MAGPIE_REQUIRE_DATA(rel);
+  Booted b(1, fresh_storage("mission-far-side"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  // The reply's JSON lines (event lines starting with '#' may come before them).
+  std::string scene = b.send("scene show");
+  REQUIRE(scene.find("{\n") != std::string::npos);
+  scene = scene.substr(scene.find("{\n"));
+  scene = scene.substr(0, scene.rfind("\nok ") + 1);
+  const std::string box = "\"builtin:box\"", density = "\"density\": 600";
+  REQUIRE(scene.find(box) != std::string::npos);
+  REQUIRE(scene.find(density) != std::string::npos);
+  scene.replace(scene.find(box), box.size(), "\"" + magpie::test::data_path(rel) + "\"");
+  scene.replace(scene.find(density), density.size(), "\"density\": 1000");
+  const std::string file = magpie::test::temp_dir("mission-far-side") + "/scene.json";
+  std::ofstream(file) << scene;
+  const std::string loaded = b.send("scene load " + file);
+  INFO(loaded);
+  REQUIRE(final_line(loaded).rfind("ok scene loaded", 0) == 0);
+  b.send(kStart);
+  const std::string out = b.send("mission wait 1800", kMissionTicks);
+  INFO(out);
+  CHECK(out.find("far=yes") != std::string::npos);
+  CHECK(out.find("# mission capture leg=1 frames=") != std::string::npos);
+  CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
 }
 
 TEST_CASE("mission: black camera frames end it with an error naming the camera", "[mission]") {
