@@ -105,6 +105,14 @@ float GraspPlanner::seed_bound(const Voxel& v) const {
   return static_cast<float>(p_.w2 * (0.5 * clamp01(d_axis / L_) + 0.5 * clamp01(d_line / L_)));
 }
 
+double GraspPlanner::f3_lower(const HandPose& pose) const {
+  if (p_.manip_bound == nullptr) return 0;
+  const double w = reach_upper_bound(*robot_.arm, *robot_.base, scene_, *p_.manip_bound,
+                                     flange_from_hand(*robot_.gripper, pose));
+  // Stored as a float below: rounded down a little so the float never exceeds the bound.
+  return std::max(0.0, 1 - std::min(1.0, w / p_.manip_ref) - 1e-6);
+}
+
 double GraspPlanner::threshold() const {
   // Prune against the BEST grasp so far, not the k-th: the bound becomes finite at the first
   // feasible grasp (almost every candidate collides or is out of reach, so waiting for k of
@@ -381,12 +389,22 @@ void GraspPlanner::generate(std::int32_t a) {
       if (!want[s]) continue;
       const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
       Candidate c{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
-                  static_cast<float>(f1), static_cast<float>(f2)};
+                  static_cast<float>(f1), static_cast<float>(f2), 0.0f};
       if (p_.exhaustive) {
         verify(c);
-      } else if (ncand_ < cands_.size()) {
+        continue;
+      }
+      // The F3 bound of this approach joins the key: a candidate that cannot win even with
+      // F3 at its bound never reaches the heap.
+      c.F3_lb = static_cast<float>(f3_lower({centre, seat, zs}));
+      const double key_s = key + p_.w3 * c.F3_lb;
+      if (key_s >= threshold()) {
+        ++stats_.bounded;
+        continue;
+      }
+      if (ncand_ < cands_.size()) {
         cands_[ncand_] = c;
-        push({static_cast<float>(key), 2, static_cast<std::int32_t>(ncand_)});
+        push({static_cast<float>(key_s), 2, static_cast<std::int32_t>(ncand_)});
         ++ncand_;
       }
     }
@@ -397,9 +415,12 @@ void GraspPlanner::verify(const Candidate& c) {
   const GripperModel& g = *robot_.gripper;
   ++stats_.verified;
   const double fc = p_.w1 * c.F1 + p_.w2 * c.F2;
-  // Hierarchical: a candidate that cannot beat the best grasp whatever F3 is skips collision
-  // and IK. Exhaustive evaluates every candidate in full: it is the reference.
-  if (!p_.exhaustive && fc >= threshold()) return;
+  // Hierarchical: a candidate that cannot beat the best grasp with F3 at its bound skips
+  // collision and IK. Exhaustive evaluates every candidate in full: it is the reference.
+  if (!p_.exhaustive && fc + p_.w3 * c.F3_lb >= threshold()) {
+    ++stats_.bounded;
+    return;
+  }
   HandPose pose{c.center.cast<double>(), c.closing.cast<double>(), c.approach.cast<double>()};
   const double clearance = std::max(0.6 * m_->h, 0.002);
   const auto boxes = hand_boxes(g, pose, c.width + 2 * clearance, p_.pregrasp_back);
@@ -424,6 +445,7 @@ void GraspPlanner::verify(const Candidate& c) {
   out.F2 = c.F2;
   out.F3 = 1 - clamp01(reach->manipulability / p_.manip_ref);
   out.F = fc + p_.w3 * out.F3;
+  if (p_.exhaustive && p_.manip_bound != nullptr) stats_.bound_broken += out.F3 < f3_lower(pose);
   out.base = reach->base;
   out.joints = reach->q;
   if (nbest_ >= p_.top_k && out.F >= best_[nbest_ - 1].F) return;  // not in the top k

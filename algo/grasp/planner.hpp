@@ -12,7 +12,8 @@
 // F2 (from its bounding sphere and normal cone; F1, F3 >= 0) orders the walk and prunes cells
 // that cannot beat the current best; seeds enter the heap by their own F2 bound and are
 // generated only when they come first; collision and IK run only on candidates whose F1 + F2
-// could still win (F3 >= 0 is the only bound on F3). Both return the same best grasp (rank 1 is exact); the hierarchy's
+// could still win, F3 bounded below from the approach direction and position when a
+// ManipBound table is given (F3 >= 0 otherwise). Both return the same best grasp (rank 1 is exact); the hierarchy's
 // ranks 2..k are the best of the grasps it verified on the way, not necessarily the global
 // 2nd..k-th (exhaustive's are).
 // A resumable step(budget) machine; all working memory is in the arena given to start().
@@ -57,6 +58,11 @@ struct PlannerParams {
   // let a power-drill grasp through that tips out on the true mesh (0.78 of its capacity).
   double tilt_limit = 0.75;
   double manip_ref = 0;             // F3 scale: reference_manipulability(arm); required
+  // Optional table bounding the manipulability at a flange pose (built once per arm with
+  // manip_ref as its w_ref): the hierarchical search adds the F3 it implies to a candidate's
+  // bound. Exhaustive search never prunes with it; given one, it counts the verified
+  // candidates whose F3 came out below the bound (PlanStats::bound_broken, a check).
+  const ManipBound* manip_bound = nullptr;
   IkParams ik;
 };
 
@@ -81,6 +87,8 @@ struct PlanStats {
   int collisions = 0;
   int unreachable = 0;
   int cells_visited = 0;
+  int bounded = 0;       // candidates the F3 bound kept from collision and IK (hierarchical)
+  int bound_broken = 0;  // exhaustive with a bound: verified candidates with F3 below it
   bool cut = false;     // the deadline stopped the search before it proved its answer
 };
 
@@ -105,6 +113,7 @@ class GraspPlanner {
   struct Candidate {
     Eigen::Vector3f center, closing, approach;
     float width, F1, F2;
+    float F3_lb;  // lower bound on F3 (0 without a bound table)
   };
   struct Entry {
     float key;
@@ -129,6 +138,7 @@ class GraspPlanner {
   bool holds_against_gravity(const Vec3& x, const Vec3& centre, const Vec3& zaxis,
                              std::span<const Contact> contacts, const Vec2& c_minus, const Vec2& c_plus) const;
   float seed_bound(const Voxel& v) const;
+  double f3_lower(const HandPose& pose) const;
   bool unseen_side(const Vec3& approach) const { return approaches_from_unseen_side(approach, p_.seen_dir); }
   void generate(std::int32_t a);  // candidates of one A seed -> pushed (or verified if exhaustive)
   void verify(const Candidate& c);

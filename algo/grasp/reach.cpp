@@ -64,24 +64,52 @@ Pose3 arm_base_in_world(const ArmModel& arm, const Scene& scene, const Pose2& ba
   return t;
 }
 
-Result<Reach> best_reach(const ArmModel& arm, const BaseModel& base_model, const Scene& scene, const Pose3& grasp,
-                         const Pose3& pregrasp, const JointVector* warm, const IkParams& p) {
-  // Rough reach of the arm: sum of link lengths (a reject test before any iteration).
+namespace {
+
+// Rough reach of the arm: sum of link lengths (a reject test before any iteration).
+double arm_reach(const ArmModel& arm) {
   double reach = 0;
   for (const DhJoint& j : arm.joints) reach += std::abs(j.a) + std::abs(j.d);
+  return reach;
+}
+
+// The base poses best_reach tries for a grasp, in order: in front of the desk, facing +x, at
+// each lateral offset, unless an obstacle blocks it.
+bool base_pose(const BaseModel& base_model, const Scene& scene, const Pose3& grasp, double dy, Pose2& b) {
+  b.x = scene.desk_edge_x - base_model.radius - scene.clearance;
+  b.y = grasp.translation().y() + dy;
+  b.yaw = 0;
+  for (int k = 0; k < scene.obstacle_count; ++k) {
+    const auto& o = scene.obstacles[k];
+    if (std::hypot(b.x - o.x, b.y - o.y) < o.r + base_model.radius) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+double reach_upper_bound(const ArmModel& arm, const BaseModel& base_model, const Scene& scene,
+                         const ManipBound& bound, const Pose3& grasp) {
+  const double reach = arm_reach(arm);
+  double best = 0;
+  for (double dy : scene.base_offsets_y) {
+    Pose2 b;
+    if (!base_pose(base_model, scene, grasp, dy, b)) continue;
+    const Pose3 tg = arm_base_in_world(arm, scene, b).inverse() * grasp;
+    if ((tg.translation() - Vec3(0, 0, arm.joints[0].d)).norm() > reach) continue;
+    best = std::max(best, bound.upper(tg.translation(), tg.linear().col(2)));
+  }
+  return best;
+}
+
+Result<Reach> best_reach(const ArmModel& arm, const BaseModel& base_model, const Scene& scene, const Pose3& grasp,
+                         const Pose3& pregrasp, const JointVector* warm, const IkParams& p) {
+  const double reach = arm_reach(arm);
   Reach best;
   bool found = false;
   for (double dy : scene.base_offsets_y) {
     Pose2 b;
-    b.x = scene.desk_edge_x - base_model.radius - scene.clearance;
-    b.y = grasp.translation().y() + dy;
-    b.yaw = 0;
-    bool blocked = false;
-    for (int k = 0; k < scene.obstacle_count; ++k) {
-      const auto& o = scene.obstacles[k];
-      blocked |= std::hypot(b.x - o.x, b.y - o.y) < o.r + base_model.radius;
-    }
-    if (blocked) continue;
+    if (!base_pose(base_model, scene, grasp, dy, b)) continue;
     const Pose3 wb = arm_base_in_world(arm, scene, b);
     const Pose3 inv = wb.inverse();
     const Pose3 tg = inv * grasp, tp = inv * pregrasp;

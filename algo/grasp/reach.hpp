@@ -7,6 +7,7 @@
 #include "algo/core/geometry.hpp"
 #include "algo/core/result.hpp"
 #include "algo/core/robot_model.hpp"
+#include "algo/grasp/manip_bound.hpp"
 
 namespace magpie::grasp {
 
@@ -50,6 +51,13 @@ struct Reach {
 // so that a grasp's F3 does not depend on the order grasps are evaluated in.
 Result<Reach> best_reach(const ArmModel& arm, const BaseModel& base, const Scene& scene, const Pose3& grasp,
                          const Pose3& pregrasp, const JointVector* warm, const IkParams& p);
+
+// An upper bound on best_reach's manipulability for this grasp, from the table: the max over
+// the same base poses best_reach tries (blocked and out-of-reach ones skipped as it does) of
+// the bound at the grasp flange pose in each arm frame. 0 when best_reach can try none;
+// +infinity when some pose is outside the table.
+double reach_upper_bound(const ArmModel& arm, const BaseModel& base, const Scene& scene, const ManipBound& bound,
+                         const Pose3& grasp);
 
 // Arm base frame in the world for a base pose.
 Pose3 arm_base_in_world(const ArmModel& arm, const Scene& scene, const Pose2& base);

@@ -14,6 +14,7 @@
 #include "algo/mesh/mesh.hpp"
 #include "boards/emulator/board_desc.hpp"
 #include "boards/emulator/grasp_physics.hpp"
+#include "tests/grasp/ycb_objects.hpp"
 #include "tests/support/test_data.hpp"
 
 using namespace magpie;
@@ -58,23 +59,11 @@ Pose3 placement(const mesh::Mesh& m) {
 }  // namespace
 
 TEST_CASE("the top grasp planned on each YCB object holds it on the true mesh", "[grasp][true_mesh]") {
-  // All seven shared objects fit the 85 mm hand somewhere (the box across its 7 cm side, the
-  // drill by its handle), so every one must get a grasp that holds.
-  const struct {
-    const char* name;
-    double mass;  // [kg], YCB catalogue
-  } objects[] = {{"003_cracker_box", 0.411}, {"005_tomato_soup_can", 0.349}, {"006_mustard_bottle", 0.603},
-                 {"010_potted_meat_can", 0.370}, {"011_banana", 0.066}, {"013_apple", 0.068},
-                 {"035_power_drill", 0.895}};
+  // Every shared object fits the hand somewhere, so every one must get a grasp that holds.
   int judged = 0;
-  for (const auto& o : objects) {
-    const std::string rel = std::string("ycb/") + o.name + "/textured.obj";
-    if (!test::data_exists(rel)) {
-      WARN("SKIPPED " << o.name << ": not found at " << test::data_path(rel));
-      continue;
-    }
-    auto m = mesh::load_obj(test::data_path(rel));
-    REQUIRE(m.ok());
+  for (const auto& o : test::kYcbObjects) {
+    const auto m = test::load_ycb(o);
+    if (!m) continue;
     // Two samplings (as two modeling runs would give): the verdict must not hang on luck.
     for (std::uint64_t seed : {7u, 11u}) {
     auto p = plan_on(*m, o.mass, seed);

@@ -4,7 +4,7 @@
 // with met / MISSED. Times are this thread's CPU time (one core), medians over --runs runs,
 // model building (voxels, fill, hierarchy) included, PLY/OBJ loading and sampling excluded.
 //
-//   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge]
+//   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound]
 // --only and --mode exist for profiling one object under callgrind or perf.
 //
 // Measured 2026-12-14 10:50 (shared 2-core machine, load ~5, thread CPU ms, medians of 5 hier /
@@ -59,7 +59,7 @@ struct Run {
 };
 
 void plan(Run& r, const std::vector<pc::OrientedPoint>& pts, double mass, bool exhaustive, double manip_ref,
-          int runs) {
+          const grasp::ManipBound* bound, int runs) {
   const auto& bd = emu::kEmulatorBoard;
   r.mem.assign(bd.memory.arenas[3].bytes, 0);  // "planning"
   std::vector<double> total, model;
@@ -71,6 +71,7 @@ void plan(Run& r, const std::vector<pc::OrientedPoint>& pts, double mass, bool e
     req.voxel.mass = mass;
     req.planner.exhaustive = exhaustive;
     req.planner.manip_ref = manip_ref;
+    req.planner.manip_bound = bound;
     r.job = std::make_unique<grasp::PlanJob>();
     const std::uint64_t t0 = cpu_us();
     Status s = r.job->start(pts, req, {&bd.arm, &bd.gripper, &bd.base}, arena);
@@ -113,19 +114,34 @@ std::string verdict_of(const Object& o, const grasp::SampleParams& sp, std::span
 int main(int argc, char** argv) {
   int runs = 5;
   std::string only, mode = "both";
-  bool judge = true;
+  bool judge = true, use_bound = true;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
     else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) only = argv[++i];
     else if (!std::strcmp(argv[i], "--mode") && i + 1 < argc) mode = argv[++i];
     else if (!std::strcmp(argv[i], "--no-judge")) judge = false;
+    else if (!std::strcmp(argv[i], "--no-bound")) use_bound = false;
     else {
-      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge]\n");
+      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound]\n");
       return 2;
     }
   }
   const auto& bd = emu::kEmulatorBoard;
   const double manip_ref = grasp::reference_manipulability(bd.arm);
+  // The F3 bound table is a per-arm constant like manip_ref: built once, not timed per object.
+  const grasp::ManipBoundParams mbp;
+  std::vector<std::uint8_t> bound_mem(grasp::ManipBound::bytes(mbp));
+  grasp::ManipBound bound;
+  {
+    const std::uint64_t t0 = cpu_us();
+    const Status s = bound.build(bd.arm, mbp, manip_ref, bound_mem);
+    if (!s) {
+      std::fprintf(stderr, "manipulability bound: %s\n", s.message());
+      return 1;
+    }
+    std::printf("F3 bound table: %zu KiB, built in %.0f ms (once per arm)%s\n\n", bound_mem.size() / 1024,
+                (cpu_us() - t0) / 1000.0, use_bound ? "" : "; not used (--no-bound)");
+  }
   std::vector<Object> objects;
   const char* ycb[][2] = {{"003_cracker_box", "0.411"}, {"005_tomato_soup_can", "0.349"},
                           {"006_mustard_bottle", "0.603"}, {"010_potted_meat_can", "0.370"},
@@ -151,7 +167,7 @@ int main(int argc, char** argv) {
     objects.push_back({"builtin:wide_box_200mm", mesh::make_box(Eigen::Vector3f(0.2f, 0.2f, 0.1f), 1, false), 1.0, false});
 
   const bool do_h = mode != "exh", do_e = mode != "hier";
-  std::printf("| object | A | B | C | candidates | seeds hier / exh | verified hier / exh | hier: weak/coll/unreach | exh: weak/coll/unreach | model ms | hier search ms | exh search ms | search ratio | hier total ms | exh total ms | total ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
+  std::printf("| object | A | B | C | candidates | seeds hier / exh | verified hier / exh | hier: weak/coll/unreach/F3-bounded | exh: weak/coll/unreach | model ms | hier search ms | exh search ms | search ratio | hier total ms | exh total ms | total ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   double worst_h = 0, worst_ratio = 1e30, worst_gap = 0, worst_search_ratio = 1e30;
   std::vector<double> all_h, all_ratio, all_search_ratio;
@@ -164,8 +180,10 @@ int main(int argc, char** argv) {
     sp.seed = 11;
     const auto pts = grasp::sample_mesh(o.mesh, sp);
     Run h, e;
-    if (do_h) plan(h, pts, o.mass, false, manip_ref, runs);
-    if (do_e) plan(e, pts, o.mass, true, manip_ref, std::max(1, runs / 2 + 1));
+    // Only the hierarchy prunes with the F3 bound; exhaustive runs without it (it would only
+    // check it there).
+    if (do_h) plan(h, pts, o.mass, false, manip_ref, use_bound ? &bound : nullptr, runs);
+    if (do_e) plan(e, pts, o.mass, true, manip_ref, nullptr, std::max(1, runs / 2 + 1));
     const Run& any = do_h ? h : e;
     if (!any.ok) continue;
     const auto gh = do_h ? h.job->planner().grasps() : std::span<const grasp::Grasp>{};
@@ -182,9 +200,9 @@ int main(int argc, char** argv) {
     grasp::PlanStats se = do_e ? e.job->planner().stats() : grasp::PlanStats{};
     // Candidates: every candidate of every A voxel, as exhaustive search generates them.
     const int candidates = do_e ? se.candidates : sh.candidates;
-    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d / %d | %d/%d/%d | %d/%d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
+    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d / %d | %d/%d/%d/%d | %d/%d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
                 o.name.c_str(), mdl.voxels.size(), hi.kept_b, hi.kept_c, candidates, sh.seeds, se.seeds, sh.verified,
-                se.verified, sh.weak, sh.collisions, sh.unreachable, se.weak, se.collisions, se.unreachable,
+                se.verified, sh.weak, sh.collisions, sh.unreachable, sh.bounded, se.weak, se.collisions, se.unreachable,
                 any.model_ms, h_search, e_search, search_ratio, h.ms, e.ms, ratio, fh, fe, gap,
                 std::max(h.high_water, e.high_water) / 1024, verdict.c_str());
     std::fflush(stdout);

@@ -1,0 +1,138 @@
+// The F3 bound table (algo/grasp/manip_bound): it must never be below the manipulability the
+// arm really has at a flange pose, checked at joint configurations the table's grid never
+// sampled, and, in the planner, never above the F3 of any candidate that went through IK on
+// the YCB models; the hierarchical search pruning with it must still find the exhaustive
+// optimum.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "algo/grasp/plan_job.hpp"
+#include "algo/grasp/sample_shapes.hpp"
+#include "algo/kinematics/forward.hpp"
+#include "algo/mesh/mesh.hpp"
+#include "boards/emulator/board_desc.hpp"
+#include "tests/grasp/ycb_objects.hpp"
+#include "tests/support/test_data.hpp"
+
+using namespace magpie;
+
+namespace {
+
+const auto& kBoard = emu::kEmulatorBoard;
+
+struct Table {
+  double manip_ref = grasp::reference_manipulability(kBoard.arm);
+  grasp::ManipBoundParams params;
+  std::vector<std::uint8_t> mem = std::vector<std::uint8_t>(grasp::ManipBound::bytes(params));
+  grasp::ManipBound bound;
+  Table() { REQUIRE(bound.build(kBoard.arm, params, manip_ref, mem).ok()); }
+};
+
+const Table& table() {
+  static const Table t;
+  return t;
+}
+
+struct Planned {
+  std::vector<unsigned char> mem = std::vector<unsigned char>(16u << 20);
+  Arena arena{"planning", mem.data(), mem.size()};
+  grasp::PlanJob job;
+};
+
+std::unique_ptr<Planned> plan(const std::vector<pc::OrientedPoint>& pts, double mass, bool exhaustive,
+                              const grasp::ManipBound* bound) {
+  auto p = std::make_unique<Planned>();
+  grasp::PlanRequest req;
+  req.voxel.voxel = kBoard.voxel_size;
+  req.voxel.table_z = 0.4;
+  req.voxel.mass = mass;
+  req.planner.exhaustive = exhaustive;
+  req.planner.manip_ref = table().manip_ref;
+  req.planner.manip_bound = bound;
+  REQUIRE(p->job.start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, p->arena).ok());
+  REQUIRE(p->job.step(Budget::unlimited()) == StepState::done);
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("the manipulability bound is above w at joint configurations off its grid", "[grasp][bound]") {
+  const Table& t = table();
+  const ArmModel& arm = kBoard.arm;
+  std::uint64_t s = 0x2545f4914f6cdd1dull;  // fixed: deterministic samples
+  auto uniform = [&s]() {
+    s ^= s << 13, s ^= s >> 7, s ^= s << 17;
+    return static_cast<double>(s >> 11) * (1.0 / 9007199254740992.0);
+  };
+  int inside = 0, below_half = 0, broken = 0;
+  double worst = 0;
+  const int n = 200000;
+  for (int k = 0; k < n; ++k) {
+    JointVector q;
+    for (int i = 0; i < kArmJoints; ++i) {
+      const double lo = std::max(arm.joints[i].lo, -kPi), hi = std::min(arm.joints[i].hi, kPi);
+      q[i] = lo + (hi - lo) * uniform();
+    }
+    const Pose3 f = kin::flange_pose(arm, q);
+    const double w = kin::manipulability(arm, q);
+    // The IK stops within 1 mm and 0.01 rad of its target: the bound is asked at the target.
+    const Vec3 p = f.translation() + 0.001 * Vec3(2 * uniform() - 1, 2 * uniform() - 1, 2 * uniform() - 1) / std::sqrt(3.0);
+    const Vec3 a = (f.linear().col(2) + 0.01 * Vec3(2 * uniform() - 1, 2 * uniform() - 1, 2 * uniform() - 1) / std::sqrt(3.0))
+                       .normalized();
+    const double ub = t.bound.upper(p, a);
+    if (std::isinf(ub)) continue;
+    ++inside;
+    below_half += ub < 0.5 * t.manip_ref;
+    if (ub < w) {
+      ++broken;
+      worst = std::max(worst, (w - ub) / t.manip_ref);
+    }
+  }
+  INFO("inside the table " << inside << " of " << n << ", bound below half of w_ref at " << below_half
+                           << ", broken " << broken << " (worst by " << worst << " of w_ref)");
+  CHECK(broken == 0);
+  // Not a bound that is everywhere infinite or everywhere the peak: it must say something.
+  CHECK(inside > n / 2);
+  CHECK(below_half > inside / 10);
+}
+
+TEST_CASE("the F3 bound holds on every verified YCB candidate and the hierarchy keeps the optimum",
+          "[grasp][bound][true_mesh]") {
+  const grasp::ManipBound* bound = &table().bound;
+  int tested = 0, pruned = 0;
+  for (const auto& o : test::kYcbObjects) {
+    const auto m = test::load_ycb(o);
+    if (!m) continue;
+    grasp::SampleParams sp;
+    sp.at = Vec3(0.8, 0.0, 0.4);
+    sp.seed = 11;
+    const auto pts = grasp::sample_mesh(*m, sp);
+    auto e = plan(pts, o.mass, true, bound);   // checks the bound on every candidate reaching IK
+    auto h = plan(pts, o.mass, false, bound);  // prunes with it
+    auto h0 = plan(pts, o.mass, false, nullptr);
+    const auto& se = e->job.planner().stats();
+    INFO(o.name << ": exhaustive verified " << se.verified << ", collisions " << se.collisions << ", unreachable "
+                << se.unreachable << ", F3 below its bound " << se.bound_broken);
+    CHECK(se.bound_broken == 0);
+    CHECK(se.verified - se.collisions - se.unreachable > 0);  // some candidates reached IK and were checked
+    REQUIRE_FALSE(e->job.planner().grasps().empty());
+    REQUIRE_FALSE(h->job.planner().grasps().empty());
+    const double fe = e->job.planner().grasps()[0].F, fh = h->job.planner().grasps()[0].F;
+    CHECK(fh <= fe * 1.01 + 1e-12);
+    CHECK(fh >= fe - 1e-9);
+    // The top grasp (whose hold on the true mesh test_grasp_true_mesh judges) is the one found
+    // without the bound.
+    REQUIRE_FALSE(h0->job.planner().grasps().empty());
+    CHECK(fh == Approx(h0->job.planner().grasps()[0].F).margin(1e-9));
+    CHECK(h->job.planner().stats().verified <= h0->job.planner().stats().verified);
+    pruned += h->job.planner().stats().bounded;
+    ++tested;
+  }
+  if (tested == 0) WARN("SKIPPED: no YCB object found under " << test::data_dir());
+  else CHECK(pruned > 0);  // the bound kept some candidates from collision and IK
+}
