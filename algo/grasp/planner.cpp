@@ -287,6 +287,15 @@ void GraspPlanner::generate(std::int32_t a) {
     }
   }
   const std::size_t ring_first = back, ring_end = local_.size();
+  // How far the seat can turn the closing axis from x: it is the normalised sum of contact
+  // normals (minus side negated), each within the contact cone of x, so it is no farther from
+  // x than the farthest of them; every contact is among the gathered voxels.
+  float cos_beta = 1;
+  for (std::size_t i = 0; i < ncore; ++i)
+    if (std::abs(local_[i].nx) >= static_cast<float>(cos_cone_)) cos_beta = std::min(cos_beta, std::abs(local_[i].nx));
+  for (std::size_t i = ring_first; i < ring_end; ++i)
+    if (std::abs(local_[i].nx) >= static_cast<float>(cos_cone_)) cos_beta = std::min(cos_beta, std::abs(local_[i].nx));
+  const double turn = std::sqrt(std::max(0.0, 2 * (1 - double(cos_beta)))) * 1.001 + 1e-6;  // 2 sin(beta / 2)
 
   const double pad_area = g.pad_length * g.pad_width;
   const double voxel_area = m.h * m.h;
@@ -307,8 +316,17 @@ void GraspPlanner::generate(std::int32_t a) {
     const Vec3 z = cp * u + sp * v;  // approach
     // From under the object is out (the desk is there); the opposite approach may still do.
     // With seen_only, an approach from the side nobody saw is out too.
-    const bool want[2] = {z.z() <= p_.max_approach_up && !(p_.seen_only && unseen_side(z)),
-                          paired && -z.z() <= p_.max_approach_up && !(p_.seen_only && unseen_side(-z))};
+    bool want[2] = {z.z() <= p_.max_approach_up && !(p_.seen_only && unseen_side(z)),
+                    paired && -z.z() <= p_.max_approach_up && !(p_.seen_only && unseen_side(-z))};
+    // An approach whose every candidate certainly collides (a surface voxel inside the palm
+    // of all of them) is not built; exact, so both searches skip it.
+    bool certain[2] = {false, false};
+    for (int s = 0; s < 2; ++s)
+      if (want[s] && palm_certain(p, x, s == 0 ? z : Vec3(-z), turn, max_w)) {
+        certain[s] = true;
+        ++stats_.certified;
+        want[s] = p_.check_certificates;  // checking: built all the same, see below
+      }
     if (!want[0] && !want[1]) continue;
     // The ring's voxels inside this footprint (branch-free: indices stored unconditionally,
     // the count advanced by the test) and the footprint's extent along x.
@@ -390,6 +408,13 @@ void GraspPlanner::generate(std::int32_t a) {
       const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
       Candidate c{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
                   static_cast<float>(f1), static_cast<float>(f2), 0.0f};
+      if (certain[s]) {  // only when checking certificates: it must collide
+        const HandPose pose{c.center.cast<double>(), c.closing.cast<double>(), c.approach.cast<double>()};
+        stats_.certificate_broken +=
+            !hand_collides(hand_boxes(g, pose, c.width + 2 * clearance, p_.pregrasp_back), m, h);
+        ++stats_.certificate_checked;
+        continue;
+      }
       if (p_.exhaustive) {
         verify(c);
         continue;
@@ -409,6 +434,47 @@ void GraspPlanner::generate(std::int32_t a) {
       }
     }
   }
+}
+
+bool GraspPlanner::palm_certain(const Vec3& p, const Vec3& x, const Vec3& z, double turn, double max_w) const {
+  // The candidates of seed p approaching along about z: closing along a seat within the turn
+  // of x, approach z_seat (z made perpendicular to the seat), centre c = p + s seat with
+  // |s| <= max_w / 2 (the seed voxel is in every footprint and the width fits max_w). Their
+  // frames differ from (x, y0 = z x x, z) by |seat - x| <= turn, |z_seat - z| <= turn and
+  // |y_h - y0| <= 2 turn. A voxel centre q whose palm coordinates stay inside the swept palm
+  // box for all of them makes hand_collides report every one (a centre inside a box is a hit).
+  const GripperModel& g = *robot_.gripper;
+  const VoxelModel& m = *m_;
+  constexpr double tol = 1e-4;  // float centres and axes of the stored candidates
+  const double half_x = 0.5 * g.palm[0] - tol, half_y = 0.5 * g.palm[1] - tol;
+  const double z_front = g.pad_length / 2 - g.finger_length - tol;
+  const double z_back = g.pad_length / 2 - g.finger_length - g.palm[2] - p_.pregrasp_back + tol;
+  if (turn >= 0.5) return false;
+  const double d_min = -z_front / (1 - turn);
+  const double d_max = std::min({-z_back / (1 + turn), half_y / (2 * turn), (half_x - 0.5 * max_w) / turn});
+  const Vec3 y0 = z.cross(x);
+  auto inside = [&](const Vec3& q) {
+    const Vec3 d = q - p;
+    const double r = d.norm() * turn;
+    return std::abs(d.dot(x)) + r + 0.5 * max_w <= half_x && std::abs(d.dot(y0)) + 2 * r <= half_y &&
+           d.dot(z) + r <= z_front && d.dot(z) - r >= z_back;
+  };
+  // Walk back from the palm's front along -z, in the seed's surface and a voxel either side;
+  // once the walk has left the object (two steps of nothing but outside) it stops: giving up
+  // only costs the shortcut, never a candidate.
+  int empty_steps = 0;
+  for (double dist = d_min; dist <= d_max && empty_steps < 2; dist += 0.5 * m.h) {
+    const Vec3 q0 = p - dist * z;
+    bool any = false;
+    for (double off : {0.0, m.h, -m.h}) {
+      const Eigen::Vector3i c = m.cell_of(q0 + off * x);
+      const std::int32_t idx = m.at(c.x(), c.y(), c.z());
+      any |= idx != kOutside;
+      if (idx >= 0 && inside(m.voxels[idx].p.cast<double>())) return true;
+    }
+    empty_steps = any ? 0 : empty_steps + 1;
+  }
+  return false;
 }
 
 void GraspPlanner::verify(const Candidate& c) {
@@ -516,7 +582,10 @@ StepState GraspPlanner::step(const Budget& budget) {
 const char* GraspPlanner::reason() const {
   if (nbest_ > 0) return "";
   if (stats_.cut) return "deadline reached before any grasp was verified";
-  if (stats_.candidates == 0) return "no pair of opposite surfaces fits the gripper opening";
+  if (stats_.candidates == 0 && stats_.certified == 0) return "no pair of opposite surfaces fits the gripper opening";
+  // Certified approaches were never built, so whether they would have fitted is not known.
+  if (stats_.candidates == 0)
+    return "no pair of opposite surfaces fits the gripper opening where the palm would not meet the object";
   if (stats_.weak == stats_.candidates) return "the pads' friction cannot hold the object's weight in any candidate";
   if (stats_.collisions > 0 && stats_.unreachable == 0) return "every candidate collides with the object or the desk";
   if (stats_.unreachable > 0) return "no collision-free candidate is reachable from an allowed base pose";

@@ -7,8 +7,10 @@
 //   F3 = 1 - min(1, w / w_ref), w = sqrt(det(J J^T)) at the grasp for the best allowed base pose.
 // A candidate whose pads' friction cannot hold the weight (tangential slip and torsion about
 // the grasp axis on the friction ellipse, estimated from the contact voxels) is infeasible.
-// Both searches use the same candidates. Exhaustive evaluates every candidate of every A
-// voxel in full. Hierarchical is a branch and bound over C -> B -> A cells: a cell's bound on
+// Both searches use the same candidates. Neither builds an approach whose every candidate
+// certainly collides: a surface voxel lies inside the swept palm box of all of them, however
+// far the seat can turn the closing axis (palm_certain; 95-99 % of candidates collide, most of
+// them through the palm). Exhaustive evaluates every other candidate of every A voxel in full. Hierarchical is a branch and bound over C -> B -> A cells: a cell's bound on
 // F2 (from its bounding sphere and normal cone; F1, F3 >= 0) orders the walk and prunes cells
 // that cannot beat the current best; seeds enter the heap by their own F2 bound and are
 // generated only when they come first; collision and IK run only on candidates whose F1 + F2
@@ -63,6 +65,10 @@ struct PlannerParams {
   // bound. Exhaustive search never prunes with it; given one, it counts the verified
   // candidates whose F3 came out below the bound (PlanStats::bound_broken, a check).
   const ManipBound* manip_bound = nullptr;
+  // A check for tests: approaches certified to collide (palm_certain) are built all the same
+  // and each of their candidates goes through hand_collides (PlanStats::certificate_broken
+  // counts those that do not collide). They still never become grasps.
+  bool check_certificates = false;
   IkParams ik;
 };
 
@@ -87,8 +93,10 @@ struct PlanStats {
   int collisions = 0;
   int unreachable = 0;
   int cells_visited = 0;
+  int certified = 0;     // approaches not built: a voxel inside the palm of all their candidates
   int bounded = 0;       // candidates the F3 bound kept from collision and IK (hierarchical)
   int bound_broken = 0;  // exhaustive with a bound: verified candidates with F3 below it
+  int certificate_checked = 0, certificate_broken = 0;  // check_certificates only
   bool cut = false;     // the deadline stopped the search before it proved its answer
 };
 
@@ -139,6 +147,7 @@ class GraspPlanner {
                              std::span<const Contact> contacts, const Vec2& c_minus, const Vec2& c_plus) const;
   float seed_bound(const Voxel& v) const;
   double f3_lower(const HandPose& pose) const;
+  bool palm_certain(const Vec3& p, const Vec3& x, const Vec3& z, double turn, double max_w) const;
   bool unseen_side(const Vec3& approach) const { return approaches_from_unseen_side(approach, p_.seen_dir); }
   void generate(std::int32_t a);  // candidates of one A seed -> pushed (or verified if exhaustive)
   void verify(const Candidate& c);

@@ -1,8 +1,9 @@
-// The F3 bound table (algo/grasp/manip_bound): it must never be below the manipulability the
-// arm really has at a flange pose, checked at joint configurations the table's grid never
-// sampled, and, in the planner, never above the F3 of any candidate that went through IK on
-// the YCB models; the hierarchical search pruning with it must still find the exhaustive
-// optimum.
+// The planner's two shortcuts, checked on the YCB models. The F3 bound table
+// (algo/grasp/manip_bound) must never be below the manipulability the arm really has at a
+// flange pose, checked at joint configurations the table's grid never sampled, and never above
+// the F3 of any candidate that went through IK. The palm certificate (an approach whose every
+// candidate has a voxel inside its palm is not built) must hold for every candidate it skips.
+// The hierarchical search using both must still find the exhaustive optimum.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -45,7 +46,7 @@ struct Planned {
 };
 
 std::unique_ptr<Planned> plan(const std::vector<pc::OrientedPoint>& pts, double mass, bool exhaustive,
-                              const grasp::ManipBound* bound) {
+                              const grasp::ManipBound* bound, bool check_certificates = false) {
   auto p = std::make_unique<Planned>();
   grasp::PlanRequest req;
   req.voxel.voxel = kBoard.voxel_size;
@@ -54,6 +55,7 @@ std::unique_ptr<Planned> plan(const std::vector<pc::OrientedPoint>& pts, double 
   req.planner.exhaustive = exhaustive;
   req.planner.manip_ref = table().manip_ref;
   req.planner.manip_bound = bound;
+  req.planner.check_certificates = check_certificates;
   REQUIRE(p->job.start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, p->arena).ok());
   REQUIRE(p->job.step(Budget::unlimited()) == StepState::done);
   return p;
@@ -101,10 +103,10 @@ TEST_CASE("the manipulability bound is above w at joint configurations off its g
   CHECK(below_half > inside / 10);
 }
 
-TEST_CASE("the F3 bound holds on every verified YCB candidate and the hierarchy keeps the optimum",
+TEST_CASE("the F3 bound and the palm certificate hold on every YCB candidate; the hierarchy keeps the optimum",
           "[grasp][bound][true_mesh]") {
   const grasp::ManipBound* bound = &table().bound;
-  int tested = 0, pruned = 0;
+  int tested = 0, pruned = 0, checked = 0;
   for (const auto& o : test::kYcbObjects) {
     const auto m = test::load_ycb(o);
     if (!m) continue;
@@ -112,13 +114,22 @@ TEST_CASE("the F3 bound holds on every verified YCB candidate and the hierarchy 
     sp.at = Vec3(0.8, 0.0, 0.4);
     sp.seed = 11;
     const auto pts = grasp::sample_mesh(*m, sp);
-    auto e = plan(pts, o.mass, true, bound);   // checks the bound on every candidate reaching IK
+    // Exhaustive checks the bound on every candidate reaching IK, and builds the approaches
+    // the certificate would skip to check that each of their candidates collides.
+    auto e = plan(pts, o.mass, true, bound, true);
+    auto e0 = plan(pts, o.mass, true, nullptr);  // skips what the certificate skips
     auto h = plan(pts, o.mass, false, bound);  // prunes with it
     auto h0 = plan(pts, o.mass, false, nullptr);
     const auto& se = e->job.planner().stats();
     INFO(o.name << ": exhaustive verified " << se.verified << ", collisions " << se.collisions << ", unreachable "
                 << se.unreachable << ", F3 below its bound " << se.bound_broken);
     CHECK(se.bound_broken == 0);
+    INFO("certified approaches " << se.certified << ", their candidates checked " << se.certificate_checked
+                                 << ", not colliding " << se.certificate_broken);
+    CHECK(se.certificate_broken == 0);
+    checked += se.certificate_checked;
+    REQUIRE_FALSE(e0->job.planner().grasps().empty());
+    CHECK(e0->job.planner().grasps()[0].F == e->job.planner().grasps()[0].F);
     CHECK(se.verified - se.collisions - se.unreachable > 0);  // some candidates reached IK and were checked
     REQUIRE_FALSE(e->job.planner().grasps().empty());
     REQUIRE_FALSE(h->job.planner().grasps().empty());
@@ -134,5 +145,8 @@ TEST_CASE("the F3 bound holds on every verified YCB candidate and the hierarchy 
     ++tested;
   }
   if (tested == 0) WARN("SKIPPED: no YCB object found under " << test::data_dir());
-  else CHECK(pruned > 0);  // the bound kept some candidates from collision and IK
+  else {
+    CHECK(pruned > 0);   // the bound kept some candidates from collision and IK
+    CHECK(checked > 0);  // the certificate skipped some candidates, and each was checked
+  }
 }

@@ -167,7 +167,7 @@ int main(int argc, char** argv) {
     objects.push_back({"builtin:wide_box_200mm", mesh::make_box(Eigen::Vector3f(0.2f, 0.2f, 0.1f), 1, false), 1.0, false});
 
   const bool do_h = mode != "exh", do_e = mode != "hier";
-  std::printf("| object | A | B | C | candidates | seeds hier / exh | verified hier / exh | hier: weak/coll/unreach/F3-bounded | exh: weak/coll/unreach | model ms | hier search ms | exh search ms | search ratio | hier total ms | exh total ms | total ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
+  std::printf("| object | A | B | C | candidates | seeds hier / exh | verified hier / exh | hier: weak/coll/unreach/F3-bounded/certified | exh: weak/coll/unreach/certified | model ms | hier search ms | exh search ms | search ratio | hier total ms | exh total ms | total ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   double worst_h = 0, worst_ratio = 1e30, worst_gap = 0, worst_search_ratio = 1e30;
   std::vector<double> all_h, all_ratio, all_search_ratio;
@@ -200,9 +200,9 @@ int main(int argc, char** argv) {
     grasp::PlanStats se = do_e ? e.job->planner().stats() : grasp::PlanStats{};
     // Candidates: every candidate of every A voxel, as exhaustive search generates them.
     const int candidates = do_e ? se.candidates : sh.candidates;
-    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d / %d | %d/%d/%d/%d | %d/%d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
+    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d / %d | %d/%d/%d/%d/%d | %d/%d/%d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
                 o.name.c_str(), mdl.voxels.size(), hi.kept_b, hi.kept_c, candidates, sh.seeds, se.seeds, sh.verified,
-                se.verified, sh.weak, sh.collisions, sh.unreachable, sh.bounded, se.weak, se.collisions, se.unreachable,
+                se.verified, sh.weak, sh.collisions, sh.unreachable, sh.bounded, sh.certified, se.weak, se.collisions, se.unreachable, se.certified,
                 any.model_ms, h_search, e_search, search_ratio, h.ms, e.ms, ratio, fh, fe, gap,
                 std::max(h.high_water, e.high_water) / 1024, verdict.c_str());
     std::fflush(stdout);
@@ -229,7 +229,10 @@ int main(int argc, char** argv) {
   std::printf("\nthread CPU ms, medians of %d (hier) / %d (exh) runs. 'model ms' = voxels, fill, mass and hierarchy\n"
               "(shared by both searches); 'search ms' = the grasp search alone; 'total ms' = model + search (what the\n"
               "targets judge). 'seeds' = A voxels whose candidates were generated; 'verified' = candidates that reached\n"
-              "collision + IK. Medians over objects: hier total %.1f ms, total ratio %.2f, search ratio %.2f\n",
+              "collision + IK; 'F3-bounded' = kept from them by the F3 bound; 'certified' = approach sides not built at\n"
+              "all because a voxel lies inside the palm of every candidate they could give (both searches; so\n"
+              "'candidates' counts only the approaches built). Medians over objects: hier total %.1f ms, total ratio\n"
+              "%.2f, search ratio %.2f\n",
               runs, std::max(1, runs / 2 + 1), median(all_h), median(all_ratio), median(all_search_ratio));
   auto met = [](bool b) { return b ? "met" : "MISSED"; };
   std::printf("targets (the wide box excluded from time and ratio):\n");
