@@ -7,16 +7,20 @@
 //   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound]
 // --only and --mode exist for profiling one object under callgrind or perf.
 //
-// Measured 2026-12-14 10:50 (shared 2-core machine, load ~5, thread CPU ms, medians of 5 hier /
-// 3 exh runs): hier total 7.2-36.9 ms (median over objects 18.6; 7 of 10 objects <= 20, target
-// MISSED: cracker box 36.9, drill 31.3, mustard 20.5), exh / hier 0.93-6.1 total and 0.94-6.9
-// search alone (median 1.16 / 1.18; target >= 7 MISSED), gap 0.00% (met), arena <= 3.9 MiB
-// (met), 7/7 YCB top grasps hold on the true mesh (met), wide box: no grasp (met).
-// Why the ratio stays near 1: 95-99% of candidates collide, F1 + F2 of nearly all of them are
-// below the optimum's F (whose F3 is 0.2-0.5), and F3 has no useful lower bound: an upper
-// bound on manipulability over the flange's position alone (any orientation) is the arm's
-// peak in this whole region, so it bounds F3 by 0; a useful one needs the approach direction
-// too (a 4-D table). So the hierarchy still verifies almost what exhaustive does.
+// Measured 2026-12-14 13:28 (shared 2-core machine, load ~6, thread CPU ms, medians of 5 hier /
+// 3 exh runs): hier total 6.6-34.0 ms (median over objects 18.5; 5 of 10 objects <= 20, target
+// MISSED: cracker box 34.0, drill 30.7, bottle 22.5, mustard 21.4, soup can 20.3; the last two
+// were 18.5 and 17.6 in a quieter run), exh / hier 0.91-8.9 total (median 1.08;
+// target >= 7 MISSED, only the built-in box reaches it), gap 0.00% (met), arena <= 4.1 MiB (met),
+// 7/7 YCB top grasps hold on the true mesh (met), wide box: no grasp (met). The F3 bound table
+// (built once, 1.6 s) and the palm certificates took the cracker box search from 199M to 176M
+// instructions (callgrind; exhaustive 315M -> 291M); the times above move by more than that
+// with the machine's load, so compare instruction counts.
+// Why the ratio stays near 1: 95-99% of candidates collide, and no bound on F sees that. With
+// F3 known exactly for every candidate (an oracle, measured on the cracker box), 1464 of the
+// 1628 seeds whose F1 + F2 is below the optimum (0.703: an edge grasp, F2 0.61, F3 0.09) would
+// still have to be built, so a better F3 bound cannot give 7x; what can is knowing, per cell,
+// that every approach of every seed in it collides before building any of them.
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
