@@ -23,6 +23,7 @@ constexpr double kMaxStandoffDistance = 1.2;  // base centre to the object [m]
 // The far standoff's bearing from the object lies within this of the opposite of the near
 // one's, so the two legs together see every side.
 constexpr double kFarSpreadDeg = 70;
+constexpr double kWristLinkRadius = 0.045;  // the arm's wrist links as capsules, with 5 mm to spare [m]
 // The far leg's arm reaches over the desk from further away: lower rings swing the wrist and
 // fingers down into the desk between viewpoints.
 constexpr std::array<double, 3> kFarLegElevationsDeg{35, 50, 65};
@@ -407,6 +408,18 @@ Status MissionWork::do_motions() {
   const Pose3 world_arm = arm_world.inverse(Eigen::Isometry);
   grasp::IkParams ik;
   ik.max_iterations = 80;
+  // The planner checks the hand against the desk, not the arm: a low grasp can put the wrist
+  // links (as thick as the hand) into the desk top. Every posture's wrist link origins over
+  // the desk stay a link radius above it.
+  const double top = site_.desk.height + kWristLinkRadius;
+  auto wrist_clear = [&](const JointVector& q) {
+    const kin::LinkFrames f = kin::link_frames(d.arm, q);
+    for (int i = 4; i <= kArmJoints; ++i) {
+      const Vec3 o = arm_world * f[static_cast<std::size_t>(i)].translation();
+      if (o.z() < top && nav::distance_to_rect(site_.desk.rect, o.head<2>(), nullptr) < kWristLinkRadius) return false;
+    }
+    return true;
+  };
   char why[96] = "no grasps";
   // Only grasps reaching in from the near side or from above are tried (see do_plan).
   const Vec2 seen = seen_direction();
@@ -469,6 +482,12 @@ Status MissionWork::do_motions() {
     lift.pretranslate(Vec3(0, 0, 0.10));
     if (!ok || !solve_line(grasp_arm, lift, *q_grasp, m.lift)) {
       std::snprintf(why, sizeof why, "grasp %d: approach or lift not reachable", r + 1);
+      continue;
+    }
+    bool clear = wrist_clear(m.pre);
+    for (const JointVector& q : m.approach) clear = clear && wrist_clear(q);
+    if (!clear) {
+      std::snprintf(why, sizeof why, "grasp %d: the wrist would touch the desk", r + 1);
       continue;
     }
     const JointVector& lifted = m.lift.q[static_cast<std::size_t>(m.lift.count - 1)];
