@@ -82,6 +82,12 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   mc.poses = cfg.poses;
   mc.tracker.sequential = true;  // the arm's capture is a stream: KLT between consecutive frames
   mc.tracker.max_features = cfg.max_features;
+  // LK window: the cost goes with its area. Soup can, 134 views, arm priors: 21 px tracking
+  // 8.4 s CPU, 0.81 / 1.43 mm; 15 px 6.5 s, 0.65 / 1.26 mm; 11 px 4.2 s, 0.59 / 1.09 mm (a small
+  // window holds on to corners near the silhouette, where a large one sees the background
+  // move: dense points 53k -> 100k). With given poses (the emulator's mission) 21 px stays: at
+  // 11 px the potted-meat mission planned one grasp, whose wrist touched the desk.
+  mc.tracker.klt_window = cfg.poses == model::PoseMode::prior ? 11 : 21;
   mc.dense_enabled = cfg.dense;
   mc.max_points = cfg.max_points;
   mc.crop = cfg.segment;

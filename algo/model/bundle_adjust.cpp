@@ -67,7 +67,99 @@ double prior_cost(std::span<const BaCamera> cams, std::span<const BaPrior> prior
   return c;
 }
 
+// Gauss-Newton terms of one pose prior into a camera block. With R' = exp(w) R and t' = t + dt
+// the centre C = -R^T t moves by -R^T [t]x w - R^T dt; the rotation error moves by w (the
+// inverse left Jacobian of log is I to within the square of a few milliradians).
+void add_prior_terms(const BaPrior& p, const BaCamera& cam, Mat6& U, Vec6& b) {
+  if (p.centre_w > 0) {
+    Eigen::Matrix<double, 3, 6> J;
+    J.leftCols<3>() = -cam.R.transpose() * skew(cam.t);
+    J.rightCols<3>() = -cam.R.transpose();
+    J *= p.centre_w;
+    const Vec3 r = p.centre_w * (centre_of(cam) - p.centre);
+    U.noalias() += J.transpose() * J;
+    b.noalias() -= J.transpose() * r;
+  }
+  if (p.rot_w > 0) {
+    const double w2 = p.rot_w * p.rot_w;
+    U.topLeftCorner<3, 3>() += w2 * Mat3::Identity();
+    b.head<3>() -= w2 * rot_error(cam.R, p.R);
+  }
+}
+
+// The left perturbation applied to a camera.
+BaCamera perturbed(const BaCamera& c, const Vec6& d) {
+  BaCamera out = c;
+  const Vec3 w = d.head<3>();
+  const double ang = w.norm();
+  const Mat3 dR = ang > 1e-15 ? Mat3(Eigen::AngleAxisd(ang, w / ang)) : Mat3::Identity();
+  out.R = dR * c.R;
+  out.t = c.t + d.tail<3>();
+  return out;
+}
+
 }  // namespace
+
+bool reprojection_jacobians(const Intrinsics& K, const BaCamera& cam, const Vec3& X, const Vec2& uv, Vec2& r,
+                            Eigen::Matrix<double, 2, 6>& jc, Eigen::Matrix<double, 2, 3>& jp) {
+  const Vec3 RX = cam.R * X;
+  const Vec3 p = RX + cam.t;
+  if (p.z() <= 1e-9) return false;
+  const double iz = 1.0 / p.z();
+  r = Vec2(K.fx * p.x() * iz + K.cx - uv.x(), K.fy * p.y() * iz + K.cy - uv.y());
+  Mat23 Jproj;
+  Jproj << K.fx * iz, 0, -K.fx * p.x() * iz * iz, 0, K.fy * iz, -K.fy * p.y() * iz * iz;
+  jp.noalias() = Jproj * cam.R;
+  jc.leftCols<3>() = -Jproj * skew(RX);
+  jc.rightCols<3>() = Jproj;
+  return true;
+}
+
+int refine_pose(BaCamera& cam, std::span<const Vec3> X, std::span<const Vec2> uv, const Intrinsics& K,
+                const BaPrior* prior, double huber_px, int iterations) {
+  auto cost = [&](const BaCamera& c) {
+    double sum = 0;
+    for (std::size_t i = 0; i < X.size(); ++i) {
+      Vec2 q;
+      if (project(K, c.R, c.t, X[i], q)) sum += huber((q - uv[i]).squaredNorm(), huber_px);
+    }
+    if (prior) sum += prior_cost(std::span<const BaCamera>(&c, 1), std::span<const BaPrior>(prior, 1));
+    return sum;
+  };
+  double c0 = cost(cam), lambda = 1e-4;
+  int it = 0;
+  for (; it < iterations; ++it) {
+    Mat6 U = Mat6::Zero();
+    Vec6 b = Vec6::Zero();
+    for (std::size_t i = 0; i < X.size(); ++i) {
+      Vec2 r;
+      Mat26 jc;
+      Mat23 jp;
+      if (!reprojection_jacobians(K, cam, X[i], uv[i], r, jc, jp)) continue;
+      const double rn = r.norm();
+      const double w = rn <= huber_px ? 1.0 : huber_px / rn;
+      U.noalias() += w * jc.transpose() * jc;
+      b.noalias() -= w * jc.transpose() * r;
+    }
+    if (prior) add_prior_terms(*prior, cam, U, b);
+    for (int d = 0; d < 6; ++d) U(d, d) += lambda * U(d, d) + 1e-9;
+    const Vec6 step = U.ldlt().solve(b);
+    const BaCamera next = perturbed(cam, step);
+    const double c1 = cost(next);
+    if (!(c1 < c0)) {
+      lambda *= 10;
+      if (lambda > 1e6) break;
+      continue;
+    }
+    const double gain = (c0 - c1) / std::max(c0, 1e-300);
+    cam.R = next.R;
+    cam.t = next.t;
+    c0 = c1;
+    lambda = std::max(lambda / 3, 1e-9);
+    if (gain < 1e-6) break;
+  }
+  return it;
+}
 
 // Work per chunk between deadline checks: about 0.1-0.3 ms each on this machine.
 constexpr std::size_t kObsChunk = 4096;
@@ -118,31 +210,12 @@ void BundleAdjuster::begin_iteration() {
   pos_ = 0;
 }
 
-// Gauss-Newton terms of the pose priors, into the camera blocks only. With R' = exp(w) R and
-// t' = t + dt the centre C = -R^T t moves by -R^T [t]x w - R^T dt; the rotation error moves by
-// w (the inverse left Jacobian of log is I to within the square of a few milliradians).
+// Gauss-Newton terms of the pose priors, into the camera blocks only (the Schur structure stays).
 void BundleAdjuster::add_priors() {
   for (std::size_t i = 0; i < priors_.size(); ++i) {
     const int ci = var_[i];
     if (ci < 0) continue;
-    const BaPrior& p = priors_[i];
-    const BaCamera& cam = cams_[i];
-    Mat6& U = U_[static_cast<std::size_t>(ci)];
-    Vec6& b = bc_[static_cast<std::size_t>(ci)];
-    if (p.centre_w > 0) {
-      Eigen::Matrix<double, 3, 6> J;
-      J.leftCols<3>() = -cam.R.transpose() * skew(cam.t);
-      J.rightCols<3>() = -cam.R.transpose();
-      J *= p.centre_w;
-      const Vec3 r = p.centre_w * (centre_of(cam) - p.centre);
-      U.noalias() += J.transpose() * J;
-      b.noalias() -= J.transpose() * r;
-    }
-    if (p.rot_w > 0) {
-      const double w2 = p.rot_w * p.rot_w;
-      U.topLeftCorner<3, 3>() += w2 * Mat3::Identity();
-      b.head<3>() -= w2 * rot_error(cam.R, p.R);
-    }
+    add_prior_terms(priors_[i], cams_[i], U_[static_cast<std::size_t>(ci)], bc_[static_cast<std::size_t>(ci)]);
   }
 }
 
@@ -188,27 +261,19 @@ bool BundleAdjuster::chunk() {
       const std::size_t end = std::min(nobs, pos_ + kObsChunk);
       for (std::size_t k = pos_; k < end; ++k) {
         const BaObs& o = obs_[k];
-        const BaCamera& cam = cams_[static_cast<std::size_t>(o.cam)];
-        const Vec3& X = pts_[static_cast<std::size_t>(o.point)];
-        Vec3 RX = cam.R * X;
-        Vec3 p = RX + cam.t;
-        valid_[k] = p.z() > 1e-9;
+        Vec2 r;
+        Mat26 Jc;
+        Mat23 Jp;
+        valid_[k] = reprojection_jacobians(K_, cams_[static_cast<std::size_t>(o.cam)], pts_[static_cast<std::size_t>(o.point)],
+                                           o.uv, r, Jc, Jp);
         if (!valid_[k]) continue;
-        double iz = 1.0 / p.z();
-        Vec2 r(K_.fx * p.x() * iz + K_.cx - o.uv.x(), K_.fy * p.y() * iz + K_.cy - o.uv.y());
-        double rn = r.norm();
-        double w = rn <= opt_.huber_px ? 1.0 : opt_.huber_px / rn;
-        Mat23 Jproj;
-        Jproj << K_.fx * iz, 0, -K_.fx * p.x() * iz * iz, 0, K_.fy * iz, -K_.fy * p.y() * iz * iz;
-        Mat23 Jp = Jproj * cam.R;
+        const double rn = r.norm();
+        const double w = rn <= opt_.huber_px ? 1.0 : opt_.huber_px / rn;
         std::size_t j = static_cast<std::size_t>(o.point);
         V_[j].noalias() += w * Jp.transpose() * Jp;
         bp_[j].noalias() -= w * Jp.transpose() * r;
         int ci = var_[static_cast<std::size_t>(o.cam)];
         if (ci < 0) continue;
-        Mat26 Jc;
-        Jc.leftCols<3>() = -Jproj * skew(RX);
-        Jc.rightCols<3>() = Jproj;
         U_[static_cast<std::size_t>(ci)].noalias() += w * Jc.transpose() * Jc;
         bc_[static_cast<std::size_t>(ci)].noalias() -= w * Jc.transpose() * r;
         W_[k].noalias() = w * Jc.transpose() * Jp;
@@ -301,11 +366,7 @@ bool BundleAdjuster::chunk() {
         cams_new_[i] = cams_[i];
         int c = var_[i];
         if (c < 0) continue;
-        Vec3 w = dc.segment<3>(6 * c);
-        double ang = w.norm();
-        Mat3 dR = ang > 1e-15 ? Mat3(Eigen::AngleAxisd(ang, w / ang)) : Mat3::Identity();
-        cams_new_[i].R = dR * cams_[i].R;
-        cams_new_[i].t = cams_[i].t + dc.segment<3>(6 * c + 3);
+        cams_new_[i] = perturbed(cams_[i], dc.segment<6>(6 * c));
       }
       phase_ = Phase::backsub;
       pos_ = 0;

@@ -62,6 +62,18 @@ inline bool project(const Intrinsics& K, const Mat3& R, const Vec3& t, const Vec
   return true;
 }
 
+// Residual (projection minus measurement) of X seen by cam, with its Jacobians for the left
+// perturbation (w, dt): R <- exp(w) R, t <- t + dt (jc) and for the point (jp); false when X is
+// behind the camera.
+bool reprojection_jacobians(const Intrinsics& K, const BaCamera& cam, const Vec3& X, const Vec2& uv, Vec2& r,
+                            Eigen::Matrix<double, 2, 6>& jc, Eigen::Matrix<double, 2, 3>& jp);
+
+// Pose-only refinement (motion-only adjustment): cam moves, the points stay; Huber-weighted
+// Gauss-Newton with an optional soft prior (weights as BaPrior's). For a view left out of a
+// bundle adjustment, placed afterwards on the points it sees. Returns the iterations run.
+int refine_pose(BaCamera& cam, std::span<const Vec3> X, std::span<const Vec2> uv, const Intrinsics& K,
+                const BaPrior* prior, double huber_px, int iterations);
+
 class BundleAdjuster {
  public:
   // The spans are adjusted in place when the adjustment finishes (accepted steps are copied in

@@ -144,9 +144,10 @@ void ModelJob::unit(const Budget& budget) {
         start_dense();
         return;
       }
-      tracks2_.emplace(&mr_);
-      TrackStats ts = build_tracks(features_, matches_, *tracks2_);
-      sum_.tracks = ts.tracks;
+      if (!builder_) builder_.emplace(features_, matches_, tracks2_.emplace(&mr_));
+      if (!builder_->step_unit()) return;
+      sum_.tracks = builder_->stats().tracks;
+      builder_.reset();
       std::vector<Mat3> R(static_cast<std::size_t>(N));
       std::vector<Vec3> t(static_cast<std::size_t>(N));
       std::vector<bool> have(static_cast<std::size_t>(N), false);
@@ -163,19 +164,26 @@ void ModelJob::unit(const Budget& budget) {
       if (cfg_.poses == PoseMode::none) refine.prior_centre_sigma_m = refine.prior_rot_sigma_deg = 0;
       sfm2_.emplace(*tracks2_, N, cfg_.K, refine, &mr_);
       sfm2_->set_poses(R, t, have, cfg_.poses == PoseMode::known ? PoseMode::known : PoseMode::prior);
+      if (cfg_.poses == PoseMode::prior) sfm2_->set_priors(cfg_.given_R, cfg_.given_t);
       stage_ = Stage::refine;
       return;
     }
     case Stage::tracks: {
-      tracks1_.emplace(&mr_);
-      TrackStats ts = build_tracks(features_, matches_, *tracks1_);
-      sum_.tracks = ts.tracks;
+      if (!builder_) builder_.emplace(features_, matches_, tracks1_.emplace(&mr_));
+      if (!builder_->step_unit()) return;
+      sum_.tracks = builder_->stats().tracks;
+      builder_.reset();
       sfm1_.emplace(*tracks1_, N, cfg_.K, cfg_.sfm, &mr_);
       if (cfg_.poses != PoseMode::none) {
         if (cfg_.given_R.size() != static_cast<std::size_t>(N) || cfg_.given_t.size() != static_cast<std::size_t>(N))
           return fail(Error::make(Err::bad_argument, "poses %s: %zu poses for %d frames",
                                   cfg_.poses == PoseMode::known ? "known" : "prior", cfg_.given_R.size(), N));
         sfm1_->set_poses(cfg_.given_R, cfg_.given_t, std::vector<bool>(static_cast<std::size_t>(N), true), cfg_.poses);
+        if (cfg_.poses == PoseMode::prior) {
+          std::vector<bool> adjust(static_cast<std::size_t>(N));
+          for (int f = 0; f < N; ++f) adjust[static_cast<std::size_t>(f)] = keyframe(f);
+          sfm1_->set_adjusted(adjust);
+        }
       }
       stage_ = Stage::sfm;
       return;
@@ -206,7 +214,7 @@ void ModelJob::unit(const Budget& budget) {
       return;
     }
     case Stage::dense: {
-      if (!dense_pair_ && todo_next_ >= todo_.size()) {
+      if (!dense_in_ && todo_next_ >= todo_.size()) {
         if (cfg_.crop) {
           // Desk-plane segmentation around the object position (a radius crop without a plane).
           DeskSegmentParams dp = cfg_.segment;
@@ -223,7 +231,13 @@ void ModelJob::unit(const Budget& budget) {
         stage_ = Stage::done;
         return;
       }
-      if (!dense_pair_) return begin_dense_pair();
+      // Three units per pair at least: gather its correspondences, triangulate them (Subdiv2D
+      // in DensePair's constructor), then fill triangles until each slice's deadline.
+      if (!dense_in_) return begin_dense_pair();
+      if (!dense_pair_) {
+        dense_pair_.emplace(*dense_in_, cfg_.K, cfg_.dense);
+        return;
+      }
       const StepState ds = dense_pair_->step(budget, points_, sum_.dense);
       if (ds == StepState::failed) return fail(dense_pair_->error());
       if (ds == StepState::running) return;
@@ -263,7 +277,7 @@ void ModelJob::track_unit() {
     if (!fr) return fail(fr.error());
     track_frame_.emplace(std::move(*fr));
     features_.emplace_back(&mr_);
-    Status s = tracker_.begin_frame(track_frame_->gray, features_.back());
+    Status s = tracker_.begin_frame(track_frame_->gray, features_.back(), keyframe(i));
     if (!s) return fail(s.error());
     return;
   }
@@ -276,9 +290,27 @@ void ModelJob::track_unit() {
   const int i = static_cast<int>(features_.size()) - 1;
   sum_.features += features_.back().size();
   sum_.frames = static_cast<int>(features_.size());
-  if (cfg_.tracker.sequential)
-    for (int k = cfg_.match_window; k >= 1; --k)
-      if (i - k >= 0) todo_.emplace_back(i - k, i);
+  if (cfg_.tracker.sequential && keyframe(i)) queue_pairs_of(i);
+}
+
+// A new keyframe is matched with the previous match_window keyframes and, with arm priors,
+// with up to loop_per_frame earlier keyframes that look at the same side (loop closure: the
+// next ring, the start of this one), nearest axes first.
+void ModelJob::queue_pairs_of(int f) {
+  const int nk = static_cast<int>(keyframes_.size());
+  for (int k = std::max(0, nk - cfg_.match_window); k < nk; ++k) todo_.emplace_back(keyframes_[static_cast<std::size_t>(k)], f);
+  if (loop_from_given() && static_cast<int>(cfg_.given_R.size()) > f) {
+    const Vec3 zf = cfg_.given_R[static_cast<std::size_t>(f)].row(2).transpose();
+    std::vector<std::pair<double, int>> cand;
+    for (int k = 0; k < nk - cfg_.match_window; ++k) {
+      const int a = keyframes_[static_cast<std::size_t>(k)];
+      const double ang = angle_between_deg(cfg_.given_R[static_cast<std::size_t>(a)].row(2).transpose(), zf);
+      if (ang < cfg_.loop_max_deg) cand.emplace_back(ang, a);
+    }
+    std::sort(cand.begin(), cand.end());
+    for (std::size_t k = 0; k < cand.size() && static_cast<int>(k) < cfg_.loop_per_frame; ++k) todo_.emplace_back(cand[k].second, f);
+  }
+  keyframes_.push_back(f);
 }
 
 bool ModelJob::match_unit() {
@@ -354,8 +386,9 @@ void ModelJob::begin_dense_pair() {
   in.b = &*dense_b_;
   in.ca = S.camera(a);
   in.cb = S.camera(b);
-  for (int t = 0; t < T.count(); ++t) {
-    if (!S.has_point(t)) continue;
+  // The tracks of a's features (a frame holds a few thousand; the model tens of thousands).
+  for (const std::int32_t t : T.track_of[static_cast<std::size_t>(a)]) {
+    if (t < 0 || !S.has_point(t)) continue;
     const Observation *oa = nullptr, *ob = nullptr;
     for (const Observation* o = T.begin(t); o != T.end(t); ++o) {
       if (!S.obs_ok(static_cast<std::size_t>(o - T.obs.data()))) continue;
@@ -367,10 +400,10 @@ void ModelJob::begin_dense_pair() {
     in.pb.emplace_back(ob->x, ob->y);
     in.X.push_back(S.point(t));
   }
-  dense_pair_.emplace(in, cfg_.K, cfg_.dense);
 }
 
 void ModelJob::start_loop() {
+  if (loop_from_given()) return start_dense();  // loop pairs were matched while tracking
   const int N = frames();
   todo_.clear();
   todo_next_ = 0;
@@ -405,19 +438,26 @@ void ModelJob::start_dense() {
   const Sfm& S = sfm();
   // For every view, its best partner: most shared points among views within the parallax range.
   const Tracks& T = S.tracks();
+  // Only frames whose pixels the source still holds can be densified (a frame store may keep
+  // a subset of a long stream: FrameSource::keeps). Pairs are counted among those only: a
+  // stream's KLT tracks run over dozens of frames, and the pairs grow with the square.
+  std::vector<std::uint8_t> use(static_cast<std::size_t>(N));
+  for (int f = 0; f < N; ++f) use[static_cast<std::size_t>(f)] = S.registered(f) && src_.keeps(f);
+  auto usable = [&](int f) { return use[static_cast<std::size_t>(f)] != 0; };
   std::vector<int> common(static_cast<std::size_t>(N * N), 0);
+  std::vector<int> seen;
   for (int t = 0; t < T.count(); ++t) {
     if (!S.has_point(t)) continue;
-    for (const Observation* a = T.begin(t); a != T.end(t); ++a)
-      for (const Observation* b = a + 1; b != T.end(t); ++b) {
-        ++common[static_cast<std::size_t>(a->frame * N + b->frame)];
-        ++common[static_cast<std::size_t>(b->frame * N + a->frame)];
+    seen.clear();
+    for (const Observation* o = T.begin(t); o != T.end(t); ++o)
+      if (usable(o->frame)) seen.push_back(o->frame);
+    for (std::size_t i = 0; i < seen.size(); ++i)
+      for (std::size_t j = i + 1; j < seen.size(); ++j) {
+        ++common[static_cast<std::size_t>(seen[i] * N + seen[j])];
+        ++common[static_cast<std::size_t>(seen[j] * N + seen[i])];
       }
   }
   std::vector<std::uint8_t> chosen(static_cast<std::size_t>(N * N), 0);
-  // Only frames whose pixels the source still holds can be densified (a frame store may keep
-  // a subset of a long stream: FrameSource::keeps).
-  auto usable = [&](int f) { return S.registered(f) && src_.keeps(f); };
   for (int a = 0; a < N; ++a) {
     if (!usable(a)) continue;
     for (int k = 0; k < cfg_.dense_partners; ++k) {

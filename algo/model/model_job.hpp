@@ -7,6 +7,10 @@
 // following frames) -> tracks (union-find) -> sfm (incremental, or from given poses) ->
 // loop (match registered views that the poses say look at the same side but were never
 // matched; then re-triangulate and adjust again) -> dense (close pairs) -> done.
+// A stream with arm priors (the firmware's capture) picks its loop pairs from those poses and
+// matches them while it tracks, so after the capture only the tracks, one SfM pass (its
+// keyframes adjusted with the arm's priors, the frames between them placed on the points) and
+// the dense pairs remain.
 //
 // Memory: every container the job keeps is drawn from the given Arena (the board's modeling
 // arena); OpenCV's internal temporaries (pyramids, matcher buffers) and the two frames of the
@@ -49,6 +53,16 @@ struct ModelConfig {
   int retrieval_min = 12;
   double loop_max_deg = 35;     // after SfM: match registered views whose axes differ less
   int loop_max_pairs = 200;
+  // Sequential frames with arm priors: the loop pairs are chosen from the prior poses as each
+  // frame is tracked and matched during the capture (up to this many earlier keyframes per
+  // keyframe, axes nearest first, beyond the match window), and SfM then runs once on the
+  // tracks they make (no second pass). Known poses keep the loop stage after SfM.
+  int loop_per_frame = 3;
+  // Streams whose source keeps only some frames for the dense stage (FrameSource::keeps):
+  // only those frames get descriptors (keyframes: the match window and the loop pairs are
+  // among them) and only they are bundle-adjusted; the rest are linked by KLT and placed on
+  // the points at the end (Sfm::set_adjusted).
+  bool keyframes_only = true;
   double dense_min_deg = 4;     // parallax range of a dense pair
   double dense_max_deg = 25;
   int dense_partners = 1;       // dense pairs per view: its best partners by shared points
@@ -142,6 +156,9 @@ class ModelJob {
   void start_match();
   void start_loop();
   void start_dense();
+  bool keyframe(int f) const { return !cfg_.keyframes_only || !cfg_.tracker.sequential || src_.keeps(f); }
+  bool loop_from_given() const { return cfg_.poses == PoseMode::prior && cfg_.tracker.sequential; }
+  void queue_pairs_of(int f);
   const Sfm& sfm() const { return sfm2_ ? *sfm2_ : *sfm1_; }
 
   const FrameSource& src_;
@@ -154,12 +171,14 @@ class ModelJob {
   Tracker tracker_;
   std::vector<FrameFeatures> features_;
   std::vector<std::pair<int, int>> todo_;  // pairs for match / loop / dense
+  std::vector<int> keyframes_;             // tracked frames with descriptors, in order
   std::size_t todo_next_ = 0;
   std::vector<PairMatches> matches_;
   std::vector<std::uint8_t> matched_;      // frames x frames
   std::vector<int> similarity_;            // frames x frames, coarse (unordered sets)
   int retrieve_row_ = -1;                  // next row of similarity_ to fill; -1 = not needed
   std::optional<Tracks> tracks1_, tracks2_;
+  std::optional<TrackBuilder> builder_;    // the tracks being built (a unit at a time)
   std::optional<Sfm> sfm1_, sfm2_;
   std::pmr::vector<pc::OrientedPoint> points_;
   int cap_ = 0;                 // frames the pair tables are sized for

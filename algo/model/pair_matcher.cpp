@@ -115,6 +115,13 @@ void described(const FrameFeatures& f, int limit, std::vector<int>& index) {
     if (f.has_desc[static_cast<std::size_t>(i)]) index.push_back(i);
 }
 
+// Removes from `index` (features of f) those whose KLT chain also has a feature in g.
+void drop_shared(const FrameFeatures& f, std::vector<int>& index, const FrameFeatures& g) {
+  std::vector<std::int32_t> chains(g.chain.begin(), g.chain.end());
+  std::sort(chains.begin(), chains.end());
+  std::erase_if(index, [&](int i) { return std::binary_search(chains.begin(), chains.end(), f.chain[static_cast<std::size_t>(i)]); });
+}
+
 }  // namespace
 
 PairMatchJob::PairMatchJob(int a, const FrameFeatures& fa, int b, const FrameFeatures& fb, const MatchParams& p)
@@ -157,6 +164,10 @@ void PairMatchJob::unit() {
     case Phase::index:
       described(fa_, 1 << 30, ia_);
       described(fb_, 1 << 30, ib_);
+      if (p_.skip_shared_chains && fa_.chain.size() == fa_.px.size() && fb_.chain.size() == fb_.px.size()) {
+        drop_shared(fa_, ia_, fb_);
+        drop_shared(fb_, ib_, fa_);
+      }
       if (static_cast<int>(ia_.size()) < p_.min_inliers || static_cast<int>(ib_.size()) < p_.min_inliers ||
           fa_.kind != fb_.kind) {
         phase_ = Phase::done;

@@ -23,6 +23,11 @@ struct MatchParams {
   bool guided = false;          // after the RANSAC, re-match along epipolar lines
   float guided_ratio = 0.8f;
   int guided_max_hamming = 64; // true pairs have high inlier ratios; this bounds the cost of false ones
+  // Features of the two frames that one KLT chain already links are left out of the matching
+  // (their match would join nothing): a stream's keyframe matched with the previous ones then
+  // compares only the corners KLT lost or gained between them. Frames of an unordered set
+  // share no chains, so they are matched whole.
+  bool skip_shared_chains = true;
   int chunk_rows = 192;         // descriptors of frame a per matching unit (each against all of b)
   int ransac_sample = 512;      // each RANSAC unit sees at most this many putative matches (a fresh shuffle each unit)
   int ransac_unit_iterations = 200;  // hypotheses per unit; units repeat until confident or ransac_iterations

@@ -59,6 +59,24 @@ void Sfm::set_poses(const std::vector<Mat3>& R, const std::vector<Vec3>& t, cons
   if (fixed_frame_ >= 0 && !priors_in_ba()) cams_[static_cast<std::size_t>(fixed_frame_)].fixed = true;
 }
 
+void Sfm::set_adjusted(const std::vector<bool>& in_ba) {
+  resect_.clear();
+  for (int f = 0; f < frames_; ++f) {
+    const std::size_t i = static_cast<std::size_t>(f);
+    if (!registered_[i] || (i < in_ba.size() && in_ba[i])) continue;
+    registered_[i] = 0;
+    resect_.push_back(f);
+  }
+}
+
+void Sfm::set_priors(const std::vector<Mat3>& R, const std::vector<Vec3>& t) {
+  for (std::size_t i = 0; i < has_prior_.size() && i < R.size() && i < t.size(); ++i) {
+    if (!has_prior_[i]) continue;
+    prior_R_[i] = R[i];
+    prior_centre_[i] = -R[i].transpose() * t[i];
+  }
+}
+
 StepState Sfm::step(const Budget& budget) {
   const auto idle = [&] { return ops_.empty() && !adjusting_; };
   do {
@@ -82,6 +100,14 @@ void Sfm::unit(const Budget& budget) {
       case Op::filter: filter_observations(); break;
       case Op::align_to_prior: align_to_prior(); break;
       case Op::tighten_gate: gate_px_ = p_.max_reproj_px; break;
+      case Op::resect:
+        // One left-out frame per unit.
+        if (op_pos_ < resect_.size()) {
+          resect(resect_[op_pos_++]);
+          if (op_pos_ < resect_.size()) return;
+        }
+        op_pos_ = 0;
+        break;
       case Op::triangulate_all: {
         // A chunk of tracks per unit: 134 views give tens of thousands of tracks.
         const std::size_t count = static_cast<std::size_t>(tracks_.count());
@@ -125,6 +151,11 @@ void Sfm::unit(const Budget& budget) {
     case Phase::final_ba:
       for (Op op : {Op::filter, Op::adjust_final, Op::filter, Op::triangulate_all, Op::adjust_final, Op::filter}) push(op);
       if (mode_ == PoseMode::prior && (!priors_in_ba() || p_.prior_realign)) push(Op::align_to_prior);
+      // The adjusted views' priors alone hold the gauge (the model sits off by their mean error,
+      // 2 mm / sqrt(views)). Shifting it by the mean offset of all views from their priors once
+      // they are placed did better on a synthetic 9-of-27 arc (points 1.03 -> 0.58 mm) but worse
+      // on the rendered soup can, 45 of 134 (0.58 / 1.06 -> 0.65 / 1.16 mm): not done.
+      if (!resect_.empty()) push(Op::resect);
       phase_ = Phase::done;  // finished once the queue above has drained
       return;
     case Phase::done:
@@ -443,9 +474,9 @@ void Sfm::align_to_prior() {
   }
   const Eigen::Matrix4d T = Eigen::umeyama(src, dst, true);
   const Mat3 sR = T.topLeftCorner<3, 3>();
-  const double scale = std::cbrt(sR.determinant());
-  if (!(scale > 0.5 && scale < 2.0)) return;  // not a correction but a failure: keep the adjustment
-  const Mat3 Rs = sR / scale;
+  const double s = std::cbrt(sR.determinant());
+  if (!(s > 0.5 && s < 2.0)) return;  // not a correction but a failure: keep the adjustment
+  const Mat3 Rs = sR / s;
   const Vec3 ts = T.topRightCorner<3, 1>();
   for (int f = 0; f < frames_; ++f) {
     BaCamera& c = cams_[static_cast<std::size_t>(f)];
@@ -456,6 +487,44 @@ void Sfm::align_to_prior() {
   }
   for (std::size_t t = 0; t < X_.size(); ++t)
     if (has_X_[t]) X_[t] = sR * X_[t] + ts;
+}
+
+void Sfm::resect(int frame) {
+  const std::size_t fi = static_cast<std::size_t>(frame);
+  std::vector<Vec3> X;
+  std::vector<Vec2> uv;
+  std::vector<std::size_t> which;
+  auto gather = [&](int t) {
+    if (t < 0 || !has_X_[static_cast<std::size_t>(t)]) return;
+    for (const Observation* o = tracks_.begin(t); o != tracks_.end(t); ++o)
+      if (o->frame == frame) {
+        X.push_back(X_[static_cast<std::size_t>(t)]);
+        uv.emplace_back(o->x, o->y);
+        which.push_back(static_cast<std::size_t>(o - tracks_.obs.data()));
+      }
+  };
+  // The frame's own index of its tracks when the tracks have one (build_tracks), else all.
+  if (fi < tracks_.track_of.size()) {
+    for (const std::int32_t t : tracks_.track_of[fi]) gather(t);
+  } else {
+    for (int t = 0; t < tracks_.count(); ++t) gather(t);
+  }
+  BaCamera& cam = cams_[fi];
+  cam.fixed = false;
+  // The prior as in the adjustments; a view that sees too few points keeps it.
+  if (X.size() >= 12) {
+    BaPrior prior;
+    if (priors_in_ba() && has_prior_[fi])
+      prior = BaPrior{prior_R_[fi], prior_centre_[fi], p_.prior_sigma_px / p_.prior_centre_sigma_m,
+                      p_.prior_sigma_px / deg2rad(p_.prior_rot_sigma_deg)};
+    refine_pose(cam, X, uv, K_, priors_in_ba() ? &prior : nullptr, p_.huber_px, 10);
+  }
+  for (std::size_t k = 0; k < which.size(); ++k) {
+    Vec2 q;
+    obs_ok_[which[k]] = project(K_, cam.R, cam.t, X[k], q) && (q - uv[k]).norm() < gate_px_;
+  }
+  registered_[fi] = 1;
+  ++stats_.registered;
 }
 
 void Sfm::filter_observations() {

@@ -69,6 +69,14 @@ class Sfm {
 
   // Start from given poses (prior or known); `have` marks which frames carry one.
   void set_poses(const std::vector<Mat3>& R, const std::vector<Vec3>& t, const std::vector<bool>& have, PoseMode mode);
+  // After set_poses (prior): only frames marked here take part in triangulation and the bundle
+  // adjustments; the others keep their prior until the end and are then each placed on the
+  // points they see (refine_pose with the prior). The adjustment's dense camera system is
+  // 6 x cameras wide, so a long stream adjusts its kept frames only.
+  void set_adjusted(const std::vector<bool>& in_ba);
+  // After set_poses (prior): the soft priors are these poses instead of the starting ones (a
+  // second pass starts from the first pass's poses but is held by the arm's).
+  void set_priors(const std::vector<Mat3>& R, const std::vector<Vec3>& t);
 
   // One unit of work. done when every view that can be registered is, failed with an Error
   // (too_few_views / no_texture with the measured cause) when no start pair exists.
@@ -86,7 +94,7 @@ class Sfm {
  private:
   enum class Phase { start, grow, final_ba, done, failed };
   // Work queued behind the current unit, done in order before the phase goes on.
-  enum class Op { adjust_short, adjust_final, filter, triangulate_all, align_to_prior, tighten_gate };
+  enum class Op { adjust_short, adjust_final, filter, triangulate_all, align_to_prior, tighten_gate, resect };
   // A bundle adjustment in progress: its problem lives in scratch memory of the arena until it
   // finishes (nothing else allocates from the arena meanwhile: SfM runs after capture).
   struct Adjusting {
@@ -113,6 +121,7 @@ class Sfm {
   void end_adjust();
   void filter_observations();
   void align_to_prior();
+  void resect(int frame);
   void push(Op op) { ops_.push_back(op); }
   bool priors_in_ba() const {
     return mode_ == PoseMode::prior && p_.prior_centre_sigma_m > 0 && p_.prior_rot_sigma_deg > 0;
@@ -123,6 +132,7 @@ class Sfm {
   std::vector<Vec3> prior_centre_;  // camera centres of the prior poses (prior mode)
   std::vector<Mat3> prior_R_;
   std::vector<std::uint8_t> has_prior_;
+  std::vector<int> resect_;  // frames left out of the adjustments, placed at the end
   std::size_t op_pos_ = 0;   // progress inside the front op (tracks triangulated)
   std::optional<Adjusting> adjusting_;
   std::vector<StartCandidate> cand_;

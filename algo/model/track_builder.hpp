@@ -34,6 +34,39 @@ struct TrackStats {
   int conflicts_dropped = 0;
 };
 
+// Building the tracks as a resumable machine: each step_unit() handles at most `chunk`
+// features, matches or chains (union of the matches, then a counting sort of every feature by
+// its track's root, which keeps frame order within a track, then the tracks written out), so a
+// background job can give the tick back within a few ms; 134 frames hold some 150000 features.
+// frames, matches and out must stay alive and unchanged until done.
+class TrackBuilder {
+ public:
+  TrackBuilder(const std::vector<FrameFeatures>& frames, const std::vector<PairMatches>& matches, Tracks& out,
+               int chunk = 20000);
+  bool step_unit();  // true when done
+  const TrackStats& stats() const { return st_; }
+
+ private:
+  enum class Phase { chains, unite, count, offsets, place, emit, done };
+  std::int32_t find(std::int32_t x);
+  bool frames_pass(bool place);  // one chunk of the count or place pass; false when the pass is over
+
+  const std::vector<FrameFeatures>& frames_;
+  const std::vector<PairMatches>& matches_;
+  Tracks& out_;
+  std::size_t chunk_;
+  Phase phase_ = Phase::chains;
+  TrackStats st_;
+  std::size_t f_ = 0, i_ = 0;    // frame and feature (or match pair and match) of the pass
+  std::int32_t chains_ = 0;
+  std::vector<std::int32_t> parent_, offset_;
+  struct Item {
+    std::int32_t frame, feat;
+  };
+  std::vector<Item> items_;      // every feature, grouped by root, frame order within a root
+  std::vector<std::int32_t> root_of_;  // per item in the sorted order
+};
+
 TrackStats build_tracks(const std::vector<FrameFeatures>& frames, const std::vector<PairMatches>& matches,
                         Tracks& out);
 

@@ -87,11 +87,12 @@ Status Tracker::add_frame(const cv::Mat& gray, FrameFeatures& out) {
   }
 }
 
-Status Tracker::begin_frame(const cv::Mat& gray, FrameFeatures& out) {
+Status Tracker::begin_frame(const cv::Mat& gray, FrameFeatures& out, bool keyframe) {
   if (gray.empty() || gray.type() != CV_8UC1) return Error::make(Err::bad_argument, "tracker needs an 8-bit gray frame");
   if (in_frame()) return Error::make(Err::busy, "frame %d still being tracked", frames_);
   gray_ = gray;
   out_ = &out;
+  keyframe_ = keyframe;
   px_.clear();
   chain_.clear();
   cursor_ = 0;
@@ -116,7 +117,7 @@ Result<bool> Tracker::step_unit() {
 
 void Tracker::unit() {
   const cv::Size win(p_.klt_window, p_.klt_window);
-  const cv::TermCriteria tc(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+  const cv::TermCriteria tc(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, std::max(1, p_.klt_iterations), 0.01);
   const std::size_t chunk = static_cast<std::size_t>(std::max(1, p_.chunk_points));
   switch (phase_) {
     case Phase::idle: return;
@@ -282,8 +283,12 @@ void Tracker::unit() {
       // Describe in row order so that each unit's crop is a narrow band of the frame.
       out_->px.assign(px_.begin(), px_.end());
       out_->chain.assign(chain_.begin(), chain_.end());
-      out_->desc.assign(px_.size() * kDescBytes, 0);
       out_->has_desc.assign(px_.size(), 0);
+      if (!keyframe_) {
+        out_->desc.clear();
+        return finish();
+      }
+      out_->desc.assign(px_.size() * kDescBytes, 0);
       cursor_ = 0;
       phase_ = Phase::describe;
       return;
@@ -402,7 +407,7 @@ void Tracker::start_births() {
   want_ = p_.max_features - static_cast<int>(px_.size());
   corners_.clear();
   cursor_ = 0;
-  if (want_ > p_.max_features / 10) {
+  if (want_ > p_.max_features / 10 && (keyframe_ || want_ > p_.max_features / 2)) {
     eig_.create(gray_.size(), CV_32FC1);
     eig_max_ = 0;
     phase_ = Phase::response;

@@ -21,8 +21,11 @@ struct TrackerParams {
   int max_features = 2500;
   double quality = 0.003;     // corner quality level (relative to the frame's best corner)
   double min_distance = 6;    // px between corners
+  // LK window: the cost goes with its area (the firmware's stream with arm priors uses 11 px:
+  // fw::streaming_model_config).
   int klt_window = 21;
   int klt_levels = 3;
+  int klt_iterations = 30;    // Lucas-Kanade iterations per level (or until it moves < 0.01 px)
   double fb_max_px = 0.5;     // forward-backward disagreement that kills a track
   double epipolar_px = 1.5;   // RANSAC threshold against the previous frame
   int epipolar_sample = 384;  // the RANSAC sees at most this many tracks (spread over all); all are then classified
@@ -49,8 +52,11 @@ class Tracker {
  public:
   Tracker(const TrackerParams& p, const Intrinsics& K) : p_(p), K_(K) {}
 
-  // Starts tracking `gray` (kept by reference until the frame is done) into `out`.
-  Status begin_frame(const cv::Mat& gray, FrameFeatures& out);
+  // Starts tracking `gray` (kept by reference until the frame is done) into `out`. A frame
+  // that is not a `keyframe` gets no descriptors (has_desc all 0, desc empty) and, unless it
+  // lost more than half of max_features, no new corners: a stream matches by descriptor and
+  // adjusts only its keyframes, and KLT carries the corners through the frames between them.
+  Status begin_frame(const cv::Mat& gray, FrameFeatures& out, bool keyframe = true);
   // One bounded unit; true when the frame is complete (features in `out`).
   Result<bool> step_unit();
   bool in_frame() const { return phase_ != Phase::idle; }
@@ -78,6 +84,7 @@ class Tracker {
   UnitWork work_;
   cv::Mat gray_;
   FrameFeatures* out_ = nullptr;
+  bool keyframe_ = true;
   std::size_t cursor_ = 0;
   int level_ = 0, level_row_ = 0;     // pyramid level and row being built
   std::vector<cv::Mat> pyr_, prev_pyr_;

@@ -326,3 +326,38 @@ TEST_CASE("desk segmentation keeps what stands on the fitted plane near the obje
   CHECK(kept_on >= 0.85 * on);                       // the cube's bottom 4 mm band goes with the desk
   CHECK(st.kept - kept_on <= 0.01 * st.kept + 20);   // almost nothing else
 }
+
+TEST_CASE("tracks: chains joined by matches, a frame seen twice in a track dropped, built a feature at a time", "[model]") {
+  // Frame 0 chains {0, 1, 2}, frame 1 {0, 1, 3} (KLT carried 0 and 1), frame 2 {4, 5}.
+  std::vector<FrameFeatures> frames(3);
+  const std::vector<std::vector<std::int32_t>> chains{{0, 1, 2}, {0, 1, 3}, {4, 5}};
+  for (std::size_t f = 0; f < 3; ++f)
+    for (std::size_t i = 0; i < chains[f].size(); ++i) {
+      frames[f].px.emplace_back(static_cast<float>(10 * f + i), static_cast<float>(i));
+      frames[f].chain.push_back(chains[f][i]);
+    }
+  std::vector<PairMatches> matches(2);
+  matches[0].a = 0, matches[0].b = 2, matches[0].feats = {{2, 0}, {0, 1}};  // chain 2 ~ 4, chain 0 ~ 5
+  matches[1].a = 1, matches[1].b = 2, matches[1].feats = {{2, 0}, {1, 1}};  // chain 3 ~ 4, chain 1 ~ 5
+  for (int chunk : {1, 20000}) {
+    Tracks T;
+    TrackBuilder b(frames, matches, T, chunk);
+    int units = 1;
+    while (!b.step_unit()) ++units;
+    INFO("chunk " << chunk << ", units " << units);
+    if (chunk == 1) CHECK(units > 10);  // resumable: one feature or match per unit
+    // Chains 2, 3, 4 make one track over the three frames. Chains 0, 1, 5 are one as well, but
+    // it holds two corners in frames 0 and 1: those four are dropped, and one observation
+    // left is no track.
+    REQUIRE(T.count() == 1);
+    CHECK(b.stats().conflicts_dropped == 4);
+    REQUIRE(T.length(0) == 3);
+    CHECK(T.begin(0)[0].frame == 0);
+    CHECK(T.begin(0)[0].feat == 2);
+    CHECK(T.begin(0)[1].frame == 1);
+    CHECK(T.begin(0)[2].frame == 2);
+    CHECK(T.begin(0)[2].x == 20.0f);
+    CHECK(T.track_of[1][2] == 0);
+    CHECK(T.track_of[0][0] == -1);
+  }
+}

@@ -87,10 +87,14 @@ struct Errors {
   int registered = 0;
 };
 
-Errors run_prior(const Scene& s, const std::vector<Mat3>& R, const std::vector<Vec3>& t, const SfmParams& p) {
+// `adjusted` (empty: all): the views in the bundle adjustments; the others are placed at the end.
+// `only` (empty: all): the views whose pose errors are reported.
+Errors run_prior(const Scene& s, const std::vector<Mat3>& R, const std::vector<Vec3>& t, const SfmParams& p,
+                 const std::vector<bool>& adjusted = {}, const std::vector<bool>& only = {}) {
   const int views = static_cast<int>(s.R.size());
   Sfm sfm(s.tracks, views, kVga, p, std::pmr::get_default_resource());
   sfm.set_poses(R, t, std::vector<bool>(static_cast<std::size_t>(views), true), PoseMode::prior);
+  if (!adjusted.empty()) sfm.set_adjusted(adjusted);
   StepState st = StepState::running;
   while (st == StepState::running) st = sfm.step(Budget::unlimited());
   REQUIRE(st == StepState::done);
@@ -100,6 +104,7 @@ Errors run_prior(const Scene& s, const std::vector<Mat3>& R, const std::vector<V
     if (!sfm.registered(f)) continue;
     ++e.registered;
     const std::size_t k = static_cast<std::size_t>(f);
+    if (!only.empty() && !only[k]) continue;
     const BaCamera& c = sfm.camera(f);
     ce.push_back(1e3 * (centre(c.R, c.t) - centre(s.R[k], s.t[k])).norm());
     re.push_back(rot_deg(c.R, s.R[k]));
@@ -161,28 +166,68 @@ TEST_CASE("exact pose priors stay put through the refinement of a one-sided arc"
   CHECK(e.point_med_mm < 0.25);
 }
 
-TEST_CASE("noisy pose priors (2 mm, 0.3 deg) are pulled towards the truth", "[model]") {
-  const Scene s = make_scene(12);
+namespace {
+
+// The arm's pose of every view, off by N(0, 2 mm) per axis and N(0, 0.3 deg) about x and y,
+// and the errors of those priors.
+struct NoisyPriors {
+  std::vector<Mat3> R;
+  std::vector<Vec3> t;
+  double centre_med_mm = 0, rot_med_deg = 0;
+};
+
+NoisyPriors noisy_priors(const Scene& s) {
   std::mt19937 rng(5);
   std::normal_distribution<double> mm(0, 0.002), deg(0, deg2rad(0.3));
-  std::vector<Mat3> R = s.R;
-  std::vector<Vec3> t = s.t;
+  NoisyPriors n{s.R, s.t};
   std::vector<double> ce0, re0;
-  for (std::size_t k = 0; k < R.size(); ++k) {
+  for (std::size_t k = 0; k < n.R.size(); ++k) {
     const Vec3 c = centre(s.R[k], s.t[k]) + Vec3(mm(rng), mm(rng), mm(rng));
-    R[k] = Mat3(Eigen::AngleAxisd(deg(rng), Vec3::UnitX())) * Mat3(Eigen::AngleAxisd(deg(rng), Vec3::UnitY())) * s.R[k];
-    t[k] = -R[k] * c;
+    n.R[k] = Mat3(Eigen::AngleAxisd(deg(rng), Vec3::UnitX())) * Mat3(Eigen::AngleAxisd(deg(rng), Vec3::UnitY())) * s.R[k];
+    n.t[k] = -n.R[k] * c;
     ce0.push_back(1e3 * (c - centre(s.R[k], s.t[k])).norm());
-    re0.push_back(rot_deg(R[k], s.R[k]));
+    re0.push_back(rot_deg(n.R[k], s.R[k]));
   }
-  const Errors e = run_prior(s, R, t, SfmParams{});
-  INFO("priors: centre median " << median(ce0) << " mm, rotation median " << median(re0) << " deg; refined: centre median "
+  n.centre_med_mm = median(ce0);
+  n.rot_med_deg = median(re0);
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("noisy pose priors (2 mm, 0.3 deg) are pulled towards the truth", "[model]") {
+  const Scene s = make_scene(12);
+  const NoisyPriors n = noisy_priors(s);
+  const Errors e = run_prior(s, n.R, n.t, SfmParams{});
+  INFO("priors: centre median " << n.centre_med_mm << " mm, rotation median " << n.rot_med_deg << " deg; refined: centre median "
                                 << e.centre_med_mm << " max " << e.centre_max_mm << " mm, rotation median "
                                 << e.rot_med_deg << " deg, points median " << e.point_med_mm << " mm");
   // Measured: priors 2.55 mm / 0.33 deg -> 0.45 mm / 0.105 deg, points 0.24 mm; the free gauge
   // with the similarity fit gave 0.51 mm / 0.49 deg (worse than the priors), points 2.2 mm.
   CHECK(e.registered == 27);
-  CHECK(e.centre_med_mm < 0.5 * median(ce0));
-  CHECK(e.rot_med_deg < 0.5 * median(re0));
+  CHECK(e.centre_med_mm < 0.5 * n.centre_med_mm);
+  CHECK(e.rot_med_deg < 0.5 * n.rot_med_deg);
   CHECK(e.point_med_mm < 0.5);
+}
+
+TEST_CASE("views left out of the adjustment are placed on its points with their noisy priors", "[model]") {
+  // A long stream adjusts every 3rd view only (its kept frames); the others are placed at the
+  // end by a pose-only refinement with their priors, and must come out as well as if adjusted.
+  const Scene s = make_scene(12);
+  const NoisyPriors n = noisy_priors(s);
+  std::vector<bool> adjusted(n.R.size()), left_out(n.R.size());
+  for (std::size_t k = 0; k < n.R.size(); ++k) adjusted[k] = k % 3 == 0, left_out[k] = !adjusted[k];
+  const Errors all = run_prior(s, n.R, n.t, SfmParams{}, {}, left_out);
+  const Errors e = run_prior(s, n.R, n.t, SfmParams{}, adjusted, left_out);
+  INFO("left-out views: priors centre median " << n.centre_med_mm << " mm, rotation " << n.rot_med_deg << " deg; all adjusted "
+                                              << all.centre_med_mm << " mm " << all.rot_med_deg << " deg; placed "
+                                              << e.centre_med_mm << " mm " << e.rot_med_deg << " deg; points median "
+                                              << e.point_med_mm << " mm");
+  CHECK(e.registered == 27);
+  CHECK(e.rot_med_deg < 0.5 * n.rot_med_deg);
+  // Measured: all adjusted 0.46 mm / 0.11 deg, points 0.24 mm; a third adjusted and the rest
+  // placed 0.98 mm / 0.12 deg, points 1.03 mm: here only nine priors hold the gauge, so the
+  // whole model sits off by their mean error (2.5 mm / 3); a stream of 134 adjusts 45.
+  CHECK(e.centre_med_mm < 0.5 * n.centre_med_mm);
+  CHECK(e.point_med_mm < 1.5);
 }

@@ -8,7 +8,8 @@
 //
 // Options: --only NAME (substring), --views N (one view count instead of 134 and 60),
 //          --seed S, --no-segment, --prior-mm MM --prior-deg DEG (prior noise, 1 sigma),
-//          --known (take the priors as the poses: no refinement).
+//          --known (take the priors as the poses: no refinement), --wall (slices, stage times and
+//          lateness by the wall clock instead of the thread's CPU clock).
 #include <opencv2/core.hpp>
 
 #include <cstdio>
@@ -26,6 +27,19 @@ namespace {
 std::string data_dir() {
   if (const char* e = std::getenv("MAGPIE_DATA"); e && *e) return e;
   return std::string(MAGPIE_SOURCE_DIR) + "/../shared/data";
+}
+
+// Experiments on the firmware's configuration without rebuilding (unset: as the firmware runs).
+void tune_from_env(model::ModelConfig& c) {
+  if (const char* e = std::getenv("BENCH_KLT_WINDOW")) c.tracker.klt_window = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_KLT_ITERATIONS")) c.tracker.klt_iterations = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_KLT_LEVELS")) c.tracker.klt_levels = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_FEATURES")) c.tracker.max_features = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_MATCH_WINDOW")) c.match_window = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_LOOP_PER_FRAME")) c.loop_per_frame = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_KEYFRAMES_ONLY")) c.keyframes_only = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_BA_TOL")) c.sfm.ba_rel_tolerance = std::atof(e);
+  if (const char* e = std::getenv("BENCH_FINAL_BA_ITERATIONS")) c.sfm.final_ba_iterations = std::atoi(e);
 }
 
 const char* mark(bool met) { return met ? "met" : "MISSED"; }
@@ -58,7 +72,7 @@ int main(int argc, char** argv) {
   std::string only;
   std::vector<int> view_counts{134, 60};
   std::uint64_t seed = 1;
-  bool segment = true, known = false;
+  bool segment = true, known = false, wall = false;
   double prior_mm = 2.0, prior_deg = 0.3;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -67,10 +81,11 @@ int main(int argc, char** argv) {
     else if (a == "--seed" && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
     else if (a == "--no-segment") segment = false;
     else if (a == "--known") known = true;
+    else if (a == "--wall") wall = true;
     else if (a == "--prior-mm" && i + 1 < argc) prior_mm = std::atof(argv[++i]);
     else if (a == "--prior-deg" && i + 1 < argc) prior_deg = std::atof(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: bench_model_rendered [--only NAME] [--views N] [--seed S] [--no-segment] [--prior-mm MM] [--prior-deg DEG] [--known]\n");
+      std::fprintf(stderr, "usage: bench_model_rendered [--only NAME] [--views N] [--seed S] [--no-segment] [--prior-mm MM] [--prior-deg DEG] [--known] [--wall]\n");
       return 2;
     }
   }
@@ -90,8 +105,8 @@ int main(int argc, char** argv) {
 
   std::printf("Targets: median <= 1 mm and p90 <= 3 mm to the true surface; coverage >= 80%% within 5 mm; median normal\n"
               "error <= 15 deg; 134 frames in <= 5 s thread CPU (one core); <= 1 s after the last frame; arena <= 64 MiB.\n"
-              "Priors: true pose + N(0, 2 mm) per axis, N(0, 0.3 deg) about camera x and y; 3 ms slices; seed %llu.\n\n",
-              static_cast<unsigned long long>(seed));
+              "Priors: true pose + N(0, 2 mm) per axis, N(0, 0.3 deg) about camera x and y; 3 ms slices by the %s clock; seed %llu.\n\n",
+              wall ? "wall" : "thread-CPU", static_cast<unsigned long long>(seed));
   std::printf("%-22s %4s %4s %7s  %-18s %-12s %-12s %-23s %-23s %-12s %6s\n", "object", "view", "reg", "points",
               "med/p90 mm", "cover %", "normal deg", "cpu/wall s", "after last cpu/wall s", "arena MiB", "late ms");
   Totals tot;
@@ -112,6 +127,8 @@ int main(int argc, char** argv) {
       spec.capture.prior_mm = prior_mm;
       spec.capture.prior_deg = prior_deg;
       spec.segment = segment;
+      spec.cpu_clock = !wall;
+      spec.tune = tune_from_env;
       if (known) spec.poses = model::PoseMode::known;
       const rendered::RunResult r = rendered::run_capture(**scene, spec);
       const model::ModelSummary& m = r.summary;
@@ -133,7 +150,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "\n");
         std::fprintf(stderr, "  [%s/%d] points on the desk %ld, over 10 mm off the surface %ld\n", name.c_str(), views, low, far);
       }
-      std::fprintf(stderr, "  [%s/%d] stages cpu-wall s:", name.c_str(), views);
+      std::fprintf(stderr, wall ? "  [%s/%d] stages wall s:" : "  [%s/%d] stages cpu s:", name.c_str(), views);
       for (int k = 0; k < model::kStages - 2; ++k)
         std::fprintf(stderr, " %s %.2f", model::stage_name(static_cast<model::Stage>(k)), m.stage_us[k] * 1e-6);
       std::fprintf(stderr, " | late %.1f ms in %s | dense pairs %d px %ld acc %ld rej tex %ld ncc %ld edge %ld plane %ld | seg %s (inliers %ld, normal z %.3f) kept %ld removed %ld\n",

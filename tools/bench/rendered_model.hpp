@@ -282,6 +282,7 @@ inline double thread_cpu_s() {
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
+inline std::uint64_t thread_cpu_us(const void*) { return static_cast<std::uint64_t>(thread_cpu_s() * 1e6); }
 inline std::uint64_t wall_us(const void*) {
   return static_cast<std::uint64_t>(
       std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
@@ -306,6 +307,11 @@ struct RunSpec {
   std::size_t arena_bytes = 64u << 20;  // the emulator board's modeling arena
   bool segment = true;             // desk segmentation around the object, as the firmware does it
   model::PoseMode poses = model::PoseMode::prior;
+  // The clock of the slices' deadlines and of the job's stage and lateness figures. Thread CPU
+  // measures the job's own work, the same on an idle or a shared machine; wall adds whatever
+  // the host's other processes take (preemption inside a unit counts as lateness).
+  bool cpu_clock = true;
+  void (*tune)(model::ModelConfig&) = nullptr;  // bench experiments: changes to the firmware's configuration
 };
 
 // Renders the capture and feeds the firmware's streaming job frame by frame (the job tracks
@@ -332,16 +338,19 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
     out.status = st;
     return out;
   }
-  model::ModelJob job(store, arena, fw::streaming_model_config(fc));
+  model::ModelConfig mc = fw::streaming_model_config(fc);
+  if (spec.tune) spec.tune(mc);
+  model::ModelJob job(store, arena, std::move(mc));
   emu::Renderer renderer(cam);
   std::vector<std::uint8_t> rgb(static_cast<std::size_t>(cam.width) * cam.height * 3);
   const auto slice = static_cast<std::uint64_t>(spec.slice_ms * 1000);
+  const auto clock = spec.cpu_clock ? thread_cpu_us : wall_us;
   StepState st = StepState::running;
   auto run_slices = [&](bool until_waiting) {
     const double c0 = thread_cpu_s();
     const auto w0 = wall_us(nullptr);
     do {
-      st = job.step(Budget{wall_us, nullptr, wall_us(nullptr) + slice});
+      st = job.step(Budget{clock, nullptr, clock(nullptr) + slice});
     } while (st == StepState::running && !(until_waiting && job.waiting()));
     out.cpu_s += thread_cpu_s() - c0;
     out.wall_s += static_cast<double>(wall_us(nullptr) - w0) * 1e-6;
