@@ -35,8 +35,13 @@ DeskSegmentStats segment_on_desk(std::pmr::vector<pc::OrientedPoint>& pts, const
       const double d = -n.dot(a);
       if (n.dot(object) + d < p.min_object_height) continue;
       if (p.up.norm() > 0 && n.dot(p.up.normalized()) < std::cos(p.max_tilt_deg * M_PI / 180)) continue;
-      long count = 0;
-      for (const Vec3& x : sample) count += std::abs(n.dot(x) + d) < p.plane_tol;
+      long count = 0, below = 0;
+      for (const Vec3& x : sample) {
+        const double h = n.dot(x) + d;
+        count += std::abs(h) < p.plane_tol;
+        below += h < -p.below_margin;
+      }
+      if (static_cast<double>(below) > p.max_below * static_cast<double>(count)) continue;
       if (count > best) best = count, best_n = n, best_d = d;
     }
   }

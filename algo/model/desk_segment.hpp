@@ -28,6 +28,11 @@ struct DeskSegmentParams {
   // with the object below them, are rejected. Zero: unknown (poses from images only).
   Vec3 up = Vec3::Zero();
   double max_tilt_deg = 15;
+  // Nothing stands under the desk: a plane with more than max_below x its inliers further than
+  // below_margin beneath it is a horizontal slice through the object's own sides (a can's wall
+  // holds 5 % of its points in any 4 mm band, as many as a sparsely seen desk), not the desk.
+  double below_margin = 0.006;
+  double max_below = 0.25;
 };
 
 struct DeskSegmentStats {

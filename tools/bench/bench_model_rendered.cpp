@@ -9,7 +9,8 @@
 // Options: --only NAME (substring), --views N (one view count instead of 134 and 60),
 //          --seed S, --no-segment, --prior-mm MM --prior-deg DEG (prior noise, 1 sigma),
 //          --known (take the priors as the poses: no refinement), --wall (slices, stage times and
-//          lateness by the wall clock instead of the thread's CPU clock).
+//          lateness by the wall clock instead of the thread's CPU clock),
+//          --diagnose (where coverage is lost: by height, normal, views that see it).
 #include <opencv2/core.hpp>
 
 #include <cstdio>
@@ -72,7 +73,7 @@ int main(int argc, char** argv) {
   std::string only;
   std::vector<int> view_counts{134, 60};
   std::uint64_t seed = 1;
-  bool segment = true, known = false, wall = false;
+  bool segment = true, known = false, wall = false, diagnose = false;
   double prior_mm = 2.0, prior_deg = 0.3;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -82,10 +83,11 @@ int main(int argc, char** argv) {
     else if (a == "--no-segment") segment = false;
     else if (a == "--known") known = true;
     else if (a == "--wall") wall = true;
+    else if (a == "--diagnose") diagnose = true;
     else if (a == "--prior-mm" && i + 1 < argc) prior_mm = std::atof(argv[++i]);
     else if (a == "--prior-deg" && i + 1 < argc) prior_deg = std::atof(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: bench_model_rendered [--only NAME] [--views N] [--seed S] [--no-segment] [--prior-mm MM] [--prior-deg DEG] [--known] [--wall]\n");
+      std::fprintf(stderr, "usage: bench_model_rendered [--only NAME] [--views N] [--seed S] [--no-segment] [--prior-mm MM] [--prior-deg DEG] [--known] [--wall] [--diagnose]\n");
       return 2;
     }
   }
@@ -120,6 +122,7 @@ int main(int argc, char** argv) {
       continue;
     }
     const rendered::SurfaceTruth truth((*scene)->meshes[0], (*scene)->object_pose);
+    const std::vector<pc::OrientedPoint> samples = diagnose ? rendered::coverage_samples(**scene) : std::vector<pc::OrientedPoint>{};
     for (int views : view_counts) {
       rendered::RunSpec spec;
       spec.capture.views = views;
@@ -130,6 +133,7 @@ int main(int argc, char** argv) {
       spec.cpu_clock = !wall;
       spec.tune = tune_from_env;
       if (known) spec.poses = model::PoseMode::known;
+      if (diagnose) spec.visibility = &samples;
       const rendered::RunResult r = rendered::run_capture(**scene, spec);
       const model::ModelSummary& m = r.summary;
       if (!r.status) {
@@ -137,6 +141,7 @@ int main(int argc, char** argv) {
         ++tot.missed;
       } else {
         print_row(name, r, rendered::score(**scene, truth, r.model), tot);
+        if (diagnose) rendered::print_coverage_diagnosis(stderr, **scene, samples, r.visibility, r.model);
         long low = 0, far = 0;
         long zh[8] = {};
         for (const auto& p : r.model) {

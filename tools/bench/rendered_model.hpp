@@ -244,9 +244,17 @@ inline double quantile(std::vector<double> v, double q) {
   return v[k];
 }
 
+// The true surface the coverage figure is judged on: area-weighted samples of the object's mesh
+// above the desk top only (the face standing on the desk cannot be seen).
+inline std::vector<pc::OrientedPoint> coverage_samples(const emu::StudioScene& S, std::size_t samples = 40000) {
+  std::vector<pc::OrientedPoint> out;
+  for (const auto& q : mesh::sample_surface(S.meshes[0], samples, 12345, S.object_pose))
+    if (q.z >= S.table_z + 0.003) out.push_back(q);
+  return out;
+}
+
 // Every model point is scored (a point left on the desk or in the background counts against
-// the model). Coverage samples the true surface area-weighted, above the desk top only (the
-// face standing on the desk cannot be seen).
+// the model). Coverage samples the true surface area-weighted (coverage_samples).
 inline Scores score(const emu::StudioScene& S, const SurfaceTruth& truth, std::span<const pc::OrientedPoint> pts,
                     std::size_t samples = 40000) {
   Scores s;
@@ -265,8 +273,7 @@ inline Scores score(const emu::StudioScene& S, const SurfaceTruth& truth, std::s
   s.normal_median_deg = quantile(ang, 0.5);
   const PointGrid grid(pts, 0.005);
   long seen = 0, covered = 0;
-  for (const auto& q : mesh::sample_surface(S.meshes[0], samples, 12345, S.object_pose)) {
-    if (q.z < S.table_z + 0.003) continue;
+  for (const auto& q : coverage_samples(S, samples)) {
     ++seen;
     covered += grid.any_within(Vec3(q.x, q.y, q.z), 0.005) ? 1 : 0;
   }
@@ -288,6 +295,15 @@ inline std::uint64_t wall_us(const void*) {
       std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
 }
 
+// How the capture saw one true-surface sample (from the renderer's z-buffer): views in which it
+// is in the image, in front of the camera's ray and not hidden; of those, views whose pixels
+// the frame store keeps for the dense stage; the smallest angle between its true normal and a
+// kept view's ray (90 when no kept view sees it).
+struct Visibility {
+  int views = 0, kept = 0;
+  float best_deg = 90;
+};
+
 struct RunResult {
   Status status = ok_status();
   int views = 0, registered = 0;
@@ -299,7 +315,9 @@ struct RunResult {
   double high_water_mib = 0, capacity_mib = 0;
   model::ModelSummary summary;
   std::vector<pc::OrientedPoint> model;
+  std::vector<Visibility> visibility;  // per RunSpec::visibility sample (diagnostic)
 };
+
 
 struct RunSpec {
   CaptureSpec capture;
@@ -312,7 +330,75 @@ struct RunSpec {
   // the host's other processes take (preemption inside a unit counts as lateness).
   bool cpu_clock = true;
   void (*tune)(model::ModelConfig&) = nullptr;  // bench experiments: changes to the firmware's configuration
+  // Diagnostic: true-surface samples whose visibility from the capture is recorded.
+  const std::vector<pc::OrientedPoint>* visibility = nullptr;
 };
+
+// The z-buffer test of Visibility for the view just rendered.
+inline void record_visibility(const emu::Renderer& r, const Pose3& camera_world, bool kept,
+                              const std::vector<pc::OrientedPoint>& samples, std::vector<Visibility>& vis) {
+  const CameraModel& c = r.camera();
+  const Pose3 to_cam = camera_world.inverse();
+  const Vec3 eye = camera_world.translation();
+  const auto depth = r.depth();
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const Vec3 x(samples[i].x, samples[i].y, samples[i].z), n(samples[i].nx, samples[i].ny, samples[i].nz);
+    const Vec3 p = to_cam * x;
+    if (p.z() < emu::Renderer::kNear) continue;
+    const double cosang = n.dot((eye - x).normalized());
+    if (cosang <= 0) continue;
+    const int u = static_cast<int>(std::lround(c.fx * p.x() / p.z() + c.cx));
+    const int v = static_cast<int>(std::lround(c.fy * p.y() / p.z() + c.cy));
+    if (u < 0 || v < 0 || u >= c.width || v >= c.height) continue;
+    if (depth[static_cast<std::size_t>(v * c.width + u)] < p.z() - 0.003) continue;  // hidden
+    ++vis[i].views;
+    if (!kept) continue;
+    ++vis[i].kept;
+    vis[i].best_deg = std::min(vis[i].best_deg, static_cast<float>(rad2deg(std::acos(std::clamp(cosang, -1.0, 1.0)))));
+  }
+}
+
+// Where the coverage is lost: the uncovered share of the true surface by height above the desk
+// (fifths of the object's height), by the direction of its normal, by how many kept views see
+// it and by its best viewing angle. Printed to `f`.
+inline void print_coverage_diagnosis(std::FILE* f, const emu::StudioScene& S, const std::vector<pc::OrientedPoint>& samples,
+                                     const std::vector<Visibility>& vis, std::span<const pc::OrientedPoint> pts) {
+  const PointGrid grid(pts, 0.005);
+  double top = S.table_z;
+  for (const auto& q : samples) top = std::max(top, static_cast<double>(q.z));
+  struct Bin {
+    const char* name;
+    long n = 0, covered = 0;
+  };
+  Bin height[5] = {{"0-20%"}, {"20-40%"}, {"40-60%"}, {"60-80%"}, {"80-100%"}};
+  Bin normal[3] = {{"up"}, {"side"}, {"down"}};
+  Bin kept[4] = {{"0"}, {"1"}, {"2-3"}, {"4+"}};
+  Bin angle[4] = {{"<45"}, {"45-65"}, {"65-78"}, {">78"}};
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const auto& q = samples[i];
+    const bool c = grid.any_within(Vec3(q.x, q.y, q.z), 0.005);
+    const int hb = std::clamp(static_cast<int>(5 * (q.z - S.table_z) / std::max(1e-6, top - S.table_z)), 0, 4);
+    const int nb = q.nz > 0.7f ? 0 : q.nz < -0.7f ? 2 : 1;
+    const int k = vis.empty() ? 0 : vis[i].kept;
+    const int kb = k == 0 ? 0 : k == 1 ? 1 : k <= 3 ? 2 : 3;
+    const float a = vis.empty() ? 90 : vis[i].best_deg;
+    const int ab = a < 45 ? 0 : a < 65 ? 1 : a < 78 ? 2 : 3;
+    for (Bin* b : {&height[hb], &normal[nb], &kept[kb], &angle[ab]}) ++b->n, b->covered += c;
+  }
+  const double N = static_cast<double>(std::max<std::size_t>(1, samples.size()));
+  auto line = [&](const char* what, const Bin* b, int count) {
+    std::fprintf(f, "  coverage by %-12s", what);
+    for (int k = 0; k < count; ++k)
+      std::fprintf(f, " %s: %4.1f%% of surface, %5.1f%% covered;", b[k].name, 100.0 * static_cast<double>(b[k].n) / N,
+                   b[k].n ? 100.0 * static_cast<double>(b[k].covered) / static_cast<double>(b[k].n) : 0.0);
+    std::fprintf(f, "\n");
+  };
+  line("height", height, 5);
+  line("normal", normal, 3);
+  if (vis.empty()) return;
+  line("kept views", kept, 4);
+  line("best angle", angle, 4);
+}
 
 // Renders the capture and feeds the firmware's streaming job frame by frame (the job tracks
 // each as it arrives, in slices), then finishes the capture and runs the job to the end. The
@@ -341,6 +427,8 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
   model::ModelConfig mc = fw::streaming_model_config(fc);
   if (spec.tune) spec.tune(mc);
   model::ModelJob job(store, arena, std::move(mc));
+  model::ModelJob job(store, arena, fw::streaming_model_config(fc));
+  if (spec.visibility) out.visibility.assign(spec.visibility->size(), Visibility{});
   emu::Renderer renderer(cam);
   std::vector<std::uint8_t> rgb(static_cast<std::size_t>(cam.width) * cam.height * 3);
   const auto slice = static_cast<std::uint64_t>(spec.slice_ms * 1000);
@@ -362,6 +450,9 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
       out.status = r;
       return out;
     }
+    if (spec.visibility)
+      record_visibility(renderer, poses[static_cast<std::size_t>(i)], i % store.kept_every() == 0,
+                        *spec.visibility, out.visibility);
     Status a = store.add(rgb.data(), cam.width, cam.height, job.summary().frames);
     if (a) a = job.add_pose(priors[static_cast<std::size_t>(i)].R, priors[static_cast<std::size_t>(i)].t);
     if (!a) {
