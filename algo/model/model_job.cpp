@@ -214,6 +214,13 @@ void ModelJob::unit(const Budget& budget) {
       return;
     }
     case Stage::dense: {
+      if (refiner_) {
+        if (refiner_->step(budget) == StepState::running) return;
+        sum_.refine = refiner_->stats();
+        sum_.dense_points = static_cast<long>(points_.size());
+        stage_ = Stage::done;
+        return;
+      }
       if (!dense_in_ && todo_next_ >= todo_.size()) {
         if (cfg_.crop) {
           // Desk-plane segmentation around the object position (a radius crop without a plane).
@@ -228,7 +235,11 @@ void ModelJob::unit(const Budget& budget) {
                                     "pairs; %ld on the desk or outside the crop; median %d features per frame)",
                                     sum_.segment.kept, need, sum_.dense_pairs, sum_.segment.removed, sum_.median_features));
         }
-        stage_ = Stage::done;
+        // Normals from the merged neighbourhood, on the segmented object (the firmware's model).
+        // Without a crop (the CLI's scenes) the pair normals stay: a refit normal is oriented
+        // like its triangle's but 0.2 % of the temple's then face none of its cameras.
+        if (!cfg_.crop) stage_ = Stage::done;
+        else refiner_.emplace(points_, cfg_.refine, &mr_);
         return;
       }
       // Three units per pair at least: gather its correspondences, triangulate them (Subdiv2D
@@ -395,9 +406,13 @@ void ModelJob::begin_dense_pair() {
       if (o->frame == a) oa = o;
       if (o->frame == b) ob = o;
     }
-    if (!oa || !ob) continue;
+    // Optionally a point seen in a whose track ended before b is a corner too, at its
+    // projection in b (the dense match is refined from it and checked against the plane).
+    Vec2 qb;
+    if (!oa || (!ob && (!cfg_.dense_project_corners || !project(cfg_.K, in.cb.R, in.cb.t, S.point(t), qb)))) continue;
+    if (ob) qb = Vec2(ob->x, ob->y);
     in.pa.emplace_back(oa->x, oa->y);
-    in.pb.emplace_back(ob->x, ob->y);
+    in.pb.emplace_back(static_cast<float>(qb.x()), static_cast<float>(qb.y()));
     in.X.push_back(S.point(t));
   }
 }

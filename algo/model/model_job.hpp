@@ -28,6 +28,7 @@
 #include "algo/model/desk_segment.hpp"
 #include "algo/model/frame_source.hpp"
 #include "algo/model/pair_matcher.hpp"
+#include "algo/model/point_refine.hpp"
 #include "algo/model/sfm.hpp"
 #include "algo/model/tracker.hpp"
 
@@ -42,6 +43,7 @@ struct ModelConfig {
   MatchParams match;
   SfmParams sfm;
   DenseParams dense;
+  PointRefineParams refine;  // after merging (and segmentation): normals by local fit, isolated points out
   int match_window = 3;         // sequential frames: descriptor-match each with the next `match_window`
                                 // unordered frames (tracker.sequential false): each frame with
                                 // its `retrieval_partners` most similar frames (coarse_similarity)
@@ -66,6 +68,11 @@ struct ModelConfig {
   double dense_min_deg = 4;     // parallax range of a dense pair
   double dense_max_deg = 25;
   int dense_partners = 1;       // dense pairs per view: its best partners by shared points
+  // Corners of a dense pair's triangles also from points seen in its first view only (their
+  // projection in the second). Off: at 134 views it raises coverage (cracker box 77 -> 89 %,
+  // mustard 67 -> 81, drill 59 -> 75, banana 42 -> 81, apple 46 -> 62) but the banana's median
+  // distance to the true surface goes 0.90 -> 1.15 mm (target 1 mm).
+  bool dense_project_corners = false;
   int min_features = 60;        // median features per frame below this: no texture
   double min_registered_fraction = 0.5;
   std::size_t max_points = 600000;  // dense point capacity (fixed memory)
@@ -122,6 +129,7 @@ struct ModelSummary {
   long max_unit_compares = 0;
   std::size_t arena_high_water = 0, arena_capacity = 0;
   DeskSegmentStats segment;  // when cfg.crop
+  PointRefineStats refine;
 };
 
 class ModelJob {
@@ -188,6 +196,7 @@ class ModelJob {
   std::optional<Frame> dense_a_, dense_b_;
   std::optional<DensePairInput> dense_in_;
   std::optional<DensePair> dense_pair_;
+  std::optional<PointRefiner> refiner_;
   // The frame being tracked and the pair being matched (their units resume across steps).
   std::optional<Frame> track_frame_;
   std::optional<PairMatchJob> match_job_;

@@ -158,10 +158,11 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, wall ? "  [%s/%d] stages wall s:" : "  [%s/%d] stages cpu s:", name.c_str(), views);
       for (int k = 0; k < model::kStages - 2; ++k)
         std::fprintf(stderr, " %s %.2f", model::stage_name(static_cast<model::Stage>(k)), m.stage_us[k] * 1e-6);
-      std::fprintf(stderr, " | late %.1f ms in %s | dense pairs %d px %ld acc %ld rej tex %ld ncc %ld edge %ld plane %ld | seg %s (inliers %ld, normal z %.3f) kept %ld removed %ld\n",
-                   r.worst_late_ms, model::stage_name(r.worst_late_stage), m.dense_pairs, m.dense.pixels, m.dense.accepted,
+      std::fprintf(stderr, " | late %.1f ms in %s | dense pairs %d tri %d used %d px %ld acc %ld rej tex %ld ncc %ld edge %ld plane %ld | seg %s (inliers %ld, normal z %.3f) kept %ld removed %ld\n",
+                   r.worst_late_ms, model::stage_name(r.worst_late_stage), m.dense_pairs, m.dense.triangles, m.dense.triangles_used, m.dense.pixels, m.dense.accepted,
                    m.dense.rej_texture, m.dense.rej_ncc, m.dense.rej_edge, m.dense.rej_plane,
                    m.segment.plane_found ? "plane" : "no-plane", m.segment.plane_inliers, m.segment.normal.z(), m.segment.kept, m.segment.removed);
+      std::fprintf(stderr, "  refine: %ld points, %ld refit, %ld isolated, %ld off surface\n", m.refine.points, m.refine.refit, m.refine.isolated, m.refine.off_surface);
       std::fprintf(stderr, "  [%s/%d] features %ld (median %d) tracks %d sparse %d rms %.2f px, arena %.1f MiB\n", name.c_str(),
                    views, m.features, m.median_features, m.tracks, m.sparse_points, m.rms_px, r.high_water_mib);
     }

@@ -1,0 +1,110 @@
+#include "algo/model/point_refine.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace magpie::model {
+namespace {
+
+constexpr std::uint64_t kMask = 0x1fffff;  // 21 bits per axis: 8 km of 4 mm cells
+
+std::uint64_t pack(std::int64_t x, std::int64_t y, std::int64_t z) {
+  return ((static_cast<std::uint64_t>(x) & kMask) << 42) | ((static_cast<std::uint64_t>(y) & kMask) << 21) |
+         (static_cast<std::uint64_t>(z) & kMask);
+}
+
+Vec3 pos(const pc::OrientedPoint& q) { return Vec3(q.x, q.y, q.z); }
+
+}  // namespace
+
+PointRefiner::PointRefiner(std::pmr::vector<pc::OrientedPoint>& pts, const PointRefineParams& p,
+                           std::pmr::memory_resource* mr)
+    : pts_(pts), p_(p), cells_(mr), drop_(mr) {
+  st_.points = static_cast<long>(pts.size());
+  if (!p.enabled || pts.empty() || p.radius <= 0) {
+    done_ = true;
+    return;
+  }
+  cells_.resize(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) cells_[i] = {key_of(pos(pts[i])), static_cast<std::uint32_t>(i)};
+  std::sort(cells_.begin(), cells_.end());
+  drop_.assign(pts.size(), 0);
+}
+
+std::uint64_t PointRefiner::key_of(const Vec3& x) const {
+  return pack(static_cast<std::int64_t>(std::floor(x.x() / p_.radius)), static_cast<std::int64_t>(std::floor(x.y() / p_.radius)),
+              static_cast<std::int64_t>(std::floor(x.z() / p_.radius)));
+}
+
+void PointRefiner::refine_point(std::size_t i) {
+  const Vec3 xi = pos(pts_[i]);
+  const auto cx = static_cast<std::int64_t>(std::floor(xi.x() / p_.radius)),
+             cy = static_cast<std::int64_t>(std::floor(xi.y() / p_.radius)),
+             cz = static_cast<std::int64_t>(std::floor(xi.z() / p_.radius));
+  const double r2 = p_.radius * p_.radius;
+  // Moments about xi (small numbers: no cancellation in float-sized coordinates).
+  Vec3 s = Vec3::Zero();
+  Mat3 ss = Mat3::Zero();
+  int n = 0;
+  // The point's own cell first, so a capped neighbourhood is the nearest one.
+  static constexpr int kOrder[3] = {0, -1, 1};
+  for (int dz : kOrder)
+    for (int dy : kOrder)
+      for (int dx : kOrder) {
+        if (n >= p_.max_neighbours) break;
+        const std::uint64_t key = pack(cx + dx, cy + dy, cz + dz);
+        auto it = std::lower_bound(cells_.begin(), cells_.end(), Cell{key, 0});
+        for (; it != cells_.end() && it->key == key && n < p_.max_neighbours; ++it) {
+          const std::uint32_t j = it->index;
+          if (j == i) continue;
+          const Vec3 d = pos(pts_[j]) - xi;
+          if (d.squaredNorm() > r2) continue;
+          s += d;
+          ss += d * d.transpose();
+          ++n;
+        }
+      }
+  if (n < p_.min_neighbours) {
+    drop_[i] = 1;
+    ++st_.isolated;
+    return;
+  }
+  const Vec3 mean = s / n;
+  const Mat3 C = ss / n - mean * mean.transpose();
+  Eigen::SelfAdjointEigenSolver<Mat3> es;
+  es.computeDirect(C);
+  const Vec3 ev = es.eigenvalues();  // ascending
+  // Not a surface patch (a crease, a corner, a blob of noise): the triangle normal stays.
+  if (!(ev(1) > 0) || ev(0) > 0.3 * ev(1)) return;
+  Vec3 nn = es.eigenvectors().col(0).normalized();
+  if (p_.max_plane_dist > 0 && std::abs(nn.dot(mean)) > p_.max_plane_dist) {
+    drop_[i] = 2;
+    ++st_.off_surface;
+    return;
+  }
+  const Vec3 old(pts_[i].nx, pts_[i].ny, pts_[i].nz);
+  if (nn.dot(old) < 0) nn = -nn;  // the side the cameras saw
+  // In place: the fit of other points reads positions only.
+  pts_[i].nx = static_cast<float>(nn.x()), pts_[i].ny = static_cast<float>(nn.y()), pts_[i].nz = static_cast<float>(nn.z());
+  ++st_.refit;
+}
+
+StepState PointRefiner::step(const Budget& budget) {
+  if (done_) return StepState::done;
+  while (next_ < pts_.size()) {
+    const std::size_t end = std::min(pts_.size(), next_ + static_cast<std::size_t>(std::max(1, p_.chunk)));
+    for (; next_ < end; ++next_) refine_point(next_);
+    if (budget.expired() && next_ < pts_.size()) return StepState::running;
+  }
+  // Every point has been judged on the original cloud; now the isolated ones may go (order kept).
+  std::size_t w = 0;
+  for (std::size_t i = 0; i < pts_.size(); ++i)
+    if (drop_[i] == 0 || (drop_[i] == 1 && !p_.drop_isolated)) pts_[w++] = pts_[i];
+  pts_.resize(w);
+  done_ = true;
+  return StepState::done;
+}
+
+}  // namespace magpie::model

@@ -1,0 +1,66 @@
+// After all dense pairs are merged: each point's normal re-estimated from its neighbours across
+// every pair (principal axis of least spread of the points within `radius`), oriented like the
+// triangle normal it had (towards the cameras that saw it), and isolated points dropped.
+// A pair's triangle normal comes from three sparse points a few mm to cm apart, so on curved
+// or finely tracked surfaces (banana, drill, apple) it is off by 15-30 degrees; the merged
+// neighbourhood of many pairs is far denser. A point with fewer than min_neighbours others
+// within the radius keeps its normal (and is dropped when drop_isolated is set).
+//
+// Resumable: the constructor sorts the points into grid cells (one pass and a sort), step()
+// treats points in chunks until the budget's deadline, the last step removes the isolated ones.
+// Normals are rewritten in place (a fit reads positions only). Scratch (16 bytes and a flag per
+// point) comes from the given resource.
+#pragma once
+#include <cstdint>
+#include <memory_resource>
+#include <vector>
+
+#include "algo/core/budget.hpp"
+#include "algo/core/geometry.hpp"
+#include "algo/pointcloud/oriented_point.hpp"
+
+namespace magpie::model {
+
+struct PointRefineParams {
+  bool enabled = true;
+  double radius = 0.004;     // m, neighbourhood of the normal fit and of the isolation test
+  int min_neighbours = 6;    // fewer others within the radius: isolated (its triangle normal stays)
+  // Drop the isolated points. Off: on the banana and the apple (134 views) they are few (500 of
+  // 10000) but hold 11-14 % of the coverage, the sparsely matched lower sides.
+  bool drop_isolated = false;
+  // A point further than this from the plane its neighbours (other pairs) fit is a match no
+  // other pair agrees with: dropped (0 = off).
+  double max_plane_dist = 0.0015;
+  int max_neighbours = 48;   // the fit uses at most this many (the nearest cells first)
+  int chunk = 512;           // points between deadline checks
+};
+
+struct PointRefineStats {
+  long points = 0, refit = 0, isolated = 0, off_surface = 0;
+};
+
+class PointRefiner {
+ public:
+  PointRefiner(std::pmr::vector<pc::OrientedPoint>& pts, const PointRefineParams& p, std::pmr::memory_resource* mr);
+  StepState step(const Budget& budget);
+  const PointRefineStats& stats() const { return st_; }
+
+ private:
+  std::uint64_t key_of(const Vec3& x) const;
+  void refine_point(std::size_t i);
+
+  std::pmr::vector<pc::OrientedPoint>& pts_;
+  PointRefineParams p_;
+  PointRefineStats st_;
+  struct Cell {
+    std::uint64_t key;
+    std::uint32_t index;
+    bool operator<(const Cell& o) const { return key < o.key || (key == o.key && index < o.index); }
+  };
+  std::pmr::vector<Cell> cells_;  // (cell key, point index), sorted: a cell's points are a range
+  std::pmr::vector<std::uint8_t> drop_;  // 1 isolated, 2 off its neighbours' surface
+  std::size_t next_ = 0;
+  bool done_ = false;
+};
+
+}  // namespace magpie::model
