@@ -427,7 +427,6 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
   model::ModelConfig mc = fw::streaming_model_config(fc);
   if (spec.tune) spec.tune(mc);
   model::ModelJob job(store, arena, std::move(mc));
-  model::ModelJob job(store, arena, fw::streaming_model_config(fc));
   if (spec.visibility) out.visibility.assign(spec.visibility->size(), Visibility{});
   emu::Renderer renderer(cam);
   std::vector<std::uint8_t> rgb(static_cast<std::size_t>(cam.width) * cam.height * 3);
