@@ -35,6 +35,10 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   p_ = p;
   cos_cone_ = std::cos(deg2rad(p.contact_cone_deg));
   cos_seat_ = std::cos(deg2rad(p.max_patch_lean_deg));
+  if (!(p.max_seat_turn_deg >= 0 && p.max_seat_turn_deg < 90))
+    return Error::make(Err::out_of_range, "planner: max_seat_turn_deg %g outside [0, 90)", p.max_seat_turn_deg);
+  cos_turn_ = std::cos(deg2rad(p.max_seat_turn_deg));
+  turn_angle_ = deg2rad(p.max_seat_turn_deg);
   L_ = robot.gripper->max_opening;
   // Every seed samples the same angles: sin and cos once per plan, not once per seed.
   // With an even count, sample k + n/2 is exactly the opposite approach (negated, not
@@ -75,6 +79,21 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
     c_x_[i] = h.c[i].centre.x(), c_y_[i] = h.c[i].centre.y(), c_z_[i] = h.c[i].centre.z();
     c_r_[i] = h.c[i].radius;
   }
+  if (p.check_bounds) {
+    for (std::span<std::int32_t>* dst : {&b_of_, &c_of_}) {
+      auto a = arena.alloc_array<std::int32_t>(n);
+      if (!a) return a.error();
+      *dst = *a;
+      std::fill(dst->begin(), dst->end(), -1);
+    }
+    for (std::size_t ci = 0; ci < n_c; ++ci)
+      for (std::int32_t bi = h.c[ci].first; bi < h.c[ci].first + h.c[ci].count; ++bi)
+        for (std::int32_t i = h.b[bi].a_first; i < h.b[bi].a_first + h.b[bi].a_count; ++i) {
+          b_of_[h.order[i]] = bi;
+          c_of_[h.order[i]] = static_cast<std::int32_t>(ci);
+        }
+    stats_.bound_margin = std::numeric_limits<double>::infinity();
+  }
   if (p.exhaustive) return ok_status();  // candidates are verified as they are made
   const std::size_t max_cand = n * static_cast<std::size_t>(p.approach_samples);
   auto cands = arena.alloc_array<Candidate>(max_cand);
@@ -87,22 +106,50 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   return ok_status();
 }
 
+// The seat may turn a candidate's closing axis from its seed's line x by at most
+// max_seat_turn_deg (generate() rejects larger turns): its chord |seat - x| = 2 sin(turn / 2),
+// used by palm_certain. The factor and the 1e-9 cover rounding (the seat is normalised from
+// float normal sums).
+double GraspPlanner::seat_slack() const {
+  return std::sqrt(std::max(0.0, 2 * (1 - cos_turn_))) * (1 + 1e-9) + 1e-9;
+}
+
+// A lower bound on F2 over every grasp line through a point within `radius` of q with a
+// direction within angle `cone` of x. For a line through p along d, with r = com - p:
+//   d_axis = |z_up . (d x r)| = |d . w|, w = r x z_up   (where the centre lies on it drops out),
+//   |com - centre| >= |d x r|                           (com's distance from the line),
+// so F2 >= 0.5 min(1, |d . w| / L) + 0.5 min(1, |d x r| / L). With r0 = com - q, w0 = r0 x z_up:
+//   |d x r| >= |d x r0| - radius >= |r0| sin(max(0, a - cone)) - radius, a = angle(x, +-r0) <= 90
+//     (the angle between d and the line of r0 is at least a - cone, and at most 90);
+//   |d . w| >= |d . w0| - radius >= |w0| sin(max(0, b - cone)) - radius, b = asin(|x . w0| / |w0|)
+//     (|w - w0| = |(q - p) x z_up| <= radius; the angle to the plane normal to w0 is
+//     1-Lipschitz in the direction).
+// min(1, .) and the weights are monotone. F1 and F3 are >= 0 and bounded apart from the line,
+// so this is all a seed's or a cell's bound needs. The cone is enlarged by 1e-6 rad (rounding of
+// the seat test in generate() and of float normals) and the result rounded down before the
+// float cast, so a stored key never exceeds the bound.
+float GraspPlanner::f2_lower(const Vec3& q, const Vec3& x_in, double cone, double radius) const {
+  const Vec3 com = m_->mass.com, x = x_in.normalized();
+  const Vec3 r0 = com - q, w0 = r0.cross(Vec3::UnitZ());
+  const double t = cone + 1e-6;
+  const double a = std::atan2(x.cross(r0).norm(), std::abs(x.dot(r0)));
+  const double wn = w0.norm();
+  const double b = wn > 0 ? std::asin(std::min(1.0, std::abs(x.dot(w0)) / wn)) : 0.0;
+  const double d_line = r0.norm() * std::sin(std::clamp(a - t, 0.0, kPi / 2)) - radius;
+  const double d_axis = wn * std::sin(std::clamp(b - t, 0.0, kPi / 2)) - radius;
+  const double f2 = 0.5 * clamp01(d_axis / L_) + 0.5 * clamp01(d_line / L_);
+  return static_cast<float>(std::max(0.0, p_.w2 * f2 * (1 - 1e-9) - 1e-6));
+}
+
 float GraspPlanner::cell_bound(const Cell& c) const {
-  // Every seed line of the cell passes within `radius` of the centre with a direction within
-  // `cone` of -normal; both F2 distances are 1-Lipschitz in the point and |com - p| in the
-  // direction, so they shrink by at most `slack`.
-  const Vec3 com = m_->mass.com, centre = c.centre.cast<double>();
-  double d_axis, d_line;
-  line_terms(com, centre, -c.normal.cast<double>(), d_axis, d_line);
-  const double r = c.radius, slack = r + std::min(2.0, double(c.cone)) * ((com - centre).norm() + r);
-  const double f2 = 0.5 * clamp01((d_axis - slack) / L_) + 0.5 * clamp01((d_line - slack) / L_);
-  return static_cast<float>(p_.w2 * f2);
+  // Every seed line of the cell passes through a voxel within `radius` of the centre with a
+  // direction within `cone` of -normal, and the seat turns it by at most max_seat_turn.
+  return f2_lower(c.centre.cast<double>(), -c.normal.cast<double>(), double(c.cone) + turn_angle_, c.radius);
 }
 
 float GraspPlanner::seed_bound(const Voxel& v) const {
-  double d_axis, d_line;
-  line_terms(m_->mass.com, v.p.cast<double>(), -v.n.cast<double>(), d_axis, d_line);
-  return static_cast<float>(p_.w2 * (0.5 * clamp01(d_axis / L_) + 0.5 * clamp01(d_line / L_)));
+  // The seed's own line, turned by the seat at most max_seat_turn.
+  return f2_lower(v.p.cast<double>(), -v.n.cast<double>(), turn_angle_, 0.0);
 }
 
 double GraspPlanner::f3_lower(const HandPose& pose) const {
@@ -295,7 +342,9 @@ void GraspPlanner::generate(std::int32_t a) {
     if (std::abs(local_[i].nx) >= static_cast<float>(cos_cone_)) cos_beta = std::min(cos_beta, std::abs(local_[i].nx));
   for (std::size_t i = ring_first; i < ring_end; ++i)
     if (std::abs(local_[i].nx) >= static_cast<float>(cos_cone_)) cos_beta = std::min(cos_beta, std::abs(local_[i].nx));
-  const double turn = std::sqrt(std::max(0.0, 2 * (1 - double(cos_beta)))) * 1.001 + 1e-6;  // 2 sin(beta / 2)
+  // Nor farther than the largest turn a candidate may have (max_seat_turn_deg).
+  const double turn = std::min(std::sqrt(std::max(0.0, 2 * (1 - double(cos_beta)))) * 1.001 + 1e-6,  // 2 sin(beta / 2)
+                               seat_slack() * 1.001 + 1e-6);
 
   const double pad_area = g.pad_length * g.pad_width;
   const double voxel_area = m.h * m.h;
@@ -373,6 +422,13 @@ void GraspPlanner::generate(std::int32_t a) {
       stats_.weak += n_want;
       continue;
     }
+    // A seat turned further than max_seat_turn_deg from the seed's line is not this seed's
+    // candidate (the seed bounds allow only that much turn); a seed on those patches whose
+    // normal is nearer the seat makes it.
+    if (seat_l.x() < cos_turn_) {
+      stats_.weak += n_want;
+      continue;
+    }
     const Vec3 seat = seat_l.x() * x + seat_l.y() * u + seat_l.z() * v;
     // The jaws close along `seat` now: the opening they need is the footprint's extent along
     // it (the footprint itself barely moves for a few degrees of turn).
@@ -395,6 +451,17 @@ void GraspPlanner::generate(std::int32_t a) {
     const double f2 = 0.5 * clamp01(d_axis / L_) + 0.5 * clamp01((m.mass.com - centre).norm() / L_);
     (void)d_line;
     const double key = p_.w1 * f1 + p_.w2 * f2;
+    if (p_.check_bounds) {
+      const double bs = seed_bound(seed), bb = cell_bound(h.b[b_of_[a]]), bc = cell_bound(h.c[c_of_[a]]);
+      const float kf = static_cast<float>(key);  // the heap compares float keys
+      stats_.bounds_checked += n_want;  // counted like stats_.candidates: once per approach kept
+      stats_.seed_bound_broken += n_want * (kf < static_cast<float>(bs));
+      stats_.cell_bound_broken += n_want * ((kf < static_cast<float>(bb)) + (kf < static_cast<float>(bc)));
+      double d_axis0, d_line0;
+      line_terms(m.mass.com, p, x, d_axis0, d_line0);
+      stats_.line_bound_broken += n_want * (key < p_.w2 * (0.5 * clamp01(d_axis0 / L_) + 0.5 * clamp01(d_line0 / L_)));
+      stats_.bound_margin = std::min(stats_.bound_margin, key - std::max({bs, bb, bc}));
+    }
     // Hierarchical: F3 >= 0, so a candidate whose F1 + F2 already reaches the best grasp can
     // never be verified; skip the friction check and the heap (the bound only falls).
     if (!p_.exhaustive && key >= threshold()) continue;

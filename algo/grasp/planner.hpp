@@ -36,6 +36,12 @@ struct PlannerParams {
   int approach_samples = 8;         // around the closing axis (45 degree steps)
   double contact_cone_deg = 30;     // a contact voxel's normal within this of the pad normal
   double max_patch_lean_deg = 12;   // each contact patch's mean normal within this of the closing axis
+  // The seat may turn the closing axis at most this far from the seed's line (the seed voxel's
+  // normal); the seed and cell bounds allow for exactly this turn (see f2_lower in
+  // planner.cpp). At the contact cone (30) it never rejects a seat (the seat is a mean of
+  // contact normals, each within the cone). Measured smaller: 12 loses every grasp of the
+  // power drill sampled with seed 7 (test_grasp_true_mesh), 6 also with seed 11 (bench_grasp).
+  double max_seat_turn_deg = 30;
   double max_approach_up = 0.3;     // approach.z above this means coming from under the object
   // A model captured from one side: a hand coming in from the far side would pass through
   // surfaces nobody saw, so with seen_only only approaches from the seen half-space
@@ -69,6 +75,10 @@ struct PlannerParams {
   // and each of their candidates goes through hand_collides (PlanStats::certificate_broken
   // counts those that do not collide). They still never become grasps.
   bool check_certificates = false;
+  // A check for tests (exhaustive): every candidate's F1 + F2 (F3 >= 0) is compared with the
+  // bounds the hierarchy would have given its seed, its B cell and its C cell
+  // (PlanStats::seed_bound_broken, cell_bound_broken count those below).
+  bool check_bounds = false;
   IkParams ik;
 };
 
@@ -97,6 +107,11 @@ struct PlanStats {
   int bounded = 0;       // candidates the F3 bound kept from collision and IK (hierarchical)
   int bound_broken = 0;  // exhaustive with a bound: verified candidates with F3 below it
   int certificate_checked = 0, certificate_broken = 0;  // check_certificates only
+  int bounds_checked = 0, seed_bound_broken = 0, cell_bound_broken = 0;  // check_bounds only
+  // check_bounds: candidates below F2 on their seed's line with no allowance for the seat turn
+  // (the check's own sensitivity: that bound is not valid, and this counts where it fails).
+  int line_bound_broken = 0;
+  double bound_margin = 0;  // check_bounds: min over candidates of F1 + F2 - the largest of its bounds
   bool cut = false;     // the deadline stopped the search before it proved its answer
 };
 
@@ -142,6 +157,8 @@ class GraspPlanner {
     std::int32_t side;
   };
 
+  double seat_slack() const;
+  float f2_lower(const Vec3& q, const Vec3& x, double cone, double radius) const;
   float cell_bound(const Cell& c) const;
   bool holds_against_gravity(const Vec3& x, const Vec3& centre, const Vec3& zaxis,
                              std::span<const Contact> contacts, const Vec2& c_minus, const Vec2& c_plus) const;
@@ -161,7 +178,7 @@ class GraspPlanner {
   Robot robot_{};
   Scene scene_;
   PlannerParams p_;
-  double cos_cone_ = 0, cos_seat_ = 0, L_ = 0;
+  double cos_cone_ = 0, cos_seat_ = 0, cos_turn_ = 0, turn_angle_ = 0, L_ = 0;
   static constexpr int kMaxApproach = 64;
   double approach_cos_[kMaxApproach] = {}, approach_sin_[kMaxApproach] = {};
   std::span<Candidate> cands_;
@@ -173,6 +190,7 @@ class GraspPlanner {
   std::span<std::int32_t> ring_in_;  // the ring voxels inside the current footprint
   std::span<float> c_x_, c_y_, c_z_, c_r_;  // C cell spheres, packed
   std::span<std::uint8_t> c_hit_;
+  std::span<std::int32_t> b_of_, c_of_;  // check_bounds: each A voxel's B and C cell
   std::size_t cursor_ = 0;  // exhaustive: next A voxel
   bool overflow_ = false;
   Grasp best_[kMaxK];

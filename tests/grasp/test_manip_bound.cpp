@@ -3,7 +3,10 @@
 // flange pose, checked at joint configurations the table's grid never sampled, and never above
 // the F3 of any candidate that went through IK. The palm certificate (an approach whose every
 // candidate has a voxel inside its palm is not built) must hold for every candidate it skips.
-// The hierarchical search using both must still find the exhaustive optimum.
+// The hierarchical search using both must still find the exhaustive optimum. The seed and cell
+// bounds on F2 (F1, F3 >= 0) must be below every candidate the seed or cell can produce,
+// including the seat's turn of the closing axis: exhaustive search with check_bounds compares
+// every candidate it builds with the bounds of its seed, its B cell and its C cell.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -46,7 +49,8 @@ struct Planned {
 };
 
 std::unique_ptr<Planned> plan(const std::vector<pc::OrientedPoint>& pts, double mass, bool exhaustive,
-                              const grasp::ManipBound* bound, bool check_certificates = false) {
+                              const grasp::ManipBound* bound, bool check_certificates = false,
+                              bool check_bounds = false) {
   auto p = std::make_unique<Planned>();
   grasp::PlanRequest req;
   req.voxel.voxel = kBoard.voxel_size;
@@ -56,9 +60,22 @@ std::unique_ptr<Planned> plan(const std::vector<pc::OrientedPoint>& pts, double 
   req.planner.manip_ref = table().manip_ref;
   req.planner.manip_bound = bound;
   req.planner.check_certificates = check_certificates;
+  req.planner.check_bounds = check_bounds;
+  req.planner.check_bounds = check_bounds;
   REQUIRE(p->job.start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, p->arena).ok());
   REQUIRE(p->job.step(Budget::unlimited()) == StepState::done);
   return p;
+}
+
+// Oriented points from the object's true mesh, standing on the desk at z 0.4; none (and a
+// warning) when the shared data lacks it.
+std::vector<pc::OrientedPoint> ycb_points(const test::YcbObject& o) {
+  const auto m = test::load_ycb(o);
+  if (!m) return {};
+  grasp::SampleParams sp;
+  sp.at = Vec3(0.8, 0.0, 0.4);
+  sp.seed = 11;
+  return grasp::sample_mesh(*m, sp);
 }
 
 }  // namespace
@@ -108,12 +125,8 @@ TEST_CASE("the F3 bound and the palm certificate hold on every YCB candidate; th
   const grasp::ManipBound* bound = &table().bound;
   int tested = 0, pruned = 0, checked = 0;
   for (const auto& o : test::kYcbObjects) {
-    const auto m = test::load_ycb(o);
-    if (!m) continue;
-    grasp::SampleParams sp;
-    sp.at = Vec3(0.8, 0.0, 0.4);
-    sp.seed = 11;
-    const auto pts = grasp::sample_mesh(*m, sp);
+    const auto pts = ycb_points(o);
+    if (pts.empty()) continue;
     // Exhaustive checks the bound on every candidate reaching IK, and builds the approaches
     // the certificate would skip to check that each of their candidates collides.
     auto e = plan(pts, o.mass, true, bound, true);
@@ -148,5 +161,40 @@ TEST_CASE("the F3 bound and the palm certificate hold on every YCB candidate; th
   else {
     CHECK(pruned > 0);   // the bound kept some candidates from collision and IK
     CHECK(checked > 0);  // the certificate skipped some candidates, and each was checked
+  }
+}
+
+TEST_CASE("no YCB candidate is below its seed's or its cells' bound; the hierarchy finds the exhaustive optimum",
+          "[grasp][bound][true_mesh]") {
+  int tested = 0, line_broken = 0, seeds_h = 0, seeds_e = 0;
+  for (const auto& o : test::kYcbObjects) {
+    const auto pts = ycb_points(o);
+    if (pts.empty()) continue;
+    auto e = plan(pts, o.mass, true, nullptr, false, true);
+    auto h = plan(pts, o.mass, false, nullptr);
+    const auto& se = e->job.planner().stats();
+    INFO(o.name << ": candidates checked " << se.bounds_checked << ", below the seed bound " << se.seed_bound_broken
+                << ", below a cell bound " << se.cell_bound_broken << ", smallest margin " << se.bound_margin
+                << ", below the unturned seed-line value " << se.line_bound_broken);
+    CHECK(se.bounds_checked == se.candidates);  // every candidate built was compared
+    CHECK(se.bounds_checked > 0);
+    CHECK(se.seed_bound_broken == 0);
+    CHECK(se.cell_bound_broken == 0);
+    CHECK(se.bound_margin >= 0);
+    line_broken += se.line_bound_broken;
+    REQUIRE_FALSE(e->job.planner().grasps().empty());
+    REQUIRE_FALSE(h->job.planner().grasps().empty());
+    // Same candidates, same scores, a valid bound: the hierarchy's rank 1 is the optimum.
+    CHECK(h->job.planner().grasps()[0].F == e->job.planner().grasps()[0].F);
+    seeds_h += h->job.planner().stats().seeds;
+    seeds_e += se.seeds;
+    ++tested;
+  }
+  if (tested == 0) WARN("SKIPPED: no YCB object found under " << test::data_dir());
+  // The check can see a broken bound: the seed line's F2 without the turn's allowance is above
+  // some candidates (the seat does turn the axis), and the check counts them.
+  else {
+    CHECK(line_broken > 0);
+    CHECK(seeds_h < seeds_e);  // and the bounds still prune (objects whose optimum F is above 1 cannot)
   }
 }

@@ -63,7 +63,7 @@ struct Run {
 };
 
 void plan(Run& r, const std::vector<pc::OrientedPoint>& pts, double mass, bool exhaustive, double manip_ref,
-          const grasp::ManipBound* bound, int runs) {
+          const grasp::ManipBound* bound, int runs, double seat_turn_deg) {
   const auto& bd = emu::kEmulatorBoard;
   r.mem.assign(bd.memory.arenas[3].bytes, 0);  // "planning"
   std::vector<double> total, model;
@@ -76,6 +76,7 @@ void plan(Run& r, const std::vector<pc::OrientedPoint>& pts, double mass, bool e
     req.planner.exhaustive = exhaustive;
     req.planner.manip_ref = manip_ref;
     req.planner.manip_bound = bound;
+    req.planner.max_seat_turn_deg = seat_turn_deg;
     r.job = std::make_unique<grasp::PlanJob>();
     const std::uint64_t t0 = cpu_us();
     Status s = r.job->start(pts, req, {&bd.arm, &bd.gripper, &bd.base}, arena);
@@ -119,14 +120,16 @@ int main(int argc, char** argv) {
   int runs = 5;
   std::string only, mode = "both";
   bool judge = true, use_bound = true;
+  double seat_turn = grasp::PlannerParams{}.max_seat_turn_deg;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
     else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) only = argv[++i];
     else if (!std::strcmp(argv[i], "--mode") && i + 1 < argc) mode = argv[++i];
     else if (!std::strcmp(argv[i], "--no-judge")) judge = false;
     else if (!std::strcmp(argv[i], "--no-bound")) use_bound = false;
+    else if (!std::strcmp(argv[i], "--seat-turn") && i + 1 < argc) seat_turn = std::atof(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound]\n");
+      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--seat-turn DEG]\n");
       return 2;
     }
   }
@@ -186,8 +189,8 @@ int main(int argc, char** argv) {
     Run h, e;
     // Only the hierarchy prunes with the F3 bound; exhaustive runs without it (it would only
     // check it there).
-    if (do_h) plan(h, pts, o.mass, false, manip_ref, use_bound ? &bound : nullptr, runs);
-    if (do_e) plan(e, pts, o.mass, true, manip_ref, nullptr, std::max(1, runs / 2 + 1));
+    if (do_h) plan(h, pts, o.mass, false, manip_ref, use_bound ? &bound : nullptr, runs, seat_turn);
+    if (do_e) plan(e, pts, o.mass, true, manip_ref, nullptr, std::max(1, runs / 2 + 1), seat_turn);
     const Run& any = do_h ? h : e;
     if (!any.ok) continue;
     const auto gh = do_h ? h.job->planner().grasps() : std::span<const grasp::Grasp>{};
