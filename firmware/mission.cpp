@@ -199,18 +199,18 @@ bool Mission::drive_to(const Pose2& goal, double final_clearance, bool pass_thro
 
 bool Mission::drive_route(const nav::Route& route, bool reverse, const Pose2& goal, double final_clearance) {
   // Forward: the route's waypoints, its last being `goal`; reverse: back along them to `goal`.
-  const int legs = route.count;
+  const int n = route.count;  // waypoints, the last being the far standoff
   if (reverse && route_step_ == 0) {
     // Back from wherever the base stopped along the route: from its nearest waypoint on.
     const hal::Odometry o = fw_.board().wheels().odometry();
     double best = 1e9;
-    for (int i = 0; i + 1 < legs; ++i) {
+    for (int i = 0; i + 1 < n; ++i) {
       const double d = (route.points[static_cast<std::size_t>(i)] - Vec2(o.pose.x, o.pose.y)).norm();
-      if (d < best) best = d, route_step_ = legs - 2 - i;
+      if (d < best) best = d, route_step_ = n - 2 - i;
     }
   }
-  while (route_step_ < legs - 1) {
-    const int i = reverse ? legs - 2 - route_step_ : route_step_;
+  while (route_step_ < n - 1) {
+    const int i = reverse ? n - 2 - route_step_ : route_step_;
     const Vec2 w = route.points[static_cast<std::size_t>(i)];
     const hal::Odometry o = fw_.board().wheels().odometry();
     const Pose2 via{w.x(), w.y(), std::atan2(w.y() - o.pose.y, w.x() - o.pose.x)};
