@@ -1,11 +1,19 @@
 // Desk-plane segmentation (issue 4 §5): given where the object stands, fit the desk plane by
 // RANSAC to the points around it and keep what stands on the plane near that position (above it
 // by more than the plane's noise, within a radius of the position, below a height limit).
+//
+// Resumable (DeskSegmenter): a pass counting the points near the position, a pass taking the
+// RANSAC's even sample of them, the hypotheses a few at a time, the refit, and the crop in
+// chunks of points; step() does units until the budget's deadline. Each unit is bounded by
+// chunk_points points or chunk_evaluations point-to-plane tests (at 100k points the one-shot
+// call took 18-33 ms, far beyond a 3 ms slice). The result is that of the one-shot call.
 #pragma once
 #include <cstdint>
 #include <memory_resource>
+#include <random>
 #include <vector>
 
+#include "algo/core/budget.hpp"
 #include "algo/core/geometry.hpp"
 #include "algo/pointcloud/oriented_point.hpp"
 
@@ -33,6 +41,8 @@ struct DeskSegmentParams {
   // holds 5 % of its points in any 4 mm band, as many as a sparsely seen desk), not the desk.
   double below_margin = 0.006;
   double max_below = 0.25;
+  int chunk_points = 8192;         // points per counting / sampling / crop unit
+  int chunk_evaluations = 49152;   // point-to-plane tests per RANSAC unit (hypotheses x sample)
 };
 
 struct DeskSegmentStats {
@@ -43,7 +53,40 @@ struct DeskSegmentStats {
 };
 
 // Removes from `pts` everything that is not on the object; without a plane (too few inliers),
-// keeps the points within radius of the position. Cost: iterations x sample + 2 passes over pts.
+// keeps the points within radius of the position. Cost: iterations x sample + 3 passes over pts.
+// `pts` must not change while the segmenter works on it; scratch (the sample) comes from `mr`.
+class DeskSegmenter {
+ public:
+  DeskSegmenter(std::pmr::vector<pc::OrientedPoint>& pts, const Vec3& object, const DeskSegmentParams& p,
+                std::pmr::memory_resource* mr = std::pmr::get_default_resource());
+  StepState step(const Budget& budget);
+  const DeskSegmentStats& stats() const { return st_; }
+
+ private:
+  enum class Phase { count, sample, ransac, refit, crop, done };
+  void unit();
+  void ransac_unit();
+  void refit();
+  bool off(const pc::OrientedPoint& q) const;
+
+  std::pmr::vector<pc::OrientedPoint>& pts_;
+  Vec3 object_;
+  DeskSegmentParams p_;
+  DeskSegmentStats st_;
+  Phase phase_ = Phase::count;
+  std::size_t next_ = 0, write_ = 0;  // point cursor; crop: where the next kept point goes
+  std::size_t near_ = 0, stride_ = 1; // points within fit_radius; every stride-th is sampled
+  std::pmr::vector<Vec3> sample_;
+  std::mt19937 rng_;
+  int iteration_ = 0;
+  Vec3 best_n_ = Vec3::UnitZ();
+  double best_d_ = 0;
+  long best_ = 0;
+  bool found_ = false;
+  Vec3 foot_obj_ = Vec3::Zero();
+};
+
+// The whole segmentation in one call.
 DeskSegmentStats segment_on_desk(std::pmr::vector<pc::OrientedPoint>& pts, const Vec3& object, const DeskSegmentParams& p);
 
 }  // namespace magpie::model

@@ -80,9 +80,12 @@ StepState ModelJob::step(const Budget& budget) {
   if (stage_ == Stage::failed) return StepState::failed;
   waiting_ = false;
   try {
+    // One clock reading per unit: the end of one unit is the start of the next and the test of
+    // the deadline (a thread-CPU clock is a system call).
+    std::uint64_t t0 = budget.now ? budget.now(budget.ctx) : 0;
+    bool expired = false;
     do {
       Stage s = stage_;
-      std::uint64_t t0 = budget.now ? budget.now(budget.ctx) : 0;
       unit(budget);
       if (budget.now) {
         const std::uint64_t t1 = budget.now(budget.ctx);
@@ -91,8 +94,10 @@ StepState ModelJob::step(const Budget& budget) {
           sum_.max_late_us = static_cast<double>(t1 - budget.deadline_us);
           sum_.max_late_stage = s;
         }
+        expired = t1 >= budget.deadline_us;
+        t0 = t1;
       }
-    } while (stage_ != Stage::done && stage_ != Stage::failed && !waiting_ && !budget.expired());
+    } while (stage_ != Stage::done && stage_ != Stage::failed && !waiting_ && !expired);
   } catch (const std::bad_alloc&) {
     fail(Error::make(Err::pool_exhausted, "%s", mr_.last_failure()[0] ? mr_.last_failure() : "out of memory"));
   }
@@ -223,10 +228,16 @@ void ModelJob::unit(const Budget& budget) {
       }
       if (!dense_in_ && todo_next_ >= todo_.size()) {
         if (cfg_.crop) {
-          // Desk-plane segmentation around the object position (a radius crop without a plane).
-          DeskSegmentParams dp = cfg_.segment;
-          dp.radius = cfg_.crop_radius;
-          sum_.segment = segment_on_desk(points_, cfg_.crop_centre, dp);
+          // Desk-plane segmentation around the object position (a radius crop without a plane),
+          // in bounded units until each slice's deadline.
+          if (!segmenter_) {
+            DeskSegmentParams dp = cfg_.segment;
+            dp.radius = cfg_.crop_radius;
+            segmenter_.emplace(points_, cfg_.crop_centre, dp, &mr_);
+            return;
+          }
+          if (segmenter_->step(budget) == StepState::running) return;
+          sum_.segment = segmenter_->stats();
           sum_.dense_points = static_cast<long>(points_.size());
           const long need = std::max(cfg_.min_object_points, cfg_.min_object_points_per_pair * sum_.dense_pairs);
           if (sum_.segment.kept < need)

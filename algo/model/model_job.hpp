@@ -196,6 +196,7 @@ class ModelJob {
   std::optional<Frame> dense_a_, dense_b_;
   std::optional<DensePairInput> dense_in_;
   std::optional<DensePair> dense_pair_;
+  std::optional<DeskSegmenter> segmenter_;
   std::optional<PointRefiner> refiner_;
   // The frame being tracked and the pair being matched (their units resume across steps).
   std::optional<Frame> track_frame_;

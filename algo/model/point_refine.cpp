@@ -21,15 +21,13 @@ Vec3 pos(const pc::OrientedPoint& q) { return Vec3(q.x, q.y, q.z); }
 
 PointRefiner::PointRefiner(std::pmr::vector<pc::OrientedPoint>& pts, const PointRefineParams& p,
                            std::pmr::memory_resource* mr)
-    : pts_(pts), p_(p), cells_(mr), drop_(mr) {
+    : pts_(pts), p_(p), cells_(mr), merged_(mr), drop_(mr) {
   st_.points = static_cast<long>(pts.size());
   if (!p.enabled || pts.empty() || p.radius <= 0) {
-    done_ = true;
+    phase_ = Phase::done;
     return;
   }
   cells_.resize(pts.size());
-  for (std::size_t i = 0; i < pts.size(); ++i) cells_[i] = {key_of(pos(pts[i])), static_cast<std::uint32_t>(i)};
-  std::sort(cells_.begin(), cells_.end());
   drop_.assign(pts.size(), 0);
 }
 
@@ -92,19 +90,79 @@ void PointRefiner::refine_point(std::size_t i) {
 }
 
 StepState PointRefiner::step(const Budget& budget) {
-  if (done_) return StepState::done;
-  while (next_ < pts_.size()) {
-    const std::size_t end = std::min(pts_.size(), next_ + static_cast<std::size_t>(std::max(1, p_.chunk)));
-    for (; next_ < end; ++next_) refine_point(next_);
-    if (budget.expired() && next_ < pts_.size()) return StepState::running;
+  while (phase_ != Phase::done) {
+    unit();
+    if (budget.expired()) break;
   }
-  // Every point has been judged on the original cloud; now the isolated ones may go (order kept).
-  std::size_t w = 0;
-  for (std::size_t i = 0; i < pts_.size(); ++i)
-    if (drop_[i] == 0 || (drop_[i] == 1 && !p_.drop_isolated)) pts_[w++] = pts_[i];
-  pts_.resize(w);
-  done_ = true;
-  return StepState::done;
+  return phase_ == Phase::done ? StepState::done : StepState::running;
+}
+
+void PointRefiner::unit() {
+  const std::size_t n = pts_.size(), sort_chunk = static_cast<std::size_t>(std::max(1, p_.sort_chunk));
+  switch (phase_) {
+    case Phase::keys: {
+      const std::size_t e = std::min(n, next_ + sort_chunk);
+      for (; next_ < e; ++next_) cells_[next_] = {key_of(pos(pts_[next_])), static_cast<std::uint32_t>(next_)};
+      if (next_ < n) return;
+      next_ = 0;
+      phase_ = Phase::runs;
+      return;
+    }
+    case Phase::runs: {
+      const std::size_t e = std::min(n, next_ + sort_chunk);
+      std::sort(cells_.begin() + static_cast<std::ptrdiff_t>(next_), cells_.begin() + static_cast<std::ptrdiff_t>(e));
+      next_ = e;
+      if (next_ < n) return;
+      width_ = sort_chunk;
+      next_ = write_ = 0;
+      if (width_ < n) merged_.resize(n);
+      phase_ = width_ < n ? Phase::merge : Phase::refine;
+      return;
+    }
+    case Phase::merge:
+      return merge_unit();
+    case Phase::refine: {
+      const std::size_t e = std::min(n, next_ + static_cast<std::size_t>(std::max(1, p_.chunk)));
+      for (; next_ < e; ++next_) refine_point(next_);
+      if (next_ < n) return;
+      next_ = write_ = 0;
+      phase_ = Phase::compact;
+      return;
+    }
+    case Phase::compact: {
+      // Every point has been judged on the original cloud; now the dropped ones go (order kept).
+      const std::size_t e = std::min(n, next_ + sort_chunk);
+      for (; next_ < e; ++next_)
+        if (drop_[next_] == 0 || (drop_[next_] == 1 && !p_.drop_isolated)) pts_[write_++] = pts_[next_];
+      if (next_ < n) return;
+      pts_.resize(write_);
+      phase_ = Phase::done;
+      return;
+    }
+    case Phase::done:
+      return;
+  }
+}
+
+// Bottom-up merge of sorted runs of width_ from cells_ into merged_, at most sort_chunk
+// entries written per unit; the pass over, the buffers swap and the width doubles.
+void PointRefiner::merge_unit() {
+  const std::size_t n = cells_.size(), budget = static_cast<std::size_t>(std::max(1, p_.sort_chunk));
+  for (std::size_t done = 0; done < budget && write_ < n;) {
+    // The pair of runs write_ is in: [lo, mid) and [mid, hi).
+    const std::size_t lo = write_ / (2 * width_) * (2 * width_);
+    const std::size_t mid = std::min(n, lo + width_), hi = std::min(n, lo + 2 * width_);
+    if (write_ == lo) left_ = lo, right_ = mid;
+    for (; write_ < hi && done < budget; ++write_, ++done) {
+      const bool take_left = right_ >= hi || (left_ < mid && !(cells_[right_] < cells_[left_]));
+      merged_[write_] = take_left ? cells_[left_++] : cells_[right_++];
+    }
+  }
+  if (write_ < n) return;
+  cells_.swap(merged_);
+  width_ *= 2;
+  write_ = 0;
+  if (width_ >= n) phase_ = Phase::refine;
 }
 
 }  // namespace magpie::model

@@ -6,8 +6,9 @@
 // neighbourhood of many pairs is far denser. A point with fewer than min_neighbours others
 // within the radius keeps its normal (and is dropped when drop_isolated is set).
 //
-// Resumable: the constructor sorts the points into grid cells (one pass and a sort), step()
-// treats points in chunks until the budget's deadline, the last step removes the isolated ones.
+// Resumable: step() sorts the points into grid cells (their keys a chunk at a time, chunks
+// sorted, then merged a chunk of output at a time: at 200k points a one-call sort took 8-17 ms),
+// treats points in chunks, then removes the dropped ones in chunks, until the budget's deadline.
 // Normals are rewritten in place (a fit reads positions only). Scratch (16 bytes and a flag per
 // point) comes from the given resource.
 #pragma once
@@ -33,6 +34,7 @@ struct PointRefineParams {
   double max_plane_dist = 0.0015;
   int max_neighbours = 48;   // the fit uses at most this many (the nearest cells first)
   int chunk = 512;           // points between deadline checks
+  int sort_chunk = 8192;     // index entries per key / sort / merge / removal unit
 };
 
 struct PointRefineStats {
@@ -46,8 +48,11 @@ class PointRefiner {
   const PointRefineStats& stats() const { return st_; }
 
  private:
+  enum class Phase { keys, runs, merge, refine, compact, done };
   std::uint64_t key_of(const Vec3& x) const;
   void refine_point(std::size_t i);
+  void unit();
+  void merge_unit();
 
   std::pmr::vector<pc::OrientedPoint>& pts_;
   PointRefineParams p_;
@@ -58,9 +63,12 @@ class PointRefiner {
     bool operator<(const Cell& o) const { return key < o.key || (key == o.key && index < o.index); }
   };
   std::pmr::vector<Cell> cells_;  // (cell key, point index), sorted: a cell's points are a range
+  std::pmr::vector<Cell> merged_; // the merge's other buffer
   std::pmr::vector<std::uint8_t> drop_;  // 1 isolated, 2 off its neighbours' surface
-  std::size_t next_ = 0;
-  bool done_ = false;
+  Phase phase_ = Phase::keys;
+  std::size_t next_ = 0, write_ = 0;
+  std::size_t width_ = 0;         // merge: sorted runs of this length are merged pairwise
+  std::size_t left_ = 0, right_ = 0;  // merge: read positions in the pair's two runs
 };
 
 }  // namespace magpie::model

@@ -42,7 +42,7 @@ struct TrackStats {
 class TrackBuilder {
  public:
   TrackBuilder(const std::vector<FrameFeatures>& frames, const std::vector<PairMatches>& matches, Tracks& out,
-               int chunk = 20000);
+               int chunk = 5000);
   bool step_unit();  // true when done
   const TrackStats& stats() const { return st_; }
 

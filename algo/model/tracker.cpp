@@ -274,7 +274,7 @@ void Tracker::unit() {
       if (e > cursor_) {
         std::vector<cv::Point2f> part(px_.begin() + static_cast<long>(cursor_), px_.begin() + static_cast<long>(e));
         cv::cornerSubPix(gray_, part, cv::Size(4, 4), cv::Size(-1, -1),
-                         cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.01));
+                         cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, std::max(1, p_.subpix_iterations), p_.subpix_eps));
         std::copy(part.begin(), part.end(), px_.begin() + static_cast<long>(cursor_));
       }
       work_.points = static_cast<int>(e - cursor_);
@@ -336,16 +336,30 @@ void Tracker::unit() {
 bool Tracker::pyramid_level_unit() {
   const int levels = std::max(0, p_.klt_levels), bw = p_.klt_window, bh = p_.klt_window;
   if (level_ > levels) return false;
-  if (level_ == 0 && level_row_ == 0) pyr_.assign(static_cast<std::size_t>(2 * (levels + 1)), cv::Mat());
+  if (level_ == 0 && level_row_ == 0 && pyr_.size() != static_cast<std::size_t>(2 * (levels + 1)))
+    pyr_.assign(static_cast<std::size_t>(2 * (levels + 1)), cv::Mat());
   const cv::Size sz = level_ == 0 ? gray_.size()
                                   : cv::Size((pyr_[static_cast<std::size_t>(2 * (level_ - 1))].cols + 1) / 2,
                                              (pyr_[static_cast<std::size_t>(2 * (level_ - 1))].rows + 1) / 2);
   cv::Mat& img = pyr_[static_cast<std::size_t>(2 * level_)];
-  if (level_row_ == 0) {
+  cv::Mat& der = pyr_[static_cast<std::size_t>(2 * level_ + 1)];
+  // pyr_ holds the pyramid of the frame before the previous one (finish() swaps them): its
+  // buffers are reused when the frame size is the same, so no frame allocates (and faults in)
+  // its pyramid afresh. A derivative border is never written, so it stays zero.
+  auto fits = [&](const cv::Mat& m, int type) {
+    if (m.empty() || m.type() != type || m.size() != sz) return false;
+    cv::Size whole;
+    cv::Point ofs;
+    m.locateROI(whole, ofs);
+    return whole == cv::Size(sz.width + 2 * bw, sz.height + 2 * bh) && ofs == cv::Point(bw, bh);
+  };
+  if (level_row_ == 0 && !fits(img, CV_8UC1)) {
     cv::Mat buf(sz.height + 2 * bh, sz.width + 2 * bw, CV_8UC1);
     img = buf(cv::Rect(bw, bh, sz.width, sz.height));
+  }
+  if (level_row_ == 0 && !fits(der, CV_16SC2)) {
     cv::Mat dbuf(sz.height + 2 * bh, sz.width + 2 * bw, CV_16SC2, cv::Scalar::all(0));
-    pyr_[static_cast<std::size_t>(2 * level_ + 1)] = dbuf(cv::Rect(bw, bh, sz.width, sz.height));
+    der = dbuf(cv::Rect(bw, bh, sz.width, sz.height));
   }
   if (level_ == 0) {
     const int r1 = std::min(sz.height, level_row_ + std::max(1, p_.strip_rows));

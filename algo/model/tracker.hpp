@@ -38,6 +38,8 @@ struct TrackerParams {
   // an offline choice for small wide-baseline sets, not the firmware's stream.
   Descriptor descriptor = Descriptor::orb;
   SiftParams sift;
+  int subpix_iterations = 20; // cornerSubPix iterations of a new corner (or until it moves < subpix_eps px)
+  double subpix_eps = 0.01;
   int chunk_points = 96;      // points per LK / sub-pixel / ORB unit
   int strip_rows = 40;        // image rows per corner-response unit
 };

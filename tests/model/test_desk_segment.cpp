@@ -3,10 +3,14 @@
 // taken for the desk (it cut away the lower fifth of cans and boxes).
 #include <catch2/catch.hpp>
 
+#include <opencv2/core.hpp>
+
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "algo/model/desk_segment.hpp"
+#include "tools/bench/rendered_model.hpp"
 
 using namespace magpie;
 using namespace magpie::model;
@@ -64,4 +68,51 @@ TEST_CASE("desk segmentation: a sparse desk under a tall can is found below the 
   INFO("without the rule: plane " << cut.plane_found << " at z " << -cut.offset / cut.normal.z() << ", kept on the object "
                                    << on_object(all));
   CHECK(on_object(all) < 0.8 * on);  // (the premise of this test)
+}
+
+TEST_CASE("desk segmentation in bounded chunks: the one-shot call's plane and points, on a rendered model", "[model][rendered]") {
+  // The firmware's dense points of the built-in box (24 views; segmentation off in the job),
+  // segmented once in one call and once a unit per slice. Its dense pairs see next to nothing
+  // of the desk, so with the firmware's parameters no plane is found (the radius crop); with
+  // world up unknown, a face of the box is taken for the plane. Both must come out the same.
+  cv::setNumThreads(1);
+  cv::setRNGSeed(1);
+  auto scene = rendered::load_scene("builtin:box", 1);
+  REQUIRE(scene.ok());
+  rendered::RunSpec spec;
+  spec.capture.views = 24;
+  spec.segment = false;
+  const rendered::RunResult r = rendered::run_capture(**scene, spec);
+  INFO((r.status ? "modelled" : r.status.error().text));
+  REQUIRE(r.status.ok());
+  fw::ModelingConfig fc;
+  fc.segment = true;
+  const model::ModelConfig mc = fw::streaming_model_config(fc);
+  const Vec3 object = (*scene)->object_centre();
+  for (const bool up_known : {true, false}) {
+    DeskSegmentParams p = mc.segment;
+    p.radius = mc.crop_radius;
+    if (!up_known) p.up = Vec3::Zero();
+    std::pmr::vector<pc::OrientedPoint> once(r.model.begin(), r.model.end()), chunked = once;
+    const DeskSegmentStats a = segment_on_desk(once, object, p);
+    DeskSegmenter seg(chunked, object, p);
+    const Budget expired{[](const void*) -> std::uint64_t { return 1; }, nullptr, 0};  // one unit per step
+    int steps = 1;
+    while (seg.step(expired) == StepState::running) ++steps;
+    const DeskSegmentStats& b = seg.stats();
+    INFO("up known " << up_known << ": " << r.model.size() << " points, plane " << a.plane_found << " normal z "
+                     << a.normal.z() << ", inliers " << a.plane_inliers << ", kept " << a.kept << ", " << steps << " units");
+    CHECK(a.plane_found == !up_known);  // the premises above
+    CHECK(b.plane_found == a.plane_found);
+    CHECK(b.normal == a.normal);
+    CHECK(b.offset == a.offset);
+    CHECK(b.plane_inliers == a.plane_inliers);
+    CHECK(b.kept == a.kept);
+    CHECK(b.removed == a.removed);
+    if (!up_known) CHECK(a.removed > 0);  // the face's plane cuts the box
+    REQUIRE(chunked.size() == once.size());
+    CHECK(std::memcmp(chunked.data(), once.data(), once.size() * sizeof(pc::OrientedPoint)) == 0);
+    // Bounded units: three passes over the points in chunks (and the hypotheses a few at a time).
+    CHECK(steps > 3 * static_cast<int>(r.model.size() / static_cast<std::size_t>(p.chunk_points)));
+  }
 }

@@ -36,6 +36,8 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_KLT_ITERATIONS")) c.tracker.klt_iterations = std::atoi(e);
   if (const char* e = std::getenv("BENCH_KLT_LEVELS")) c.tracker.klt_levels = std::atoi(e);
   if (const char* e = std::getenv("BENCH_FEATURES")) c.tracker.max_features = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_SUBPIX_ITERATIONS")) c.tracker.subpix_iterations = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_SUBPIX_EPS")) c.tracker.subpix_eps = std::atof(e);
   if (const char* e = std::getenv("BENCH_MATCH_WINDOW")) c.match_window = std::atoi(e);
   if (const char* e = std::getenv("BENCH_LOOP_PER_FRAME")) c.loop_per_frame = std::atoi(e);
   if (const char* e = std::getenv("BENCH_KEYFRAMES_ONLY")) c.keyframes_only = std::atoi(e) != 0;
