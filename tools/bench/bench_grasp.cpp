@@ -7,20 +7,28 @@
 //   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound]
 // --only and --mode exist for profiling one object under callgrind or perf.
 //
-// Measured 2026-12-14 13:28 (shared 2-core machine, load ~6, thread CPU ms, medians of 5 hier /
-// 3 exh runs): hier total 6.6-34.0 ms (median over objects 18.5; 5 of 10 objects <= 20, target
-// MISSED: cracker box 34.0, drill 30.7, bottle 22.5, mustard 21.4, soup can 20.3; the last two
-// were 18.5 and 17.6 in a quieter run), exh / hier 0.91-8.9 total (median 1.08;
-// target >= 7 MISSED, only the built-in box reaches it), gap 0.00% (met), arena <= 4.1 MiB (met),
-// 7/7 YCB top grasps hold on the true mesh (met), wide box: no grasp (met). The F3 bound table
-// (built once, 1.6 s) and the palm certificates took the cracker box search from 199M to 176M
-// instructions (callgrind; exhaustive 315M -> 291M); the times above move by more than that
-// with the machine's load, so compare instruction counts.
+// Measured 2026-12-14 16:00 with the valid seed/cell bounds (0669968; shared 2-core machine,
+// thread CPU ms, medians of 3 hier / 2 exh runs): hier total 8.7-56.6 ms (median over objects
+// 18.6; target MISSED: cracker box 56.6, drill 27.5, bottle 24.9, mustard 20.4), exh / hier
+// 0.88-3.4 total (median 0.94; target >= 7 MISSED, the built-in box 3.4, potted meat 1.8, the
+// rest 0.9-1.1), gap 0.00% (met), arena <= 4.1 MiB (met; 5.3 for the wide box), 7/7 YCB top
+// grasps hold on the true mesh (met), wide box: no grasp (met). Times move by 10-20 % with the
+// machine's load: compare instruction counts (callgrind, hierarchical search: cracker box 274M,
+// built-in box 95M).
 // Why the ratio stays near 1: 95-99% of candidates collide, and no bound on F sees that. With
 // F3 known exactly for every candidate (an oracle, measured on the cracker box), 1464 of the
 // 1628 seeds whose F1 + F2 is below the optimum (0.703: an edge grasp, F2 0.61, F3 0.09) would
 // still have to be built, so a better F3 bound cannot give 7x; what can is knowing, per cell,
-// that every approach of every seed in it collides before building any of them.
+// that every approach of every seed in it collides before building any of them. The palm
+// certificate cannot say that on curved objects: it needs the seat's turn bound (the largest
+// angle from the seed's line to a contact-cone normal in reach of the pads) below about 0.15
+// (chord), and gives up at 0.5; seeds that fit the opening have it at 0.5 or more on the soup
+// can 79 %, built-in can 81 %, apple 82 %, drill 76 %, mustard 56 % (below 0.15: under 1 %), the
+// cracker box 14 % (below 0.15: 15 %). A bound for a whole B cell (one gathering of every voxel
+// its seeds could reach) is looser still (largest angle 8-12 deg on flat faces, 26-32 near an
+// edge): on the cracker box it skipped 258 of 5022 seeds and cost more than it saved (274M ->
+// 324M instructions). A certificate on curved objects needs a tighter seat bound than the
+// largest normal (the seat is their mean) or a witness that does not depend on the turn.
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
