@@ -87,12 +87,11 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // window holds on to corners near the silhouette, where a large one sees the background
   // move: dense points 53k -> 100k). With given poses (the emulator's mission) 21 px stays: at
   // 11 px the potted-meat mission planned one grasp, whose wrist touched the desk.
+  // Not taken (134 views, side by side): 2 pyramid levels instead of 3 tracked the soup can 6 %
+  // faster at 0.55 / 1.04 mm, but covered the built-in box 72.8 -> 71.6 % and the apple
+  // 49.4 -> 48.5 %; a 9 px window with them (and BA tolerance 1e-4) took 15-30 % off the job
+  // and covered the box 69.8 %, the apple 47.9 %.
   mc.tracker.klt_window = cfg.poses == model::PoseMode::prior ? 11 : 21;
-  // Pyramid levels above the image: the arm moves ~2.7 deg between frames, which 2 levels of an
-  // 11 px window follow. Soup can, 134 views, side by side: 3 levels 6.10 s CPU, 0.58 / 1.06 mm,
-  // 91.2 % covered; 2 levels 5.74 s, 0.55 / 1.04 mm, 91.0 % (cracker box 0.65 / 0.98 mm, 79.7 %;
-  // potted meat 0.55 / 1.12 mm, 97.4 %). 1 level loses accuracy (soup 0.76 / 1.33 mm).
-  mc.tracker.klt_levels = cfg.poses == model::PoseMode::prior ? 2 : 3;
   mc.dense_enabled = cfg.dense;
   mc.max_points = cfg.max_points;
   mc.crop = cfg.segment;

@@ -84,10 +84,24 @@ bool TrackBuilder::step_unit() {
       phase_ = Phase::offsets;
       return false;
     case Phase::offsets: {
-      // Running sum over the roots (one unit: a few tens of thousands of additions).
-      for (std::size_t r = 1; r < offset_.size(); ++r) offset_[r] += offset_[r - 1];
-      items_.resize(static_cast<std::size_t>(offset_.back()));
-      root_of_.resize(items_.size());
+      // Running sum over the roots, a chunk at a time.
+      const std::size_t e = std::min(offset_.size(), std::max<std::size_t>(1, i_) + chunk_);
+      for (std::size_t r = std::max<std::size_t>(1, i_); r < e; ++r) offset_[r] += offset_[r - 1];
+      i_ = e;
+      if (i_ < offset_.size()) return false;
+      i_ = 0;
+      items_.reserve(static_cast<std::size_t>(offset_.back()));
+      root_of_.reserve(items_.capacity());
+      phase_ = Phase::grow;
+      return false;
+    }
+    case Phase::grow: {
+      // The sort's arrays grow a chunk at a time (at 150000 features, sizing them in one unit
+      // took 3-6 ms of zeroing and page faults).
+      const std::size_t n = static_cast<std::size_t>(offset_.back()), e = std::min(n, items_.size() + chunk_);
+      items_.resize(e);
+      root_of_.resize(e);
+      if (e < n) return false;
       out_.start.clear();
       out_.obs.clear();
       out_.track_of.clear();

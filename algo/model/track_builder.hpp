@@ -47,7 +47,7 @@ class TrackBuilder {
   const TrackStats& stats() const { return st_; }
 
  private:
-  enum class Phase { chains, unite, count, offsets, place, emit, done };
+  enum class Phase { chains, unite, count, offsets, grow, place, emit, done };
   std::int32_t find(std::int32_t x);
   bool frames_pass(bool place);  // one chunk of the count or place pass; false when the pass is over
 
