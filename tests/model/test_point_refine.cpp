@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "algo/mesh/builtin_objects.hpp"
@@ -95,4 +96,27 @@ TEST_CASE("point refinement: isolated points are found and, when asked, dropped"
   CHECK(r.stats().isolated < 50 + 100);  // box points at 20000 over its faces are not alone
   CHECK(s.pts.size() == 20050u - static_cast<std::size_t>(r.stats().isolated));
   for (const auto& q : s.pts) CHECK(q.x < 0.29f);
+}
+
+TEST_CASE("point refinement in one-unit slices gives the one-call result, its index sorted and merged in chunks", "[model]") {
+  // 30000 points: the cell index is sorted in 8192-entry runs and merged over two passes.
+  Noisy s = noisy_samples("can", 30000, 3);
+  std::pmr::vector<pc::OrientedPoint> once = s.pts, sliced = s.pts;
+  PointRefineParams p;  // the firmware's: off-surface points dropped
+  PointRefiner a(once, p, std::pmr::get_default_resource());
+  REQUIRE(a.step(Budget::unlimited()) == StepState::done);
+  PointRefiner b(sliced, p, std::pmr::get_default_resource());
+  const Budget expired{[](const void*) -> std::uint64_t { return 1; }, nullptr, 0};
+  int steps = 1;
+  while (b.step(expired) == StepState::running) ++steps;
+  INFO(a.stats().refit << " refit, " << a.stats().off_surface << " off surface, " << steps << " slices");
+  CHECK(a.stats().refit > 20000);
+  CHECK(b.stats().refit == a.stats().refit);
+  CHECK(b.stats().isolated == a.stats().isolated);
+  CHECK(b.stats().off_surface == a.stats().off_surface);
+  REQUIRE(sliced.size() == once.size());
+  CHECK(std::memcmp(sliced.data(), once.data(), once.size() * sizeof(pc::OrientedPoint)) == 0);
+  // keys, runs and two merge passes of at most sort_chunk entries, the refit, the removal
+  const int sort_units = 30000 / p.sort_chunk + 1;
+  CHECK(steps >= 4 * sort_units + 30000 / p.chunk + sort_units - 1);
 }
