@@ -279,13 +279,19 @@ StepState MissionWork::do_model(const Budget& b) {
       cfg.given_t.push_back(cw.translation());
     }
     cfg.max_points = 200000;
+    // The desk plane and the object on it, then the normal refit and the layer check over the
+    // merged points, as the modeling bench measures them (crop_points below still trims).
+    cfg.crop = true;
+    cfg.crop_centre = object_;
+    cfg.crop_radius = kCropRadius;
+    cfg.segment.up = Vec3::UnitZ();
     model_.emplace(frames_, **a, std::move(cfg));
   }
   const StepState s = model_->step(b);
   if (s == StepState::running) return s;
   const model::ModelSummary& m = model_->summary();
-  std::snprintf(detail_, sizeof detail_, "frames=%d registered=%d sparse=%d dense=%ld rms_px=%.2f", m.frames, m.registered,
-                m.sparse_points, m.dense_points, m.rms_px);
+  std::snprintf(detail_, sizeof detail_, "frames=%d registered=%d sparse=%d dense=%ld rms_px=%.2f refit=%ld weak_layers=%ld",
+                m.frames, m.registered, m.sparse_points, m.dense_points, m.rms_px, m.refine.refit, m.refine.layered);
   if (s == StepState::failed) {
     result_ = Error::make(model_->error().code, "modeling: %s", model_->error().text);
     return s;

@@ -21,7 +21,7 @@ Vec3 pos(const pc::OrientedPoint& q) { return Vec3(q.x, q.y, q.z); }
 
 PointRefiner::PointRefiner(std::pmr::vector<pc::OrientedPoint>& pts, const PointRefineParams& p,
                            std::pmr::memory_resource* mr)
-    : pts_(pts), p_(p), cells_(mr), merged_(mr), drop_(mr) {
+    : pts_(pts), p_(p), cells_(mr), merged_(mr), drop_(mr), mr_(mr) {
   st_.points = static_cast<long>(pts.size());
   if (!p.enabled || pts.empty() || p.radius <= 0) {
     phase_ = Phase::done;
@@ -126,15 +126,29 @@ void PointRefiner::unit() {
       for (; next_ < e; ++next_) refine_point(next_);
       if (next_ < n) return;
       next_ = write_ = 0;
+      phase_ = p_.layers.enabled ? Phase::layers : Phase::compact;
+      return;
+    }
+    case Phase::layers: {
+      // One chunk of the check per unit: a budget that is always expired stops it after each.
+      static constexpr Budget kOneChunk{[](const void*) -> std::uint64_t { return 1; }, nullptr, 0};
+      if (!layers_) layers_.emplace(std::span<const pc::OrientedPoint>(pts_.data(), n), p_.layers, mr_);
+      if (layers_->step(kOneChunk) == StepState::running) return;
+      st_.layers = layers_->stats();
       phase_ = Phase::compact;
       return;
     }
     case Phase::compact: {
       // Every point has been judged on the original cloud; now the dropped ones go (order kept).
       const std::size_t e = std::min(n, next_ + sort_chunk);
-      for (; next_ < e; ++next_)
-        if (drop_[next_] == 0 || (drop_[next_] == 1 && !p_.drop_isolated)) pts_[write_++] = pts_[next_];
+      for (; next_ < e; ++next_) {
+        // Judged on the original cloud: pts_[next_] is read before anything is written over it.
+        const bool layered = layers_ && layers_->drops(next_);
+        st_.layered += layered;
+        if (!layered && (drop_[next_] == 0 || (drop_[next_] == 1 && !p_.drop_isolated))) pts_[write_++] = pts_[next_];
+      }
       if (next_ < n) return;
+      layers_.reset();  // it holds a span of the points, which now shrink
       pts_.resize(write_);
       phase_ = Phase::done;
       return;

@@ -8,16 +8,19 @@
 //
 // Resumable: step() sorts the points into grid cells (their keys a chunk at a time, chunks
 // sorted, then merged a chunk of output at a time: at 200k points a one-call sort took 8-17 ms),
-// treats points in chunks, then removes the dropped ones in chunks, until the budget's deadline.
+// treats points in chunks, runs the layer check (layer_check.hpp) on the refit normals in its
+// own chunks, then removes the dropped ones in chunks, until the budget's deadline.
 // Normals are rewritten in place (a fit reads positions only). Scratch (16 bytes and a flag per
 // point) comes from the given resource.
 #pragma once
 #include <cstdint>
 #include <memory_resource>
+#include <optional>
 #include <vector>
 
 #include "algo/core/budget.hpp"
 #include "algo/core/geometry.hpp"
+#include "algo/model/layer_check.hpp"
 #include "algo/pointcloud/oriented_point.hpp"
 
 namespace magpie::model {
@@ -35,10 +38,14 @@ struct PointRefineParams {
   int max_neighbours = 48;   // the fit uses at most this many (the nearest cells first)
   int chunk = 512;           // points between deadline checks
   int sort_chunk = 8192;     // index entries per key / sort / merge / removal unit
+  // After the refit: of two same-facing layers a few mm apart, the weakly supported one goes.
+  LayerCheckParams layers;
 };
 
 struct PointRefineStats {
   long points = 0, refit = 0, isolated = 0, off_surface = 0;
+  long layered = 0;  // dropped as a weak second layer (LayerCheck)
+  LayerCheckStats layers;
 };
 
 class PointRefiner {
@@ -48,7 +55,7 @@ class PointRefiner {
   const PointRefineStats& stats() const { return st_; }
 
  private:
-  enum class Phase { keys, runs, merge, refine, compact, done };
+  enum class Phase { keys, runs, merge, refine, layers, compact, done };
   std::uint64_t key_of(const Vec3& x) const;
   void refine_point(std::size_t i);
   void unit();
@@ -65,6 +72,8 @@ class PointRefiner {
   std::pmr::vector<Cell> cells_;  // (cell key, point index), sorted: a cell's points are a range
   std::pmr::vector<Cell> merged_; // the merge's other buffer
   std::pmr::vector<std::uint8_t> drop_;  // 1 isolated, 2 off its neighbours' surface
+  std::pmr::memory_resource* mr_;
+  std::optional<LayerCheck> layers_;  // after every point is refit
   Phase phase_ = Phase::keys;
   std::size_t next_ = 0, write_ = 0;
   std::size_t width_ = 0;         // merge: sorted runs of this length are merged pairwise

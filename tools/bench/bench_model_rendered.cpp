@@ -164,7 +164,7 @@ int main(int argc, char** argv) {
                    r.worst_late_ms, model::stage_name(r.worst_late_stage), m.dense_pairs, m.dense.triangles, m.dense.triangles_used, m.dense.pixels, m.dense.accepted,
                    m.dense.rej_texture, m.dense.rej_ncc, m.dense.rej_edge, m.dense.rej_plane,
                    m.segment.plane_found ? "plane" : "no-plane", m.segment.plane_inliers, m.segment.normal.z(), m.segment.kept, m.segment.removed);
-      std::fprintf(stderr, "  refine: %ld points, %ld refit, %ld isolated, %ld off surface\n", m.refine.points, m.refine.refit, m.refine.isolated, m.refine.off_surface);
+      std::fprintf(stderr, "  refine: %ld points, %ld refit, %ld isolated, %ld off surface, %ld in weak layers (%ld of %ld cells)\n", m.refine.points, m.refine.refit, m.refine.isolated, m.refine.off_surface, m.refine.layered, m.refine.layers.cells_marked, m.refine.layers.cells);
       std::fprintf(stderr, "  [%s/%d] features %ld (median %d) tracks %d sparse %d rms %.2f px, arena %.1f MiB\n", name.c_str(),
                    views, m.features, m.median_features, m.tracks, m.sparse_points, m.rms_px, r.high_water_mib);
     }
