@@ -58,8 +58,8 @@ Bounds bounds_of(const std::vector<pc::OrientedPoint>& pts) {
 }
 
 std::vector<bool> run(const std::vector<pc::OrientedPoint>& pts, const Budget& budget, int* steps = nullptr,
-                      LayerCheckStats* stats = nullptr) {
-  LayerCheck check(pts, LayerCheckParams{}, std::pmr::get_default_resource());
+                      LayerCheckStats* stats = nullptr, const LayerCheckParams& params = {}) {
+  LayerCheck check(pts, params, std::pmr::get_default_resource());
   int n = 1;
   while (check.step(budget) == StepState::running) ++n;
   if (steps) *steps = n;
@@ -83,16 +83,21 @@ TEST_CASE("layer check: a wrong triangle's sheet 5 mm off the box face goes, the
   const std::size_t sheet_points = pts.size() - true_points;
   REQUIRE(sheet_points > 100);
 
-  LayerCheckStats st;
-  const std::vector<bool> drops = run(pts, Budget::unlimited(), nullptr, &st);
-  std::size_t sheet_dropped = 0, true_dropped = 0;
-  for (std::size_t i = 0; i < pts.size(); ++i) (i < true_points ? true_dropped : sheet_dropped) += drops[i];
-  INFO(sheet_dropped << " of " << sheet_points << " sheet points and " << true_dropped << " of " << true_points
-                     << " box points dropped; " << st.pairs << " layer pairs, " << st.cells_marked << " of " << st.cells
-                     << " cells marked");
-  CHECK_FALSE(st.skipped);
-  CHECK(sheet_dropped >= sheet_points * 9 / 10);
-  CHECK(true_dropped <= true_points / 200);
+  // By default the sheet's judged cells go; with `rim` also its thinly filled edge cells.
+  for (const bool rim : {false, true}) {
+    LayerCheckParams params;
+    params.rim = rim;
+    LayerCheckStats st;
+    const std::vector<bool> drops = run(pts, Budget::unlimited(), nullptr, &st, params);
+    std::size_t sheet_dropped = 0, true_dropped = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i) (i < true_points ? true_dropped : sheet_dropped) += drops[i];
+    INFO("rim " << rim << ": " << sheet_dropped << " of " << sheet_points << " sheet points and " << true_dropped << " of "
+                << true_points << " box points dropped; " << st.pairs << " layer pairs, " << st.cells_marked << " of "
+                << st.cells << " cells marked");
+    CHECK_FALSE(st.skipped);
+    CHECK(sheet_dropped >= sheet_points * (rim ? 9 : 3) / (rim ? 10 : 4));
+    CHECK(true_dropped <= true_points / 200);
+  }
 }
 
 TEST_CASE("layer check: the clean box and a thin wall lose nothing", "[model]") {

@@ -125,7 +125,10 @@ TEST_CASE("mission: the same seed gives the same mission, line for line, whateve
 TEST_CASE("mission: pick-and-carry succeeds on the default scene whatever the noise seed", "[mission]") {
   // Camera noise, encoder noise and odometry differ per seed; each run is judged by the
   // emulator's true world (the person holds the box), never by the mission's own report.
-  for (std::uint64_t seed : {2, 3, 4, 5, 6}) {
+  // Seed 8's model held a wrong 5 mm sheet off the box's side: planned on it without desk
+  // segmentation, the normal refit and the layer check, the seat tilted and the box slipped
+  // out during the carry.
+  for (std::uint64_t seed : {2, 3, 4, 5, 6, 8}) {
     // Storage of its own: a library entry left by the seed before would skip the modeling.
     Booted b(seed, fresh_storage(("mission-seed-" + std::to_string(seed)).c_str()));
     std::string why;
@@ -134,6 +137,7 @@ TEST_CASE("mission: pick-and-carry succeeds on the default scene whatever the no
     const std::string out = b.send("mission wait 1800", kMissionTicks);
     INFO("seed " << seed << "\n" << out);
     CHECK(out.find("# mission model frames=") != std::string::npos);
+    if (seed == 8) CHECK(out.find("weak_layers=0") == std::string::npos);
     CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
     CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
   }
