@@ -93,6 +93,12 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // and covered the box 69.8 %, the apple 47.9 %.
   mc.tracker.klt_window = cfg.poses == model::PoseMode::prior ? 11 : 21;
   mc.dense_enabled = cfg.dense;
+  // Every 3rd pixel of a dense triangle, not every 2nd: points 1.6 mm apart at 0.3 m instead
+  // of 1.1, where coverage is judged within 5 mm. 134 views, corners projected: the cracker box
+  // stays under the 200k-point capacity (83.6 % covered, 78.3 % at stride 2, capped) and the
+  // dense stage takes 0.2-1.3 s instead of 0.45-1.6 (accuracy unchanged, banana normals
+  // 17.0 -> 14.2 degrees).
+  mc.dense.stride = 3;
   mc.max_points = cfg.max_points;
   mc.crop = cfg.segment;
   mc.crop_centre = cfg.object;

@@ -107,6 +107,9 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
       id[k] = it->second;
     }
     if (!real) return;
+    bool proj = false;  // a corner placed by projection, not tracked (counted apart)
+    if (!in_.projected.empty())
+      for (int k = 0; k < 3; ++k) proj |= in_.projected[static_cast<std::size_t>(id[k])] != 0;
     bool too_long = false;
     for (int k = 0; k < 3; ++k) {
       cv::Point2f e = v[k] - v[(k + 1) % 3];
@@ -124,11 +127,18 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
     if (n.dot(view) < 0) n = -n;  // orient towards the camera that sees it
     if (angle_between_deg(n, view) > p_.max_grazing_deg) return;
     ++st.triangles_used;
+    st.projected_used += proj;
+    const long acc0 = st.accepted;
 
     cv::Point2f src[3] = {v[0], v[1], v[2]};
     cv::Point2f dst[3] = {in_.pb[static_cast<std::size_t>(id[0])], in_.pb[static_cast<std::size_t>(id[1])],
                           in_.pb[static_cast<std::size_t>(id[2])]};
     cv::Matx23d A = cv::getAffineTransform(src, dst);
+    // The search window in b is the template warped by A: it must stay inside b wherever it
+    // is sampled (a corner projected far off, or a sliver, stretches it well past 2h+1).
+    const double margin_bx = std::max<double>(margin, S + 3 + h * (std::abs(A(0, 0)) + std::abs(A(0, 1))));
+    const double margin_by = std::max<double>(margin, S + 3 + h * (std::abs(A(1, 0)) + std::abs(A(1, 1))));
+    if (!std::isfinite(margin_bx + margin_by + A(0, 2) + A(1, 2))) return;
     // Barycentric rasterisation over the bounding box.
     int x0 = std::max(margin, static_cast<int>(std::ceil(std::min({v[0].x, v[1].x, v[2].x}))));
     int x1 = std::min(ga.cols - margin, static_cast<int>(std::floor(std::max({v[0].x, v[1].x, v[2].x}))));
@@ -169,7 +179,7 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
         Vec2 q(A(0, 0) * x + A(0, 1) * y + A(0, 2), A(1, 0) * x + A(1, 1) * y + A(1, 2));
         q -= (l.x() * q.x() + l.y() * q.y() + l.z()) * Vec2(l.x(), l.y());
         Vec2 d(-l.y(), l.x());
-        if (q.x() < margin || q.y() < margin || q.x() >= gb.cols - margin || q.y() >= gb.rows - margin) {
+        if (q.x() < margin_bx || q.y() < margin_by || q.x() >= gb.cols - margin_bx || q.y() >= gb.rows - margin_by) {
           ++st.rej_edge;
           continue;
         }
@@ -233,6 +243,7 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
         out.push_back(op);
         ++st.accepted;
       }
+    if (proj) st.projected_accepted += st.accepted - acc0;
 }
 
 Status densify_pair(const DensePairInput& in, const Intrinsics& K, const DenseParams& p,

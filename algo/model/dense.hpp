@@ -1,6 +1,7 @@
 // Dense oriented points from one close view pair, as the paper's §3 does it, refined:
-// the features tracked in both views (with their SfM points) are Delaunay-triangulated in the
-// first view (cv::Subdiv2D); every triangle is filled pixel by pixel (every `stride`-th pixel)
+// the features tracked in both views (with their SfM points; optionally also those tracked in
+// the first only, at their SfM point's projection in the second) are Delaunay-triangulated in
+// the first view (cv::Subdiv2D); every triangle is filled pixel by pixel (every `stride`-th pixel)
 // by the affine map the triangle's three corners define between the views; each predicted
 // correspondence is moved onto the epipolar line and refined by a sub-pixel NCC search along
 // it with an affine-warped window; the match is triangulated and gets the triangle's normal,
@@ -8,6 +9,7 @@
 // window lacks texture, NCC is low (photo-consistency), the best match sits at the edge of the
 // search, or the point leaves its triangle's plane.
 #pragma once
+#include <cstdint>
 #include <memory_resource>
 #include <unordered_map>
 #include <vector>
@@ -40,12 +42,21 @@ struct DensePairInput {
   BaCamera ca, cb;
   std::vector<cv::Point2f> pa, pb;  // features tracked in both views
   std::vector<Vec3> X;              // their SfM points
+  // Per feature, 1 when pb is not a tracked position but the projection of X in b (its track
+  // ended before b: ModelConfig::dense_project_corners); empty: every feature tracked in both.
+  // Such corners need no check of their own: a wrong one (hidden in b, or its SfM point off)
+  // gives a transfer whose pixels fail NCC, the search or the plane, and what passes is judged
+  // again against the other pairs' points (PointRefiner).
+  std::vector<std::uint8_t> projected;
 };
 
 struct DenseStats {
   int triangles = 0, triangles_used = 0;
   long pixels = 0, accepted = 0;
   long rej_texture = 0, rej_ncc = 0, rej_edge = 0, rej_plane = 0;
+  // Of those, triangles with a corner projected (DensePairInput::projected) and their points.
+  int projected_used = 0;
+  long projected_accepted = 0;
   bool full = false;  // `out` reached its capacity (fixed memory): the pair was cut short
 };
 

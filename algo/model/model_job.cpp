@@ -425,6 +425,7 @@ void ModelJob::begin_dense_pair() {
     in.pa.emplace_back(oa->x, oa->y);
     in.pb.emplace_back(static_cast<float>(qb.x()), static_cast<float>(qb.y()));
     in.X.push_back(S.point(t));
+    in.projected.push_back(ob == nullptr);
   }
 }
 

@@ -69,10 +69,12 @@ struct ModelConfig {
   double dense_max_deg = 25;
   int dense_partners = 1;       // dense pairs per view: its best partners by shared points
   // Corners of a dense pair's triangles also from points seen in its first view only (their
-  // projection in the second). Off: at 134 views it raises coverage (cracker box 77 -> 89 %,
-  // mustard 67 -> 81, drill 59 -> 75, banana 42 -> 81, apple 46 -> 62) but the banana's median
-  // distance to the true surface goes 0.90 -> 1.15 mm (target 1 mm).
-  bool dense_project_corners = false;
+  // projection in the second; the fill's NCC search and plane test and the refit's plane
+  // judge what they give). On lower sides and sides seen at 45-65 degrees the tracks end
+  // before the partner view. Firmware stream, 134 views: coverage cracker box 78.0 -> 83.6 %,
+  // banana 51 -> 66, built-in box 72.8 -> 75.8, can 83.2 -> 86.9; median distance to the true
+  // surface unchanged within 0.02 mm on all 10 objects (bench_model_rendered).
+  bool dense_project_corners = true;
   int min_features = 60;        // median features per frame below this: no texture
   double min_registered_fraction = 0.5;
   std::size_t max_points = 600000;  // dense point capacity (fixed memory)

@@ -36,27 +36,27 @@ std::uint64_t PointRefiner::key_of(const Vec3& x) const {
               static_cast<std::int64_t>(std::floor(x.z() / p_.radius)));
 }
 
-void PointRefiner::refine_point(std::size_t i) {
-  const Vec3 xi = pos(pts_[i]);
+int PointRefiner::gather(std::size_t i, const Vec3& xi, double r, int reach, Vec3& s, Mat3& ss) const {
   const auto cx = static_cast<std::int64_t>(std::floor(xi.x() / p_.radius)),
              cy = static_cast<std::int64_t>(std::floor(xi.y() / p_.radius)),
              cz = static_cast<std::int64_t>(std::floor(xi.z() / p_.radius));
-  const double r2 = p_.radius * p_.radius;
-  // Moments about xi (small numbers: no cancellation in float-sized coordinates).
-  Vec3 s = Vec3::Zero();
-  Mat3 ss = Mat3::Zero();
+  const double r2 = r * r;
+  s = Vec3::Zero();
+  ss = Mat3::Zero();
   int n = 0;
-  // The point's own cell first, so a capped neighbourhood is the nearest one.
-  static constexpr int kOrder[3] = {0, -1, 1};
-  for (int dz : kOrder)
-    for (int dy : kOrder)
-      for (int dx : kOrder) {
-        if (n >= p_.max_neighbours) break;
-        const std::uint64_t key = pack(cx + dx, cy + dy, cz + dz);
+  // The point's own cell first, then outwards, so a capped neighbourhood is the nearest one.
+  static constexpr int kOrder[5] = {0, -1, 1, -2, 2};
+  const int m = reach >= 2 ? 5 : 3;
+  for (int iz = 0; iz < m; ++iz)
+    for (int iy = 0; iy < m; ++iy)
+      for (int ix = 0; ix < m; ++ix) {
+        if (n >= p_.max_neighbours) return n;
+        const std::uint64_t key = pack(cx + kOrder[ix], cy + kOrder[iy], cz + kOrder[iz]);
         auto it = std::lower_bound(cells_.begin(), cells_.end(), Cell{key, 0});
         for (; it != cells_.end() && it->key == key && n < p_.max_neighbours; ++it) {
           const std::uint32_t j = it->index;
           if (j == i) continue;
+          // Moments about xi (small numbers: no cancellation in float-sized coordinates).
           const Vec3 d = pos(pts_[j]) - xi;
           if (d.squaredNorm() > r2) continue;
           s += d;
@@ -64,20 +64,41 @@ void PointRefiner::refine_point(std::size_t i) {
           ++n;
         }
       }
-  if (n < p_.min_neighbours) {
-    drop_[i] = 1;
-    ++st_.isolated;
-    return;
-  }
-  const Vec3 mean = s / n;
+  return n;
+}
+
+// The normal of the neighbourhood's least spread, when it is a surface patch (not a crease, a
+// corner, a blob of noise or a thin strip): false otherwise.
+bool PointRefiner::fit_normal(int n, const Vec3& s, const Mat3& ss, Vec3& normal, Vec3& mean) const {
+  if (n < p_.min_neighbours) return false;
+  mean = s / n;
   const Mat3 C = ss / n - mean * mean.transpose();
   Eigen::SelfAdjointEigenSolver<Mat3> es;
   es.computeDirect(C);
   const Vec3 ev = es.eigenvalues();  // ascending
-  // Not a surface patch (a crease, a corner, a blob of noise): the triangle normal stays.
-  if (!(ev(1) > 0) || ev(0) > 0.3 * ev(1)) return;
-  Vec3 nn = es.eigenvectors().col(0).normalized();
-  if (p_.max_plane_dist > 0 && std::abs(nn.dot(mean)) > p_.max_plane_dist) {
+  if (!(ev(1) > 0) || ev(0) > 0.3 * ev(1)) return false;
+  normal = es.eigenvectors().col(0).normalized();
+  return true;
+}
+
+void PointRefiner::refine_point(std::size_t i) {
+  const Vec3 xi = pos(pts_[i]);
+  Vec3 s, nn, mean;
+  Mat3 ss;
+  const int n = gather(i, xi, p_.radius, 1, s, ss);
+  if (n < p_.min_neighbours) {
+    drop_[i] = 1;
+    ++st_.isolated;
+  }
+  bool wide = false;
+  if (!fit_normal(n, s, ss, nn, mean)) {
+    // Too few neighbours, or no patch at this scale (sparse matches along a strip): the wider
+    // neighbourhood, else the triangle normal stays.
+    if (p_.fallback_radius <= p_.radius) return;
+    const int nw = gather(i, xi, std::min(p_.fallback_radius, 2 * p_.radius), 2, s, ss);
+    if (!fit_normal(nw, s, ss, nn, mean)) return;
+    wide = true;
+  } else if (p_.max_plane_dist > 0 && std::abs(nn.dot(mean)) > p_.max_plane_dist) {
     drop_[i] = 2;
     ++st_.off_surface;
     return;
@@ -87,6 +108,7 @@ void PointRefiner::refine_point(std::size_t i) {
   // In place: the fit of other points reads positions only.
   pts_[i].nx = static_cast<float>(nn.x()), pts_[i].ny = static_cast<float>(nn.y()), pts_[i].nz = static_cast<float>(nn.z());
   ++st_.refit;
+  st_.refit_wide += wide;
 }
 
 StepState PointRefiner::step(const Budget& budget) {

@@ -4,7 +4,8 @@
 // A pair's triangle normal comes from three sparse points a few mm to cm apart, so on curved
 // or finely tracked surfaces (banana, drill, apple) it is off by 15-30 degrees; the merged
 // neighbourhood of many pairs is far denser. A point with fewer than min_neighbours others
-// within the radius keeps its normal (and is dropped when drop_isolated is set).
+// within the radius is isolated (dropped when drop_isolated is set); it, and a point whose
+// neighbourhood is no surface patch, is fitted over fallback_radius, else keeps its normal.
 //
 // Resumable: step() sorts the points into grid cells (their keys a chunk at a time, chunks
 // sorted, then merged a chunk of output at a time: at 200k points a one-call sort took 8-17 ms),
@@ -36,6 +37,12 @@ struct PointRefineParams {
   // other pair agrees with: dropped (0 = off).
   double max_plane_dist = 0.0015;
   int max_neighbours = 48;   // the fit uses at most this many (the nearest cells first)
+  // A point with too few neighbours within `radius`, or whose neighbours there make no patch
+  // (a sparsely matched, weakly textured surface: the banana's top and sides, where a pair's
+  // points lie along strips) is fitted over this wider neighbourhood instead
+  // (0 = off; at most twice the radius: the grid has cells of `radius`). Its fit is not used
+  // to drop it: a wide patch of a curved surface leaves its centroid off the point's plane.
+  double fallback_radius = 0.008;
   int chunk = 512;           // points between deadline checks
   int sort_chunk = 8192;     // index entries per key / sort / merge / removal unit
   // After the refit: of two same-facing layers a few mm apart, the weakly supported one goes.
@@ -46,6 +53,7 @@ struct PointRefineStats {
   long points = 0, refit = 0, isolated = 0, off_surface = 0;
   long layered = 0;  // dropped as a weak second layer (LayerCheck)
   LayerCheckStats layers;
+  long refit_wide = 0;  // of `refit`, over the fallback radius
 };
 
 class PointRefiner {
@@ -60,6 +68,9 @@ class PointRefiner {
   void refine_point(std::size_t i);
   void unit();
   void merge_unit();
+  // Moments about xi of the others within r (cells up to `reach` away); their count.
+  int gather(std::size_t i, const Vec3& xi, double r, int reach, Vec3& s, Mat3& ss) const;
+  bool fit_normal(int n, const Vec3& s, const Mat3& ss, Vec3& normal, Vec3& mean) const;
 
   std::pmr::vector<pc::OrientedPoint>& pts_;
   PointRefineParams p_;

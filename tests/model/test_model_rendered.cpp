@@ -28,6 +28,8 @@ TEST_CASE("rendered YCB cracker box: model on the true surface, covering it, wit
   REQUIRE(r.status.ok());
   CHECK(r.registered == spec.capture.views);
   CHECK(r.high_water_mib <= r.capacity_mib);
+  // Corners tracked in the first view only, projected into the second, fill triangles too.
+  CHECK(r.summary.dense.projected_accepted > 0);
 
   const rendered::SurfaceTruth truth((*scene)->meshes[0], (*scene)->object_pose);
   const rendered::Scores s = rendered::score(**scene, truth, r.model);
@@ -39,9 +41,9 @@ TEST_CASE("rendered YCB cracker box: model on the true surface, covering it, wit
   CHECK(s.median_mm < 0.7);
   CHECK(s.p90_mm < 2.0);
   CHECK(s.normal_median_deg < 10.0);
-  // Coverage target is 80 %; measured 73.6 % (MISSED; the model fills the 200k-point capacity):
-  // this floor guards against losing more of the surface.
-  CHECK(s.coverage_pct > 60.0);
+  // Coverage target is 80 %; measured 85.8 % with corners projected and every 3rd pixel filled
+  // (73.6 % before, when the model filled the 200k-point capacity early): the floor keeps it.
+  CHECK(s.coverage_pct > 80.0);
 }
 
 TEST_CASE("surface truth: distances and normals of points placed off a known box", "[model][rendered]") {

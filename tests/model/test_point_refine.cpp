@@ -120,3 +120,29 @@ TEST_CASE("point refinement in one-unit slices gives the one-call result, its in
   const int sort_units = 30000 / p.sort_chunk + 1;
   CHECK(steps >= 4 * sort_units + 30000 / p.chunk + sort_units - 1);
 }
+
+TEST_CASE("point refinement: sparse points are fitted over the wider neighbourhood", "[model]") {
+  // A weakly textured surface matched sparsely (the banana): about 2 neighbours within 4 mm,
+  // 9 within 8 mm. The 4 mm fit leaves most triangle normals as they were; the fallback fits them.
+  auto run = [](double fallback, PointRefineStats& st) {
+    Noisy s = noisy_samples("can", 1500, 21);
+    PointRefineParams p;
+    p.max_plane_dist = 0;
+    p.fallback_radius = fallback;
+    PointRefiner r(s.pts, p, std::pmr::get_default_resource());
+    REQUIRE(r.step(Budget::unlimited()) == StepState::done);
+    st = r.stats();
+    return std::pair{median_error_deg(s), s.pts.size()};
+  };
+  PointRefineStats narrow, wide;
+  const auto [off, n_off] = run(0, narrow);
+  const auto [on, n_on] = run(0.008, wide);
+  INFO("median normal error, 4 mm only " << off << " deg (" << narrow.refit << " refit), with 8 mm " << on << " deg ("
+                                         << wide.refit << " refit, " << wide.refit_wide << " wide)");
+  CHECK(narrow.refit_wide == 0);
+  CHECK(off > 15.0);  // most points isolated at 4 mm: their tilted normals stay
+  CHECK(wide.refit_wide > 750);
+  CHECK(on < 10.0);
+  CHECK(n_off == 1500u);
+  CHECK(n_on == 1500u);
+}

@@ -43,6 +43,18 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_KEYFRAMES_ONLY")) c.keyframes_only = std::atoi(e) != 0;
   if (const char* e = std::getenv("BENCH_BA_TOL")) c.sfm.ba_rel_tolerance = std::atof(e);
   if (const char* e = std::getenv("BENCH_FINAL_BA_ITERATIONS")) c.sfm.final_ba_iterations = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_MAX_POINTS")) c.max_points = static_cast<std::size_t>(std::atol(e));
+  if (const char* e = std::getenv("BENCH_PROJECT_CORNERS")) c.dense_project_corners = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_STRIDE")) c.dense.stride = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_FALLBACK_RADIUS")) c.refine.fallback_radius = std::atof(e);
+  if (const char* e = std::getenv("BENCH_MIN_TEXTURE")) c.dense.min_texture = std::atof(e);
+  if (const char* e = std::getenv("BENCH_MIN_NCC")) c.dense.min_ncc = std::atof(e);
+  if (const char* e = std::getenv("BENCH_HALF_WINDOW")) c.dense.half_window = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_MAX_EDGE_PX")) c.dense.max_edge_px = std::atof(e);
+  if (const char* e = std::getenv("BENCH_MAX_EDGE_M")) c.dense.max_edge_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_DENSE_PARTNERS")) c.dense_partners = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_REFINE_RADIUS")) c.refine.radius = std::atof(e);
+  if (const char* e = std::getenv("BENCH_REFINE_PLANE_DIST")) c.refine.max_plane_dist = std::atof(e);
 }
 
 const char* mark(bool met) { return met ? "met" : "MISSED"; }
@@ -164,7 +176,9 @@ int main(int argc, char** argv) {
                    r.worst_late_ms, model::stage_name(r.worst_late_stage), m.dense_pairs, m.dense.triangles, m.dense.triangles_used, m.dense.pixels, m.dense.accepted,
                    m.dense.rej_texture, m.dense.rej_ncc, m.dense.rej_edge, m.dense.rej_plane,
                    m.segment.plane_found ? "plane" : "no-plane", m.segment.plane_inliers, m.segment.normal.z(), m.segment.kept, m.segment.removed);
-      std::fprintf(stderr, "  refine: %ld points, %ld refit, %ld isolated, %ld off surface, %ld in weak layers (%ld of %ld cells)\n", m.refine.points, m.refine.refit, m.refine.isolated, m.refine.off_surface, m.refine.layered, m.refine.layers.cells_marked, m.refine.layers.cells);
+      std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld\n", m.dense.projected_used,
+                   m.dense.projected_accepted);
+      std::fprintf(stderr, "  refine: %ld points, %ld refit (%ld wide), %ld isolated, %ld off surface, %ld in weak layers (%ld of %ld cells)\n", m.refine.points, m.refine.refit, m.refine.refit_wide, m.refine.isolated, m.refine.off_surface, m.refine.layered, m.refine.layers.cells_marked, m.refine.layers.cells);
       std::fprintf(stderr, "  [%s/%d] features %ld (median %d) tracks %d sparse %d rms %.2f px, arena %.1f MiB\n", name.c_str(),
                    views, m.features, m.median_features, m.tracks, m.sparse_points, m.rms_px, r.high_water_mib);
     }
