@@ -87,17 +87,26 @@ bool LayerCheck::direction(const Slot& s, Vec3& m) const {
   return true;
 }
 
-long LayerCheck::support(std::uint64_t key, const Vec3& m) const {
+template <class F>
+bool LayerCheck::for_each_neighbour(std::uint64_t key, F&& f) const {
   std::int64_t cx, cy, cz;
   unpack(key, cx, cy, cz);
-  long total = 0;
   for (int dz = -1; dz <= 1; ++dz)
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx) {
         const std::size_t s = find(pack(cx + dx, cy + dy, cz + dz));
-        Vec3 d;
-        if (s != kNone && direction(slots_[s], d) && d.dot(m) > p_.cos_agree) total += slots_[s].count;
+        if (s != kNone && f(s)) return true;
       }
+  return false;
+}
+
+long LayerCheck::support(std::uint64_t key, const Vec3& m) const {
+  long total = 0;
+  for_each_neighbour(key, [&](std::size_t s) {
+    Vec3 d;
+    if (direction(slots_[s], d) && d.dot(m) > p_.cos_agree) total += slots_[s].count;
+    return false;
+  });
   return total;
 }
 
@@ -155,20 +164,15 @@ StepState LayerCheck::step(const Budget& budget) {
       if (slots_[next_slot_].key != 0) judge(slots_[next_slot_]);
     if (budget.expired() && next_slot_ < slots_.size()) return StepState::running;
   }
-  // A wrong sheet's rim cells hold too few points to be judged: its marked cells' neighbours
-  // are looked at point by point in drops().
-  while (next_marked_ < marked_.size()) {
+  // A wrong sheet's rim cells hold too few points to be judged: with `rim`, its marked cells'
+  // neighbours are looked at point by point in drops().
+  while (p_.rim && next_marked_ < marked_.size()) {
     const std::size_t end = std::min(marked_.size(), next_marked_ + chunk / 32 + 1);
-    for (; next_marked_ < end; ++next_marked_) {
-      std::int64_t cx, cy, cz;
-      unpack(slots_[marked_[next_marked_]].key, cx, cy, cz);
-      for (int dz = -1; dz <= 1; ++dz)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            const std::size_t s = find(pack(cx + dx, cy + dy, cz + dz));
-            if (s != kNone && slots_[s].marked == kNone8) slots_[s].marked = kNearMarked;
-          }
-    }
+    for (; next_marked_ < end; ++next_marked_)
+      for_each_neighbour(slots_[marked_[next_marked_]].key, [&](std::size_t s) {
+        if (slots_[s].marked == kNone8) slots_[s].marked = kNearMarked;
+        return false;
+      });
     if (budget.expired() && next_marked_ < marked_.size()) return StepState::running;
   }
   done_ = true;
@@ -185,17 +189,11 @@ bool LayerCheck::drops(std::size_t i) const {
   if (!p_.rim) return false;
   // Next to a marked cell: dropped when it lies in that cell's sheet (same facing, within a
   // quarter of the gap of its plane); the true surface is a gap behind or in front.
-  std::int64_t cx, cy, cz;
-  unpack(slots_[s].key, cx, cy, cz);
-  for (int dz = -1; dz <= 1; ++dz)
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -1; dx <= 1; ++dx) {
-        const std::size_t q = find(pack(cx + dx, cy + dy, cz + dz));
-        if (q == kNone || slots_[q].marked != kMarked || !direction(slots_[q], m) || n.dot(m) <= p_.cos_agree) continue;
-        const Vec3 centre = Vec3(slots_[q].x[0], slots_[q].x[1], slots_[q].x[2]) / slots_[q].count;
-        if (std::abs((x - centre).dot(m)) < 0.25 * p_.min_gap) return true;
-      }
-  return false;
+  return for_each_neighbour(slots_[s].key, [&](std::size_t q) {
+    if (slots_[q].marked != kMarked || !direction(slots_[q], m) || n.dot(m) <= p_.cos_agree) return false;
+    const Vec3 centre = Vec3(slots_[q].x[0], slots_[q].x[1], slots_[q].x[2]) / slots_[q].count;
+    return std::abs((x - centre).dot(m)) < 0.25 * p_.min_gap;
+  });
 }
 
 }  // namespace magpie::model

@@ -68,6 +68,10 @@ class LayerCheck {
   Slot* insert(std::uint64_t key);
   bool direction(const Slot& s, Vec3& m) const;  // mean normal of a coherent cell
   long support(std::uint64_t key, const Vec3& m) const;
+  // Calls f(slot) for the occupied cells of the 3x3x3 block around `key` (the cell itself
+  // included) until f returns true; says whether one did.
+  template <class F>
+  bool for_each_neighbour(std::uint64_t key, F&& f) const;
   void judge(Slot& c);
   void mark(std::size_t slot);
 
