@@ -92,6 +92,11 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // 49.4 -> 48.5 %; a 9 px window with them (and BA tolerance 1e-4) took 15-30 % off the job
   // and covered the box 69.8 %, the apple 47.9 %.
   mc.tracker.klt_window = cfg.poses == model::PoseMode::prior ? 11 : 21;
+  // Bundle adjustments with arm priors stop when the cost falls by less than 1e-4 (1e-5
+  // offline): the priors hold the gauge, so the last iterations only polish. 134 views: SfM
+  // soup can 0.30-0.33 -> 0.19 s, cracker box 0.64 -> 0.21, apple 0.28 -> 0.17, same accuracy
+  // and coverage (soup 0.59 / 1.12 mm, cracker box 0.62 / 0.93, apple 0.46 / 1.16).
+  if (cfg.poses == model::PoseMode::prior) mc.sfm.ba_rel_tolerance = 1e-4;
   mc.dense_enabled = cfg.dense;
   // Every 3rd pixel of a dense triangle, not every 2nd: points 1.6 mm apart at 0.3 m instead
   // of 1.1, where coverage is judged within 5 mm. 134 views, corners projected: the cracker box

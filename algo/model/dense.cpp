@@ -10,12 +10,28 @@
 namespace magpie::model {
 namespace {
 
-inline float bilinear(const cv::Mat& g, float x, float y) {
-  int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-  float ax = x - static_cast<float>(x0), ay = y - static_cast<float>(y0);
-  const std::uint8_t* r0 = g.ptr<std::uint8_t>(y0) + x0;
-  const std::uint8_t* r1 = r0 + g.step[0];
-  return (1 - ay) * ((1 - ax) * r0[0] + ax * r0[1]) + ay * ((1 - ax) * r1[0] + ax * r1[1]);
+// NCC of the template (n values, their sum and sqrt(n var)) against the window of g whose
+// samples sit at (cx, cy) + (ox[k], oy[k]) (the triangle's affine map, the same offsets for
+// every pixel of it): one pointer walk per sample, no per-sample affine product. Samples are
+// bilinear in float, sums in double (as before).
+inline double window_ncc(const cv::Mat& g, float cx, float cy, const float* tpl, const float* ox, const float* oy, int n,
+                         double tsum, double tnorm) {
+  const std::uint8_t* base = g.data;
+  const std::size_t step = g.step[0];
+  double sb = 0, sb2 = 0, sab = 0;
+  for (int k = 0; k < n; ++k) {
+    const float x = cx + ox[k], y = cy + oy[k];
+    const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+    const float ax = x - static_cast<float>(x0), ay = y - static_cast<float>(y0);
+    const std::uint8_t* r0 = base + static_cast<std::size_t>(y0) * step + x0;
+    const std::uint8_t* r1 = r0 + step;
+    const float v = (1 - ay) * ((1 - ax) * r0[0] + ax * r0[1]) + ay * ((1 - ax) * r1[0] + ax * r1[1]);
+    sb += v;
+    sb2 += double(v) * v;
+    sab += double(v) * tpl[k];
+  }
+  const double vb = sb2 - sb * sb / n;
+  return vb > 1e-6 ? (sab - tsum * sb / n) / (tnorm * std::sqrt(vb)) : -1;
 }
 
 }  // namespace
@@ -61,6 +77,8 @@ DensePair::DensePair(const DensePairInput& in, const Intrinsics& K, const DenseP
   Ca_ = camera_centre(in.ca);
   const int W = 2 * p.half_window + 1;
   tpl_.resize(static_cast<std::size_t>(W * W));
+  ofs_x_.resize(tpl_.size());
+  ofs_y_.resize(tpl_.size());
 }
 
 StepState DensePair::step(const Budget& budget, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st) {
@@ -139,6 +157,12 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
     const double margin_bx = std::max<double>(margin, S + 3 + h * (std::abs(A(0, 0)) + std::abs(A(0, 1))));
     const double margin_by = std::max<double>(margin, S + 3 + h * (std::abs(A(1, 0)) + std::abs(A(1, 1))));
     if (!std::isfinite(margin_bx + margin_by + A(0, 2) + A(1, 2))) return;
+    // The warped window's sample offsets in b, the same for every pixel of the triangle.
+    for (int dy = -h, k = 0; dy <= h; ++dy)
+      for (int dx = -h; dx <= h; ++dx, ++k) {
+        ofs_x_[static_cast<std::size_t>(k)] = static_cast<float>(A(0, 0) * dx + A(0, 1) * dy);
+        ofs_y_[static_cast<std::size_t>(k)] = static_cast<float>(A(1, 0) * dx + A(1, 1) * dy);
+      }
     // Barycentric rasterisation over the bounding box.
     int x0 = std::max(margin, static_cast<int>(std::ceil(std::min({v[0].x, v[1].x, v[2].x}))));
     int x1 = std::min(ga.cols - margin, static_cast<int>(std::floor(std::max({v[0].x, v[1].x, v[2].x}))));
@@ -186,18 +210,9 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
         double best = -2, nccs[16];
         int bk = 0;
         for (int s = -S; s <= S; ++s) {
-          Vec2 c = q + s * d;
-          double sb = 0, sb2 = 0, sab = 0;
-          for (int dy = -h, k = 0; dy <= h; ++dy)
-            for (int dx = -h; dx <= h; ++dx, ++k) {
-              float g = bilinear(gb, static_cast<float>(c.x() + A(0, 0) * dx + A(0, 1) * dy),
-                                 static_cast<float>(c.y() + A(1, 0) * dx + A(1, 1) * dy));
-              sb += g;
-              sb2 += double(g) * g;
-              sab += double(g) * tpl_[static_cast<std::size_t>(k)];
-            }
-          double vb = sb2 - sb * sb / (W * W);
-          double ncc = vb > 1e-6 ? (sab - sum * sb / (W * W)) / (tnorm * std::sqrt(vb)) : -1;
+          const Vec2 c = q + s * d;
+          const double ncc = window_ncc(gb, static_cast<float>(c.x()), static_cast<float>(c.y()), tpl_.data(), ofs_x_.data(),
+                                        ofs_y_.data(), W * W, sum, tnorm);
           nccs[s + S] = ncc;
           if (ncc > best) best = ncc, bk = s;
         }

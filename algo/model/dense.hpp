@@ -86,6 +86,7 @@ class DensePair {
   Mat3 F_;
   Vec3 Ca_;
   std::vector<float> tpl_;
+  std::vector<float> ofs_x_, ofs_y_;  // the triangle's warped window offsets in b
 };
 
 // Runs a DensePair to the end in one call.
