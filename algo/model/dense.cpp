@@ -1,5 +1,6 @@
 #include "algo/model/dense.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <opencv2/imgproc.hpp>
@@ -9,6 +10,11 @@
 
 namespace magpie::model {
 namespace {
+
+std::uint64_t edge_key(int a, int b) {
+  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(std::min(a, b))) << 32) |
+         static_cast<std::uint32_t>(std::max(a, b));
+}
 
 // NCC of the template (n values, their sum and sqrt(n var)) against the window of g whose
 // samples sit at (cx, cy) + (ox[k], oy[k]) (the triangle's affine map, the same offsets for
@@ -66,6 +72,21 @@ DensePair::DensePair(const DensePairInput& in, const Intrinsics& K, const DenseP
     failed_ = true;
     return;
   }
+  if (p.flat_edge_px > 0) {
+    edge_opposite_.reserve(3 * tris_.size());
+    for (const cv::Vec6f& t : tris_) {
+      int id[3];
+      bool real = true;
+      for (int k = 0; k < 3 && real; ++k) {
+        auto it = index_.find(cv::Point2f(t[2 * k], t[2 * k + 1]));
+        real = it != index_.end();
+        if (real) id[k] = it->second;
+      }
+      if (!real) continue;
+      for (int k = 0; k < 3; ++k) edge_opposite_.emplace_back(edge_key(id[k], id[(k + 1) % 3]), id[(k + 2) % 3]);
+    }
+    std::sort(edge_opposite_.begin(), edge_opposite_.end());
+  }
   // Fundamental matrix b <- a: l_b = F x_a.
   Mat3 Rr = in.cb.R * in.ca.R.transpose();
   Vec3 tr = in.cb.t - Rr * in.ca.t;
@@ -89,8 +110,10 @@ StepState DensePair::step(const Budget& budget, std::pmr::vector<pc::OrientedPoi
   }
   try {
     while (next_ < tris_.size()) {
-      // A few triangles between deadline checks (a triangle is at most ~45 px on a side).
-      for (int k = 0; k < 8 && next_ < tris_.size(); ++k) {
+      // A few triangles between deadline checks, fewer when they are large (a long flat one
+      // holds several hundred pixels to match).
+      const long pixels0 = st.pixels;
+      for (int k = 0; k < 8 && next_ < tris_.size() && st.pixels - pixels0 < 600; ++k) {
         fill_triangle(tris_[next_++], out, st);
         if (st.full) {
           next_ = tris_.size();
@@ -105,6 +128,20 @@ StepState DensePair::step(const Budget& budget, std::pmr::vector<pc::OrientedPoi
     return StepState::failed;
   }
   return next_ < tris_.size() ? StepState::running : StepState::done;
+}
+
+bool DensePair::flat_neighbourhood(const int id[3], const Vec3& n, const Vec3& X0) const {
+  int neighbours = 0;
+  for (int k = 0; k < 3; ++k) {
+    const std::uint64_t key = edge_key(id[k], id[(k + 1) % 3]);
+    auto it = std::lower_bound(edge_opposite_.begin(), edge_opposite_.end(), std::pair<std::uint64_t, int>(key, -1));
+    for (; it != edge_opposite_.end() && it->first == key; ++it) {
+      if (it->second == id[(k + 2) % 3]) continue;  // this triangle's own corner
+      if (std::abs(n.dot(in_.X[static_cast<std::size_t>(it->second)] - X0)) > p_.flat_tol_m) return false;
+      ++neighbours;
+    }
+  }
+  return neighbours >= 2;
 }
 
 void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st) {
@@ -128,23 +165,28 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
     bool proj = false;  // a corner placed by projection, not tracked (counted apart)
     if (!in_.projected.empty())
       for (int k = 0; k < 3; ++k) proj |= in_.projected[static_cast<std::size_t>(id[k])] != 0;
-    bool too_long = false;
+    double edge_px = 0;
     for (int k = 0; k < 3; ++k) {
       cv::Point2f e = v[k] - v[(k + 1) % 3];
-      too_long |= std::sqrt(e.dot(e)) > p_.max_edge_px;
+      edge_px = std::max(edge_px, static_cast<double>(std::sqrt(e.dot(e))));
     }
-    if (too_long) return;
+    const bool flat_ok = p_.flat_edge_px > 0;
+    if (edge_px > (flat_ok ? std::max(p_.max_edge_px, p_.flat_edge_px) : p_.max_edge_px)) return;
     const Vec3& X0 = in_.X[static_cast<std::size_t>(id[0])];
     const Vec3& X1 = in_.X[static_cast<std::size_t>(id[1])];
     const Vec3& X2 = in_.X[static_cast<std::size_t>(id[2])];
-    if (std::max({(X1 - X0).norm(), (X2 - X1).norm(), (X0 - X2).norm()}) > p_.max_edge_m) return;
+    const double edge_m = std::max({(X1 - X0).norm(), (X2 - X1).norm(), (X0 - X2).norm()});
+    if (edge_m > (flat_ok ? std::max(p_.max_edge_m, p_.flat_edge_m) : p_.max_edge_m)) return;
     Vec3 n = (X1 - X0).cross(X2 - X0);
     if (n.norm() < 1e-15) return;
     n.normalize();
+    const bool is_long = edge_px > p_.max_edge_px || edge_m > p_.max_edge_m;
+    if (is_long && !flat_neighbourhood(id, n, X0)) return;
     Vec3 view = (Ca_ - X0).normalized();
     if (n.dot(view) < 0) n = -n;  // orient towards the camera that sees it
     if (angle_between_deg(n, view) > p_.max_grazing_deg) return;
     ++st.triangles_used;
+    st.flat_used += is_long;
     st.projected_used += proj;
     const long acc0 = st.accepted;
 

@@ -32,6 +32,15 @@ struct DenseParams {
   double max_edge_px = 45;     // longer Delaunay edges span gaps or depth jumps
   double max_edge_m = 0.03;    // so do triangles whose corners lie far apart in space: a rim
                                // corner and a desk corner behind it give a plane in mid-air
+  // Where the surface is flat, longer triangles (up to these) are filled too: a smooth face
+  // has few corners, so its triangles are long, and an affine transfer stays right across a
+  // plane. Flat: the far corner of every neighbouring triangle (at least two; Delaunay
+  // neighbours across each edge) lies within flat_tol_m of the triangle's plane. A curved
+  // surface, an edge between faces or a rim over the desk has a neighbour off the plane.
+  // 0: off.
+  double flat_edge_px = 0;
+  double flat_edge_m = 0.065;
+  double flat_tol_m = 0.001;
   double max_grazing_deg = 78; // triangle normal vs viewing ray
   double plane_tol = 0.004;    // point-to-triangle-plane distance, in units of depth
 };
@@ -52,6 +61,7 @@ struct DensePairInput {
 
 struct DenseStats {
   int triangles = 0, triangles_used = 0;
+  int flat_used = 0;  // of those, long ones filled because their neighbourhood is flat
   long pixels = 0, accepted = 0;
   long rej_texture = 0, rej_ncc = 0, rej_edge = 0, rej_plane = 0;
   // Of those, triangles with a corner projected (DensePairInput::projected) and their points.
@@ -71,6 +81,7 @@ class DensePair {
 
  private:
   void fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st);
+  bool flat_neighbourhood(const int id[3], const Vec3& n, const Vec3& X0) const;
   struct Key {
     std::size_t operator()(const cv::Point2f& q) const;
   };
@@ -82,6 +93,9 @@ class DensePair {
   bool failed_ = false, counted_ = false;
   std::unordered_map<cv::Point2f, int, Key> index_;
   std::vector<cv::Vec6f> tris_;
+  // Per Delaunay edge (its two corner ids packed, smaller first), the third corner of each
+  // triangle on it; sorted by edge (flat_neighbourhood looks them up).
+  std::vector<std::pair<std::uint64_t, int>> edge_opposite_;
   std::size_t next_ = 0;
   Mat3 F_;
   Vec3 Ca_;

@@ -10,7 +10,8 @@
 //          --seed S, --no-segment, --prior-mm MM --prior-deg DEG (prior noise, 1 sigma),
 //          --known (take the priors as the poses: no refinement), --wall (slices, stage times and
 //          lateness by the wall clock instead of the thread's CPU clock),
-//          --diagnose (where coverage is lost: by height, normal, views that see it).
+//          --diagnose (where coverage is lost: by height, normal, views that see it),
+//          --elevations A,B,C (the three rings' elevations, degrees; default the capture plan's).
 #include <opencv2/core.hpp>
 
 #include <cstdio>
@@ -52,6 +53,9 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_HALF_WINDOW")) c.dense.half_window = std::atoi(e);
   if (const char* e = std::getenv("BENCH_MAX_EDGE_PX")) c.dense.max_edge_px = std::atof(e);
   if (const char* e = std::getenv("BENCH_MAX_EDGE_M")) c.dense.max_edge_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_FLAT_EDGE_PX")) c.dense.flat_edge_px = std::atof(e);
+  if (const char* e = std::getenv("BENCH_FLAT_EDGE_M")) c.dense.flat_edge_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_FLAT_TOL_M")) c.dense.flat_tol_m = std::atof(e);
   if (const char* e = std::getenv("BENCH_DENSE_PARTNERS")) c.dense_partners = std::atoi(e);
   if (const char* e = std::getenv("BENCH_REFINE_RADIUS")) c.refine.radius = std::atof(e);
   if (const char* e = std::getenv("BENCH_REFINE_PLANE_DIST")) c.refine.max_plane_dist = std::atof(e);
@@ -89,6 +93,7 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   bool segment = true, known = false, wall = false, diagnose = false;
   double prior_mm = 2.0, prior_deg = 0.3;
+  std::array<double, 3> elevations = capture::CaptureParams{}.elevations_deg;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--only" && i + 1 < argc) only = argv[++i];
@@ -100,8 +105,10 @@ int main(int argc, char** argv) {
     else if (a == "--diagnose") diagnose = true;
     else if (a == "--prior-mm" && i + 1 < argc) prior_mm = std::atof(argv[++i]);
     else if (a == "--prior-deg" && i + 1 < argc) prior_deg = std::atof(argv[++i]);
-    else {
-      std::fprintf(stderr, "usage: bench_model_rendered [--only NAME] [--views N] [--seed S] [--no-segment] [--prior-mm MM] [--prior-deg DEG] [--known] [--wall] [--diagnose]\n");
+    else if (a == "--elevations" && i + 1 < argc &&
+             std::sscanf(argv[++i], "%lf,%lf,%lf", &elevations[0], &elevations[1], &elevations[2]) == 3) {
+    } else {
+      std::fprintf(stderr, "usage: bench_model_rendered [--only NAME] [--views N] [--seed S] [--no-segment] [--prior-mm MM] [--prior-deg DEG] [--known] [--wall] [--diagnose] [--elevations A,B,C]\n");
       return 2;
     }
   }
@@ -121,8 +128,9 @@ int main(int argc, char** argv) {
 
   std::printf("Targets: median <= 1 mm and p90 <= 3 mm to the true surface; coverage >= 80%% within 5 mm; median normal\n"
               "error <= 15 deg; 134 frames in <= 5 s thread CPU (one core); <= 1 s after the last frame; arena <= 64 MiB.\n"
-              "Priors: true pose + N(0, 2 mm) per axis, N(0, 0.3 deg) about camera x and y; 3 ms slices by the %s clock; seed %llu.\n\n",
-              wall ? "wall" : "thread-CPU", static_cast<unsigned long long>(seed));
+              "Priors: true pose + N(0, 2 mm) per axis, N(0, 0.3 deg) about camera x and y; 3 ms slices by the %s clock; seed %llu.\n"
+              "Rings at %g/%g/%g deg elevation, 0.3 m.\n\n",
+              wall ? "wall" : "thread-CPU", static_cast<unsigned long long>(seed), elevations[0], elevations[1], elevations[2]);
   std::printf("%-22s %4s %4s %7s  %-18s %-12s %-12s %-23s %-23s %-12s %6s\n", "object", "view", "reg", "points",
               "med/p90 mm", "cover %", "normal deg", "cpu/wall s", "after last cpu/wall s", "arena MiB", "late ms");
   Totals tot;
@@ -143,6 +151,7 @@ int main(int argc, char** argv) {
       spec.capture.seed = seed;
       spec.capture.prior_mm = prior_mm;
       spec.capture.prior_deg = prior_deg;
+      spec.capture.elevations_deg = elevations;
       spec.segment = segment;
       spec.cpu_clock = !wall;
       spec.tune = tune_from_env;
@@ -176,8 +185,8 @@ int main(int argc, char** argv) {
                    r.worst_late_ms, model::stage_name(r.worst_late_stage), m.dense_pairs, m.dense.triangles, m.dense.triangles_used, m.dense.pixels, m.dense.accepted,
                    m.dense.rej_texture, m.dense.rej_ncc, m.dense.rej_edge, m.dense.rej_plane,
                    m.segment.plane_found ? "plane" : "no-plane", m.segment.plane_inliers, m.segment.normal.z(), m.segment.kept, m.segment.removed);
-      std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld\n", m.dense.projected_used,
-                   m.dense.projected_accepted);
+      std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld; long flat triangles %d\n",
+                   m.dense.projected_used, m.dense.projected_accepted, m.dense.flat_used);
       std::fprintf(stderr, "  refine: %ld points, %ld refit (%ld wide), %ld isolated, %ld off surface, %ld in weak layers (%ld of %ld cells)\n", m.refine.points, m.refine.refit, m.refine.refit_wide, m.refine.isolated, m.refine.off_surface, m.refine.layered, m.refine.layers.cells_marked, m.refine.layers.cells);
       std::fprintf(stderr, "  [%s/%d] features %ld (median %d) tracks %d sparse %d rms %.2f px, arena %.1f MiB\n", name.c_str(),
                    views, m.features, m.median_features, m.tracks, m.sparse_points, m.rms_px, r.high_water_mib);

@@ -36,7 +36,8 @@ namespace magpie::rendered {
 struct CaptureSpec {
   int views = 134;
   double radius = 0.30;                         // camera to object centre [m]
-  std::array<double, 3> elevations_deg{25, 40, 55};
+  // The capture plan's rings (the mission's and this bench's elevations are the same).
+  std::array<double, 3> elevations_deg = capture::CaptureParams{}.elevations_deg;
   double prior_mm = 2.0;                        // per-view pose prior noise (1 sigma): position
   double prior_deg = 0.3;                       // and orientation, about x and y of the camera
   std::uint64_t seed = 1;                       // render noise and prior noise

@@ -1,0 +1,121 @@
+// Long dense triangles where the surface is flat (DenseParams::flat_edge_px): two cameras 0.3 m
+// from a textured surface whose only corners lie on a 3 cm grid (50-60 px apart in the image,
+// longer than max_edge_px). On a plane the long triangles are filled and their points lie
+// on it; on a roof (two faces meeting at 40 degrees along a ridge) the triangles beside the ridge
+// have a neighbour off their plane and stay empty, so no point is given a face's normal across it.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <memory_resource>
+#include <vector>
+
+#include "algo/model/dense.hpp"
+#include "algo/model/triangulate.hpp"
+
+using namespace magpie;
+using namespace magpie::model;
+
+namespace {
+
+const Intrinsics kK{615.0, 615.0, 319.5, 239.5};
+
+// Surface z = h(x): a plane (slope 0) or a roof with its ridge along y at x = 0.
+double height(double x, double slope) { return -slope * std::abs(x); }
+
+double texture(double x, double y) {
+  return 128 + 40 * std::sin(x * 900) * std::cos(y * 700) + 30 * std::sin((x + 2 * y) * 1300) +
+         20 * std::cos((3 * x - y) * 2100);
+}
+
+// Camera at `eye` looking at the origin (world z up, image y down), as the capture plan aims.
+BaCamera camera_at(const Vec3& eye) {
+  const Vec3 z = (-eye).normalized();
+  const Vec3 x = z.cross(Vec3::UnitZ()).normalized();
+  const Vec3 y = z.cross(x);
+  BaCamera c;
+  c.R.row(0) = x.transpose();
+  c.R.row(1) = y.transpose();
+  c.R.row(2) = z.transpose();
+  c.t = -c.R * eye;
+  return c;
+}
+
+// Ray cast onto the surface (a few fixed-point steps on z = h(x)).
+Vec3 hit(const BaCamera& c, double u, double v, double slope) {
+  const Vec3 o = camera_centre(c), d = c.R.transpose() * pixel_ray(kK, u, v);
+  double s = -o.z() / d.z();
+  for (int k = 0; k < 30; ++k) {
+    const Vec3 p = o + s * d;
+    s = (height(p.x(), slope) - o.z()) / d.z();
+  }
+  return o + s * d;
+}
+
+Frame render(const BaCamera& c, double slope) {
+  Frame f;
+  f.gray.create(480, 640, CV_8UC1);
+  f.rgb.create(480, 640, CV_8UC3);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const Vec3 p = hit(c, u, v, slope);
+      const auto g = static_cast<std::uint8_t>(std::clamp(texture(p.x(), p.y()), 0.0, 255.0));
+      f.gray.at<std::uint8_t>(v, u) = g;
+      f.rgb.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g);
+    }
+  return f;
+}
+
+struct Run {
+  DenseStats st;
+  std::vector<pc::OrientedPoint> pts;
+};
+
+Run densify(double slope, double flat_edge_px) {
+  DensePairInput in;
+  in.ca = camera_at(Vec3(0, -0.26, 0.15));
+  in.cb = camera_at(Vec3(0.06, -0.255, 0.15));
+  const Frame a = render(in.ca, slope), b = render(in.cb, slope);
+  in.a = &a;
+  in.b = &b;
+  for (int i = -2; i <= 2; ++i)
+    for (int j = -2; j <= 2; ++j) {
+      const Vec3 X(0.03 * i, 0.03 * j, height(0.03 * i, slope));
+      Vec2 qa, qb;
+      if (!project(kK, in.ca.R, in.ca.t, X, qa) || !project(kK, in.cb.R, in.cb.t, X, qb)) continue;
+      in.pa.emplace_back(static_cast<float>(qa.x()), static_cast<float>(qa.y()));
+      in.pb.emplace_back(static_cast<float>(qb.x()), static_cast<float>(qb.y()));
+      in.X.push_back(X);
+    }
+  DenseParams p;
+  p.flat_edge_px = flat_edge_px;
+  std::pmr::vector<pc::OrientedPoint> out;
+  out.reserve(100000);
+  Run r;
+  REQUIRE(densify_pair(in, kK, p, out, r.st).ok());
+  r.pts.assign(out.begin(), out.end());
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("dense: long triangles are filled where the neighbourhood is flat, not across a ridge", "[model]") {
+  SECTION("a plane: only the flat rule fills it, and its points lie on it") {
+    const Run off = densify(0.0, 0);
+    const Run on = densify(0.0, 100);
+    CHECK(off.st.accepted == 0);  // every triangle is longer than max_edge_px
+    REQUIRE(on.st.flat_used > 10);
+    REQUIRE(on.st.accepted > 2000);
+    int off_plane = 0;
+    for (const auto& q : on.pts) off_plane += std::abs(q.z) > 0.001 || std::abs(q.nz) < 0.99;
+    CHECK(off_plane < static_cast<int>(on.pts.size() / 100));
+  }
+  SECTION("a roof: the triangles beside the ridge stay empty") {
+    const Run plane = densify(0.0, 100);
+    const Run roof = densify(std::tan(deg2rad(20)), 100);
+    CHECK(roof.st.flat_used < plane.st.flat_used);
+    int near_ridge = 0;
+    for (const auto& q : roof.pts) near_ridge += std::abs(q.x) < 0.025;  // the triangles between x = -0.03 and 0.03 border the other face
+    CHECK(near_ridge == 0);
+    REQUIRE(roof.st.accepted > 0);  // the faces away from the ridge are flat: filled
+  }
+}
