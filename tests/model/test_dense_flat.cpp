@@ -70,7 +70,8 @@ struct Run {
   std::vector<pc::OrientedPoint> pts;
 };
 
-Run densify(double slope, double flat_edge_px) {
+// Corner columns at x = x0 + 0.03 i (i = -2..2, those within +-0.06), rows 3 cm apart.
+Run densify(double slope, double x0, const DenseParams& p) {
   DensePairInput in;
   in.ca = camera_at(Vec3(0, -0.26, 0.15));
   in.cb = camera_at(Vec3(0.06, -0.255, 0.15));
@@ -79,15 +80,15 @@ Run densify(double slope, double flat_edge_px) {
   in.b = &b;
   for (int i = -2; i <= 2; ++i)
     for (int j = -2; j <= 2; ++j) {
-      const Vec3 X(0.03 * i, 0.03 * j, height(0.03 * i, slope));
+      const double x = x0 + 0.03 * i;
+      if (std::abs(x) > 0.0601) continue;
+      const Vec3 X(x, 0.03 * j, height(x, slope));
       Vec2 qa, qb;
       if (!project(kK, in.ca.R, in.ca.t, X, qa) || !project(kK, in.cb.R, in.cb.t, X, qb)) continue;
       in.pa.emplace_back(static_cast<float>(qa.x()), static_cast<float>(qa.y()));
       in.pb.emplace_back(static_cast<float>(qb.x()), static_cast<float>(qb.y()));
       in.X.push_back(X);
     }
-  DenseParams p;
-  p.flat_edge_px = flat_edge_px;
   std::pmr::vector<pc::OrientedPoint> out;
   out.reserve(100000);
   Run r;
@@ -98,10 +99,16 @@ Run densify(double slope, double flat_edge_px) {
 
 }  // namespace
 
+DenseParams flat_rule(double flat_edge_px) {
+  DenseParams p;
+  p.flat_edge_px = flat_edge_px;
+  return p;
+}
+
 TEST_CASE("dense: long triangles are filled where the neighbourhood is flat, not across a ridge", "[model]") {
   SECTION("a plane: only the flat rule fills it, and its points lie on it") {
-    const Run off = densify(0.0, 0);
-    const Run on = densify(0.0, 100);
+    const Run off = densify(0.0, 0.0, flat_rule(0));
+    const Run on = densify(0.0, 0.0, flat_rule(100));
     CHECK(off.st.accepted == 0);  // every triangle is longer than max_edge_px
     REQUIRE(on.st.flat_used > 10);
     REQUIRE(on.st.accepted > 2000);
@@ -109,13 +116,26 @@ TEST_CASE("dense: long triangles are filled where the neighbourhood is flat, not
     for (const auto& q : on.pts) off_plane += std::abs(q.z) > 0.001 || std::abs(q.nz) < 0.99;
     CHECK(off_plane < static_cast<int>(on.pts.size() / 100));
   }
-  SECTION("a roof: the triangles beside the ridge stay empty") {
-    const Run plane = densify(0.0, 100);
-    const Run roof = densify(std::tan(deg2rad(20)), 100);
-    CHECK(roof.st.flat_used < plane.st.flat_used);
-    int near_ridge = 0;
-    for (const auto& q : roof.pts) near_ridge += std::abs(q.x) < 0.025;  // the triangles between x = -0.03 and 0.03 border the other face
-    CHECK(near_ridge == 0);
-    REQUIRE(roof.st.accepted > 0);  // the faces away from the ridge are flat: filled
+  SECTION("a roof: the triangles spanning the ridge stay empty, the faces beside it are filled") {
+    const double slope = std::tan(deg2rad(20));
+    auto mid_air = [](const Run& r) {
+      int n = 0;
+      for (const auto& q : r.pts) n += std::abs(q.x) < 0.012;  // only a ridge-spanning triangle reaches there
+      return n;
+    };
+    // Long triangles allowed everywhere (no flatness rule): the spanning ones are filled.
+    DenseParams anywhere;
+    anywhere.max_edge_px = 100;
+    anywhere.max_edge_m = 0.065;
+    CHECK(mid_air(densify(slope, 0.015, anywhere)) > 5);  // the plane test keeps a few near the corners
+    const Run roof = densify(slope, 0.015, flat_rule(100));
+    CHECK(mid_air(roof) == 0);
+    REQUIRE(roof.st.accepted > 200);
+    int wrong = 0;
+    for (const auto& q : roof.pts) {
+      const Vec3 face = Vec3(q.x < 0 ? -slope : slope, 0, 1).normalized();  // of z = -slope |x|
+      wrong += std::abs(q.z - height(q.x, slope)) > 0.001 || Vec3(q.nx, q.ny, q.nz).dot(face) < std::cos(deg2rad(3));
+    }
+    CHECK(wrong < static_cast<int>(roof.pts.size() / 100));
   }
 }
