@@ -105,7 +105,7 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // 17.0 -> 14.2 degrees).
   mc.dense.stride = 3;
   // Long triangles (up to 100 px, 6.5 cm) where the neighbourhood is flat within 2 mm: a
-  // smooth face has few corners. 134 views: built-in box coverage 75.8 -> 83.2 %.
+  // smooth face has few corners. 134 views: built-in box coverage 75.8 -> 83.1 %.
   mc.dense.flat_edge_px = 100;
   mc.dense.flat_edge_m = 0.065;
   mc.dense.flat_tol_m = 0.002;
