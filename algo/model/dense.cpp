@@ -16,28 +16,33 @@ std::uint64_t edge_key(int a, int b) {
          static_cast<std::uint32_t>(std::max(a, b));
 }
 
-// NCC of the template (n values, their sum and sqrt(n var)) against the window of g whose
-// samples sit at (cx, cy) + (ox[k], oy[k]) (the triangle's affine map, the same offsets for
-// every pixel of it): one pointer walk per sample, no per-sample affine product. Samples are
-// bilinear in float, sums in double (as before).
-inline double window_ncc(const cv::Mat& g, float cx, float cy, const float* tpl, const float* ox, const float* oy, int n,
-                         double tsum, double tnorm) {
+// NCC of the zero-mean template tz (n values, sqrt of their squares' sum tnorm; tmean their
+// original mean) against the window of g whose samples sit at (cx, cy) + (ox[k], oy[k]) (the
+// triangle's affine map, the same offsets for every pixel of it). The samples are taken about
+// tmean, so the float sums stay small (a matching window differs from the template by a few
+// grey levels) and NCC = sum(u tz) / (tnorm sqrt(sum(u^2) - sum(u)^2 / n)) loses nothing to
+// float; sample coordinates are positive (the caller keeps the window inside g), so the
+// integer cast is the floor.
+inline double window_ncc(const cv::Mat& g, float cx, float cy, const float* tz, float tmean, const float* ox,
+                         const float* oy, int n, double tnorm) {
   const std::uint8_t* base = g.data;
   const std::size_t step = g.step[0];
-  double sb = 0, sb2 = 0, sab = 0;
+  float su = 0, su2 = 0, sut = 0;
   for (int k = 0; k < n; ++k) {
     const float x = cx + ox[k], y = cy + oy[k];
-    const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+    const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
     const float ax = x - static_cast<float>(x0), ay = y - static_cast<float>(y0);
     const std::uint8_t* r0 = base + static_cast<std::size_t>(y0) * step + x0;
     const std::uint8_t* r1 = r0 + step;
-    const float v = (1 - ay) * ((1 - ax) * r0[0] + ax * r0[1]) + ay * ((1 - ax) * r1[0] + ax * r1[1]);
-    sb += v;
-    sb2 += double(v) * v;
-    sab += double(v) * tpl[k];
+    const float top = static_cast<float>(r0[0]) + ax * static_cast<float>(r0[1] - r0[0]);
+    const float bot = static_cast<float>(r1[0]) + ax * static_cast<float>(r1[1] - r1[0]);
+    const float u = top + ay * (bot - top) - tmean;
+    su += u;
+    su2 += u * u;
+    sut += u * tz[k];
   }
-  const double vb = sb2 - sb * sb / n;
-  return vb > 1e-6 ? (sab - tsum * sb / n) / (tnorm * std::sqrt(vb)) : -1;
+  const double vb = static_cast<double>(su2) - static_cast<double>(su) * su / n;
+  return vb > 1e-6 ? sut / (tnorm * std::sqrt(vb)) : -1;
 }
 
 }  // namespace
@@ -237,6 +242,8 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
           continue;
         }
         double tnorm = std::sqrt(var * W * W);
+        const float tmean = static_cast<float>(mean);
+        for (float& g : tpl_) g -= tmean;
         // Affine prediction, snapped onto the epipolar line.
         Vec3 l = F_ * Vec3(x, y, 1);
         double ln = std::hypot(l.x(), l.y());
@@ -253,8 +260,8 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
         int bk = 0;
         for (int s = -S; s <= S; ++s) {
           const Vec2 c = q + s * d;
-          const double ncc = window_ncc(gb, static_cast<float>(c.x()), static_cast<float>(c.y()), tpl_.data(), ofs_x_.data(),
-                                        ofs_y_.data(), W * W, sum, tnorm);
+          const double ncc = window_ncc(gb, static_cast<float>(c.x()), static_cast<float>(c.y()), tpl_.data(), tmean,
+                                        ofs_x_.data(), ofs_y_.data(), W * W, tnorm);
           nccs[s + S] = ncc;
           if (ncc > best) best = ncc, bk = s;
         }
