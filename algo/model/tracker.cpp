@@ -131,35 +131,45 @@ void Tracker::unit() {
       return;
     case Phase::lk_forward:
     case Phase::lk_backward: {
-      const std::size_t n = prev_px_.size(), e = std::min(n, cursor_ + chunk);
+      // Forward: every feature of the previous frame. Backward: only those the forward pass
+      // kept inside the frame (the others die whatever the backward pass says). Each point is
+      // tracked on its own, so the batches do not change any result; LK's residual error is
+      // not asked for (nothing reads it, and it costs a window pass per point).
       const bool fw = phase_ == Phase::lk_forward;
-      std::vector<cv::Point2f> from(fw ? prev_px_.begin() + static_cast<long>(cursor_) : fwd_.begin() + static_cast<long>(cursor_),
-                                    fw ? prev_px_.begin() + static_cast<long>(e) : fwd_.begin() + static_cast<long>(e));
-      std::vector<cv::Point2f> to(back_.begin() + static_cast<long>(cursor_), back_.begin() + static_cast<long>(e));
+      const std::size_t n = fw ? prev_px_.size() : back_idx_.size(), e = std::min(n, cursor_ + chunk);
+      std::vector<cv::Point2f> from, to;
+      for (std::size_t k = cursor_; k < e; ++k) {
+        const std::size_t i = fw ? k : back_idx_[k];
+        from.push_back(fw ? prev_px_[i] : fwd_[i]);
+        to.push_back(prev_px_[i]);
+      }
       std::vector<std::uint8_t> st;
-      std::vector<float> err;
       if (fw)
-        cv::calcOpticalFlowPyrLK(prev_pyr_, pyr_, from, to, st, err, win, p_.klt_levels, tc);
+        cv::calcOpticalFlowPyrLK(prev_pyr_, pyr_, from, to, st, cv::noArray(), win, p_.klt_levels, tc);
       else
-        cv::calcOpticalFlowPyrLK(pyr_, prev_pyr_, from, to, st, err, win, p_.klt_levels, tc, cv::OPTFLOW_USE_INITIAL_FLOW);
-      for (std::size_t k = 0; k < to.size(); ++k) {
-        (fw ? fwd_ : back_)[cursor_ + k] = to[k];
-        (fw ? st1_ : st2_)[cursor_ + k] = st[k];
+        cv::calcOpticalFlowPyrLK(pyr_, prev_pyr_, from, to, st, cv::noArray(), win, p_.klt_levels, tc, cv::OPTFLOW_USE_INITIAL_FLOW);
+      for (std::size_t k = cursor_; k < e; ++k) {
+        const std::size_t i = fw ? k : back_idx_[k];
+        (fw ? fwd_ : back_)[i] = to[k - cursor_];
+        (fw ? st1_ : st2_)[i] = st[k - cursor_];
       }
       work_.points = static_cast<int>(e - cursor_);
       cursor_ = e;
       if (cursor_ < n) return;
       cursor_ = 0;
+      auto inside = [&](cv::Point2f q) { return q.x >= 1 && q.y >= 1 && q.x <= gray_.cols - 2 && q.y <= gray_.rows - 2; };
       if (fw) {
+        back_idx_.clear();
+        for (std::size_t i = 0; i < prev_px_.size(); ++i)
+          if (st1_[i] && inside(fwd_[i])) back_idx_.push_back(i);
         phase_ = Phase::lk_backward;
         return;
       }
       cand_a_.clear(), cand_b_.clear(), cand_id_.clear();
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!st1_[i] || !st2_[i]) continue;
+      for (const std::size_t i : back_idx_) {
+        if (!st2_[i]) continue;
         cv::Point2f d = back_[i] - prev_px_[i];
         if (d.dot(d) > p_.fb_max_px * p_.fb_max_px) continue;
-        if (fwd_[i].x < 1 || fwd_[i].y < 1 || fwd_[i].x > gray_.cols - 2 || fwd_[i].y > gray_.rows - 2) continue;
         cand_a_.push_back(prev_px_[i]);
         cand_b_.push_back(fwd_[i]);
         cand_id_.push_back(prev_chain_[i]);

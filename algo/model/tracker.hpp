@@ -92,6 +92,7 @@ class Tracker {
   std::vector<cv::Mat> pyr_, prev_pyr_;
   std::vector<cv::Point2f> prev_px_, fwd_, back_;
   std::vector<std::uint8_t> st1_, st2_;
+  std::vector<std::size_t> back_idx_;  // features the backward pass checks (forward kept them inside the frame)
   std::vector<std::int32_t> prev_chain_;
   std::vector<cv::Point2f> px_;       // this frame's features so far (tracked, then born)
   std::vector<std::int32_t> chain_;
