@@ -279,7 +279,7 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
         Vec2 m = q + sub_s * d;
         Vec3 rays[2] = {pixel_ray(K_, x, y), pixel_ray(K_, m.x(), m.y())};
         Vec3 X;
-        if (!triangulate_dlt(rays, cams, 2, X)) continue;
+        if (!triangulate_two(rays, cams, X)) continue;
         double depth = (in_.ca.R * X + in_.ca.t).z();
         if (depth <= 0 || std::abs(n.dot(X - X0)) > p_.plane_tol * depth) {
           ++st.rej_plane;

@@ -138,6 +138,42 @@ TEST_CASE("bundle adjustment recovers a perturbed ring to the noise level", "[mo
   CHECK(perr < 1e-3);
 }
 
+TEST_CASE("two-view triangulation without the eigen-solver gives the DLT point", "[model]") {
+  // Pairs of cameras 0.3 m from points around the origin, 4-25 degrees apart (the dense
+  // stage's parallax range); rays exact, then with 0.3 px of noise.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::normal_distribution<double> px(0, 0.3 / 525.0);
+  double worst_exact = 0, worst_noisy = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const Vec3 X(0.05 * u(rng), 0.05 * u(rng), 0.05 * u(rng));
+    const double a0 = 0.5 * u(rng), a1 = a0 + deg2rad(4 + 10.5 * (u(rng) + 1));
+    BaCamera c[2];
+    for (int i = 0; i < 2; ++i) {
+      const double a = i == 0 ? a0 : a1;
+      const Vec3 eye(0.3 * std::cos(a), 0.3 * std::sin(a), 0.1 * u(rng));
+      const Vec3 z = (-eye).normalized(), x = z.cross(Vec3::UnitZ()).normalized(), y = z.cross(x);
+      c[i].R.row(0) = x.transpose(), c[i].R.row(1) = y.transpose(), c[i].R.row(2) = z.transpose();
+      c[i].t = -c[i].R * eye;
+    }
+    const BaCamera* cams[2] = {&c[0], &c[1]};
+    for (int noisy = 0; noisy < 2; ++noisy) {
+      Vec3 rays[2];
+      for (int i = 0; i < 2; ++i) {
+        const Vec3 p = c[i].R * X + c[i].t;
+        rays[i] = Vec3(p.x() / p.z() + noisy * px(rng), p.y() / p.z() + noisy * px(rng), 1);
+      }
+      Vec3 Xd = Vec3::Zero(), Xt = Vec3::Zero();
+      REQUIRE(triangulate_dlt(rays, cams, 2, Xd));
+      REQUIRE(triangulate_two(rays, cams, Xt));
+      if (noisy) worst_noisy = std::max(worst_noisy, (Xt - Xd).norm());
+      else worst_exact = std::max(worst_exact, (Xt - X).norm());
+    }
+  }
+  CHECK(worst_exact < 1e-9);   // the exact point
+  CHECK(worst_noisy < 1e-6);   // the DLT's own answer (a micrometre), not another estimator's
+}
+
 TEST_CASE("pose evaluation is blind to a similarity and sees a rotation error", "[model]") {
   std::vector<Mat3> R, Re;
   std::vector<Vec3> t, te;
