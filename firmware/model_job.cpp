@@ -106,6 +106,11 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   mc.dense.stride = 3;
   // Long triangles (up to 100 px, 6.5 cm) where the neighbourhood is flat within 2 mm: a
   // smooth face has few corners. 134 views: built-in box coverage 75.8 -> 83.1 %.
+  // Not taken (134 views, against 2 mm): 3 mm covers the mustard bottle 78.0 -> 80.1 % and
+  // the banana 66.4 -> 69.7, but the banana's p90 goes 2.03 -> 2.20 mm and its normals 14.3 ->
+  // 14.5 degrees (with 3 neighbours required: the same); edges up to 140 px / 9 cm: mustard
+  // 78.2, banana normals 14.6. A texture floor of 2 grey levels instead of 3 covers 0.1-1.8
+  // points more (apple 54.2, banana 68.1, mustard 78.8) with p90 up to 0.07 mm worse.
   mc.dense.flat_edge_px = 100;
   mc.dense.flat_edge_m = 0.065;
   mc.dense.flat_tol_m = 0.002;

@@ -15,7 +15,12 @@ namespace magpie::capture {
 
 struct CaptureParams {
   double radius = 0.30;                           // camera to object centre [m]
-  std::array<double, 3> elevations_deg{25, 40, 55};  // above the horizontal through the centre
+  // Above the horizontal through the centre. Measured on the modeling bench's full rings (134
+  // views, bench_model_rendered --elevations): 15/35/60 covers the banana 66.4 -> 77.3 % and
+  // the drill 68.7 -> 73.7, but the median distance grows on the boxes, cans and bottle (cracker
+  // box 0.62 -> 0.90 mm, built-in can 0.58 -> 0.73) and the apple and the can lose coverage;
+  // 25/40/60 and 25/45/65 lose accuracy the same way (soup can median 0.60 -> 0.69-0.79 mm).
+  std::array<double, 3> elevations_deg{25, 40, 55};
   double half_arc_deg = 130;                       // azimuths within this of the base direction
   int per_ring = 11;                               // azimuth samples per elevation
   double desk_clearance = 0.08;                    // camera and flange above the desk top [m]
