@@ -23,7 +23,6 @@ constexpr double kMaxStandoffDistance = 1.2;  // base centre to the object [m]
 // The far standoff's bearing from the object lies within this of the opposite of the near
 // one's, so the two legs together see every side.
 constexpr double kFarSpreadDeg = 70;
-constexpr double kWristLinkRadius = 0.045;  // the arm's wrist links as capsules, with 5 mm to spare [m]
 // The far leg's arm reaches over the desk from further away: lower rings swing the wrist and
 // fingers down into the desk between viewpoints.
 constexpr std::array<double, 3> kFarLegElevationsDeg{35, 50, 65};
@@ -414,15 +413,17 @@ Status MissionWork::do_motions() {
   const Pose3 world_arm = arm_world.inverse(Eigen::Isometry);
   grasp::IkParams ik;
   ik.max_iterations = 80;
-  // The planner checks the hand against the desk, not the arm: a low grasp can put the wrist
-  // links (as thick as the hand) into the desk top. Every posture's wrist link origins over
-  // the desk stay a link radius above it.
-  const double top = site_.desk.height + kWristLinkRadius;
+  // The planner keeps the arm's links off the desk at the grasp and pre-grasp postures, with
+  // the desk as everything beyond its front edge; this checks every posture of the motion,
+  // the approach included, against the desk's true rectangle: the wrist link origins over the
+  // desk stay a link radius (5 mm to spare) above it.
+  const double wrist_radius = d.arm.link_radius + 0.005;
+  const double top = site_.desk.height + wrist_radius;
   auto wrist_clear = [&](const JointVector& q) {
     const kin::LinkFrames f = kin::link_frames(d.arm, q);
     for (int i = 4; i <= kArmJoints; ++i) {
       const Vec3 o = arm_world * f[static_cast<std::size_t>(i)].translation();
-      if (o.z() < top && nav::distance_to_rect(site_.desk.rect, o.head<2>(), nullptr) < kWristLinkRadius) return false;
+      if (o.z() < top && nav::distance_to_rect(site_.desk.rect, o.head<2>(), nullptr) < wrist_radius) return false;
     }
     return true;
   };

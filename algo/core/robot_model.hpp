@@ -24,6 +24,9 @@ struct ArmModel {
   std::array<DhJoint, kArmJoints> joints;
   double mount_height;  // arm base above the floor [m]
   double mount_x;       // arm base ahead of the base centre [m]
+  // Links 2..6 as capsules of this radius between successive DH frame origins: what the
+  // planner keeps off the desk and the emulator collides [m].
+  double link_radius = 0.04;
 };
 
 // Parallel-jaw gripper, hand frame: x = closing axis, z = approach (palm -> fingertips).

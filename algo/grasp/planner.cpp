@@ -32,6 +32,7 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   h_ = &h;
   robot_ = robot;
   scene_ = scene;
+  scene_.desk_top_z = m.table_z;  // the desk that closes the model's unseen bottom keeps the arm off it too
   p_ = p;
   cos_cone_ = std::cos(deg2rad(p.contact_cone_deg));
   cos_seat_ = std::cos(deg2rad(p.max_patch_lean_deg));

@@ -102,6 +102,31 @@ double reach_upper_bound(const ArmModel& arm, const BaseModel& base_model, const
   return best;
 }
 
+bool arm_clear_of_desk(const ArmModel& arm, const Scene& scene, const Pose3& arm_world, const JointVector& q) {
+  if (!std::isfinite(scene.desk_top_z)) return true;
+  const kin::LinkFrames f = kin::link_frames(arm, q);
+  const double keep = arm.link_radius + scene.link_clearance;
+  // Distance in the x-z plane from a point to the desk's cross-section {x >= edge, z <= top}:
+  // convex in the point, so along a link's axis it has one minimum, which a ternary search
+  // brackets to well under a millimetre.
+  auto dist = [&](const Vec3& p) {
+    return std::hypot(std::max(0.0, scene.desk_edge_x - p.x()), std::max(0.0, p.z() - scene.desk_top_z));
+  };
+  // Links 2..6 (link 1 stands inside the base), as the emulator's arm collision has them.
+  for (int i = 1; i < kArmJoints; ++i) {
+    const Vec3 a = arm_world * f[static_cast<std::size_t>(i)].translation();
+    const Vec3 b = arm_world * f[static_cast<std::size_t>(i + 1)].translation();
+    double lo = 0, hi = 1;
+    for (int k = 0; k < 40; ++k) {
+      const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
+      if (dist(a + m1 * (b - a)) <= dist(a + m2 * (b - a))) hi = m2;
+      else lo = m1;
+    }
+    if (std::min({dist(a), dist(b), dist(a + 0.5 * (lo + hi) * (b - a))}) < keep) return false;
+  }
+  return true;
+}
+
 Result<Reach> best_reach(const ArmModel& arm, const BaseModel& base_model, const Scene& scene, const Pose3& grasp,
                          const Pose3& pregrasp, const JointVector* warm, const IkParams& p) {
   const double reach = arm_reach(arm);
@@ -121,6 +146,7 @@ Result<Reach> best_reach(const ArmModel& arm, const BaseModel& base_model, const
     const JointVector pre_seed[1] = {*qg};
     auto qp = solve_ik(arm, tp, pre_seed, p);
     if (!qp) continue;
+    if (!arm_clear_of_desk(arm, scene, wb, *qg) || !arm_clear_of_desk(arm, scene, wb, *qp)) continue;
     const double w = kin::manipulability(arm, *qg);
     if (!found || w > best.manipulability) {
       best.manipulability = w;
@@ -130,7 +156,7 @@ Result<Reach> best_reach(const ArmModel& arm, const BaseModel& base_model, const
       found = true;
     }
   }
-  if (!found) return Error::make(Err::infeasible, "grasp unreachable from every allowed base pose");
+  if (!found) return Error::make(Err::infeasible, "grasp unreachable from every allowed base pose (or the arm would meet the desk)");
   return best;
 }
 

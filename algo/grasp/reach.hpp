@@ -2,6 +2,7 @@
 // several seeds) and the choice of a base pose the scene allows, scored by manipulability.
 #pragma once
 #include <array>
+#include <limits>
 #include <span>
 
 #include "algo/core/geometry.hpp"
@@ -23,7 +24,17 @@ struct Scene {
   };
   std::array<Obstacle, 8> obstacles{};
   int obstacle_count = 0;
+  // The desk top (world z; the planner sets it from the model's table_z). With a finite value
+  // a posture whose arm links (capsules, ArmModel::link_radius plus link_clearance) come
+  // nearer the desk than that is no solution: the desk is everything beyond desk_edge_x below
+  // this height (its far and side edges are not known here, so the test is conservative).
+  double desk_top_z = -std::numeric_limits<double>::infinity();
+  double link_clearance = 0.005;
 };
+
+// Whether posture q (from a base pose whose arm base frame is `arm_world`) keeps every arm
+// link capsule clear of the scene's desk (see Scene::desk_top_z).
+bool arm_clear_of_desk(const ArmModel& arm, const Scene& scene, const Pose3& arm_world, const JointVector& q);
 
 struct IkParams {
   int max_iterations = 40;
@@ -46,7 +57,8 @@ struct Reach {
 };
 
 // Best base pose for a grasp (flange poses in the world, pre-grasp first on the way in):
-// the grasp and pre-grasp must both solve; the highest manipulability at the grasp wins.
+// the grasp and pre-grasp must both solve with the arm clear of the desk; the highest
+// manipulability at the grasp wins.
 // `warm` (may be null) seeds the solver before the nominal postures. The planner passes null
 // so that a grasp's F3 does not depend on the order grasps are evaluated in.
 Result<Reach> best_reach(const ArmModel& arm, const BaseModel& base, const Scene& scene, const Pose3& grasp,

@@ -25,7 +25,6 @@ const char* object_state_name(ObjectState s) {
 namespace {
 
 constexpr double kGravity = 9.81;
-constexpr double kLinkRadius = 0.04;       // arm links as capsules [m]
 constexpr double kLiftClearance = 0.002;   // object counts as lifted this far above its support [m]
 constexpr double kRejudgeAngle = 0.035;    // re-judge the hold after the hand turns ~2 degrees [rad]
 constexpr double kPersonReach = 0.6;       // the person takes an object this close (horizontally) [m]
@@ -273,7 +272,7 @@ const char* World::arm_collides(const JointVector& q, const Pose2& base, const E
   const bool object_free = state_ == ObjectState::resting || state_ == ObjectState::falling;
   // Links 2..6 as capsules between successive frame origins (link 1 stands inside the base).
   for (int i = 1; i < kArmJoints; ++i) {
-    const Capsule c{root * frames[i].translation(), root * frames[i + 1].translation(), kLinkRadius};
+    const Capsule c{root * frames[i].translation(), root * frames[i + 1].translation(), desc_.arm.link_radius};
     if (intersects(c, desk)) return kLinkNames[i];
     for (const FloorBox& o : scene_.obstacles)
       if (intersects(c, floor_box(o))) return kLinkNames[i];

@@ -135,3 +135,37 @@ TEST_CASE("a deadline returns running and the planner resumes to the same answer
   REQUIRE_FALSE(p->job->planner().grasps().empty());
   CHECK(p->job->planner().grasps()[0].F == Approx(whole->job->planner().grasps()[0].F));
 }
+
+TEST_CASE("the arm's links are kept off the desk: the test sees a link dip below its top", "[grasp][ik][desk]") {
+  const JointVector q{0.3, -0.2, -0.8, 0.1, 1.0, 0.2};
+  const Pose3 arm_world = grasp::arm_base_in_world(kBoard.arm, grasp::Scene{}, Pose2{0, 0, 0});
+  const kin::LinkFrames f = kin::link_frames(kBoard.arm, q);
+  double lowest = 1e9;  // links 2..6: frame origins 1..6
+  for (int i = 1; i <= kArmJoints; ++i) lowest = std::min(lowest, (arm_world * f[static_cast<std::size_t>(i)].translation()).z());
+  grasp::Scene scene;
+  scene.desk_edge_x = -10;  // the desk under the whole arm
+  CHECK(grasp::arm_clear_of_desk(kBoard.arm, scene, arm_world, q));  // no desk top given: no test
+  scene.desk_top_z = lowest - kBoard.arm.link_radius - scene.link_clearance - 0.002;
+  CHECK(grasp::arm_clear_of_desk(kBoard.arm, scene, arm_world, q));
+  scene.desk_top_z = lowest - kBoard.arm.link_radius;  // within the link's radius plus the clearance
+  CHECK_FALSE(grasp::arm_clear_of_desk(kBoard.arm, scene, arm_world, q));
+  scene.desk_edge_x = 10;  // the same height, the desk far in front of the arm
+  CHECK(grasp::arm_clear_of_desk(kBoard.arm, scene, arm_world, q));
+}
+
+TEST_CASE("planned grasps of a low box keep the arm clear of the desk", "[grasp][planner][desk]") {
+  // 40 mm tall on the desk: grasps from the side bring the wrist down to the desk top.
+  grasp::SampleParams sp;
+  sp.at = Vec3(0.8, 0.0, 0.4);
+  sp.seed = 5;
+  auto p = plan(grasp::sample_box(0.05, 0.12, 0.04, sp), 0.4, false);
+  REQUIRE(p->state == StepState::done);
+  const auto gs = p->job->planner().grasps();
+  REQUIRE_FALSE(gs.empty());
+  grasp::Scene scene = p->job->scene();
+  scene.desk_top_z = 0.4;
+  for (const auto& g : gs) {
+    const Pose3 wb = grasp::arm_base_in_world(kBoard.arm, scene, g.base);
+    CHECK(grasp::arm_clear_of_desk(kBoard.arm, scene, wb, g.joints));
+  }
+}
