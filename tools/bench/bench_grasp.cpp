@@ -29,6 +29,13 @@
 // edge): on the cracker box it skipped 258 of 5022 seeds and cost more than it saved (274M ->
 // 324M instructions). A certificate on curved objects needs a tighter seat bound than the
 // largest normal (the seat is their mean) or a witness that does not depend on the turn.
+// The paper's own shortcut, seeds only inside KEPT C and B cells, measured 2026-12-14 (one run,
+// loaded machine): exhaustive / hierarchical 1.5-6.7 (cracker box 1.5, soup 2.3, built-in box
+// 6.7), and it loses the optimum: best F cracker box 0.768 against 0.703 (+9 %), banana 1.106
+// against 0.723 (+53 %), built-in bottle 1.054 against 0.889 (+19 %), power drill no grasp at
+// all; so the search keeps every cell. A floor on a seed once gathered (F1 from the voxels
+// facing each pad, F2 at the turn they allow) dropped only 0-153 seeds per object (cracker box
+// 64 of 5022): F1 is near 0 on every face and the optimum is set by collisions, not scores.
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
