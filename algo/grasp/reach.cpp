@@ -116,8 +116,10 @@ bool arm_clear_of_desk(const ArmModel& arm, const Scene& scene, const Pose3& arm
   for (int i = 1; i < kArmJoints; ++i) {
     const Vec3 a = arm_world * f[static_cast<std::size_t>(i)].translation();
     const Vec3 b = arm_world * f[static_cast<std::size_t>(i + 1)].translation();
+    // Most links stand well above the desk top or in front of its edge: no search needed.
+    if (std::min(a.z(), b.z()) >= scene.desk_top_z + keep || std::max(a.x(), b.x()) <= scene.desk_edge_x - keep) continue;
     double lo = 0, hi = 1;
-    for (int k = 0; k < 40; ++k) {
+    for (int k = 0; k < 30; ++k) {
       const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
       if (dist(a + m1 * (b - a)) <= dist(a + m2 * (b - a))) hi = m2;
       else lo = m1;
