@@ -7,6 +7,9 @@
 //   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound]
 // --only and --mode exist for profiling one object under callgrind or perf.
 //
+// Measured 2026-12-14 20:00 with the arm-vs-desk test (d1294d7, otherwise idle machine, medians of
+// 3): hier total 8.0-42.0 ms (median 15.6; MISSED: cracker box 42.0, drill 26.5), exh / hier
+// 0.9-3.6, gap 0.00 %, arena 4.1 MiB, 7/7 hold.
 // Measured 2026-12-14 16:00 with the valid seed/cell bounds (0669968; shared 2-core machine,
 // thread CPU ms, medians of 3 hier / 2 exh runs): hier total 8.7-56.6 ms (median over objects
 // 18.6; target MISSED: cracker box 56.6, drill 27.5, bottle 24.9, mustard 20.4), exh / hier
