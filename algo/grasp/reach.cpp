@@ -144,11 +144,10 @@ Result<Reach> best_reach(const ArmModel& arm, const BaseModel& base_model, const
     const double yaw_t = std::atan2(tg.translation().y(), tg.translation().x());
     const JointVector seeds[3] = {warm ? *warm : nominal(0, yaw_t), nominal(0, yaw_t), nominal(1, yaw_t)};
     auto qg = solve_ik(arm, tg, std::span<const JointVector>(seeds).subspan(warm ? 0 : 1), p);
-    if (!qg) continue;
+    if (!qg || !arm_clear_of_desk(arm, scene, wb, *qg)) continue;  // before the pre-grasp's solve
     const JointVector pre_seed[1] = {*qg};
     auto qp = solve_ik(arm, tp, pre_seed, p);
-    if (!qp) continue;
-    if (!arm_clear_of_desk(arm, scene, wb, *qg) || !arm_clear_of_desk(arm, scene, wb, *qp)) continue;
+    if (!qp || !arm_clear_of_desk(arm, scene, wb, *qp)) continue;
     const double w = kin::manipulability(arm, *qg);
     if (!found || w > best.manipulability) {
       best.manipulability = w;
