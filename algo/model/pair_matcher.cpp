@@ -13,6 +13,7 @@
 
 namespace magpie::model {
 static_assert(MatchParams{}.ransac_method == cv::USAC_FAST, "the default named in pair_matcher.hpp");
+static_assert(kDescBytes == 4 * sizeof(std::uint64_t), "an ORB descriptor is four words");
 namespace {
 
 #if defined(__x86_64__)
@@ -109,6 +110,48 @@ MAGPIE_POPCNT long match_row_range(const FrameFeatures& fa, const std::vector<in
   return work;
 }
 
+// The unguided rows [i0, i0 + 4k) four at a time: each descriptor of b (gathered in ib order,
+// four words each) is read once per four rows of a instead of once per row, and its column
+// meets the four rows in their order, so every row's best, second best and every column's best
+// come out as match_row_range finds them one row at a time. Returns the rows done.
+MAGPIE_POPCNT std::size_t match_four_rows(const FrameFeatures& fa, const std::vector<int>& ia, const std::vector<std::uint64_t>& bw,
+                                          float ratio, int max_d, std::size_t i0, std::size_t i1, std::vector<int>& col_best,
+                                          std::vector<int>& col_arg, std::vector<int>& row_arg, std::vector<std::uint8_t>& row_ok) {
+  const std::size_t nb = bw.size() / 4;
+  std::size_t i = i0;
+  for (; i + 4 <= i1; i += 4) {
+    std::uint64_t a[4][4];
+    for (int r = 0; r < 4; ++r) std::memcpy(a[r], fa.desc.data() + static_cast<std::size_t>(ia[i + static_cast<std::size_t>(r)]) * kDescBytes, kDescBytes);
+    int b1[4] = {1 << 20, 1 << 20, 1 << 20, 1 << 20}, b2[4] = {1 << 20, 1 << 20, 1 << 20, 1 << 20}, arg[4] = {-1, -1, -1, -1};
+    for (std::size_t j = 0; j < nb; ++j) {
+      const std::uint64_t* b = &bw[4 * j];
+      int d[4];
+      for (int r = 0; r < 4; ++r)
+        d[r] = std::popcount(a[r][0] ^ b[0]) + std::popcount(a[r][1] ^ b[1]) + std::popcount(a[r][2] ^ b[2]) +
+               std::popcount(a[r][3] ^ b[3]);
+      int& cb = col_best[j];
+      for (int r = 0; r < 4; ++r) {
+        if (d[r] < b1[r]) {
+          b2[r] = b1[r];
+          b1[r] = d[r];
+          arg[r] = static_cast<int>(j);
+        } else if (d[r] < b2[r]) {
+          b2[r] = d[r];
+        }
+        if (d[r] < cb) {
+          cb = d[r];
+          col_arg[j] = static_cast<int>(i) + r;
+        }
+      }
+    }
+    for (int r = 0; r < 4; ++r) {
+      row_arg[i + static_cast<std::size_t>(r)] = arg[r];
+      row_ok[i + static_cast<std::size_t>(r)] = arg[r] >= 0 && b1[r] <= max_d && b1[r] < ratio * b2[r];
+    }
+  }
+  return i - i0;
+}
+
 void described(const FrameFeatures& f, int limit, std::vector<int>& index) {
   index.clear();
   for (int i = 0; i < f.size() && static_cast<int>(index.size()) < limit; ++i)
@@ -149,6 +192,12 @@ void PairMatchJob::start_rows(bool guided) {
   row_arg_.assign(ia_.size(), -1);
   row_ok_.assign(ia_.size(), 0);
   phase_ = guided ? Phase::guided : Phase::rows;
+  b_words_.clear();
+  if (!guided && fb_.kind == Descriptor::orb) {
+    b_words_.resize(ib_.size() * 4);
+    for (std::size_t j = 0; j < ib_.size(); ++j)
+      std::memcpy(&b_words_[4 * j], fb_.desc.data() + static_cast<std::size_t>(ib_[j]) * kDescBytes, kDescBytes);
+  }
 }
 
 void PairMatchJob::collect_mutual(std::vector<std::pair<int, int>>& out) const {
@@ -185,11 +234,16 @@ void PairMatchJob::unit() {
       cv::Matx33d F(F_);
       if (fa_.kind == Descriptor::rootsift)
         work_ = rootsift_row_range(fa_float_, fb_float_, p_.sift_ratio, row_, e, col_best_, col_arg_, row_arg_, row_ok_);
-      else
-        work_ = guided_ ? match_row_range(fa_, ia_, fb_, ib_, &F, p_.epipolar_px, p_.guided_ratio, p_.guided_max_hamming, row_, e,
-                                        col_best_, col_arg_, row_arg_, row_ok_)
-                      : match_row_range(fa_, ia_, fb_, ib_, nullptr, 0, p_.ratio, p_.max_hamming, row_, e, col_best_, col_arg_,
-                                        row_arg_, row_ok_);
+      else if (guided_)
+        work_ = match_row_range(fa_, ia_, fb_, ib_, &F, p_.epipolar_px, p_.guided_ratio, p_.guided_max_hamming, row_, e,
+                                col_best_, col_arg_, row_arg_, row_ok_);
+      else {
+        // Four rows at a time, the last few (fewer than four) one at a time.
+        const std::size_t four = match_four_rows(fa_, ia_, b_words_, p_.ratio, p_.max_hamming, row_, e, col_best_, col_arg_, row_arg_, row_ok_);
+        work_ = static_cast<long>(four * ib_.size()) +
+                match_row_range(fa_, ia_, fb_, ib_, nullptr, 0, p_.ratio, p_.max_hamming, row_ + four, e, col_best_, col_arg_,
+                                row_arg_, row_ok_);
+      }
       row_ = e;
       if (row_ < ia_.size()) return;
       if (guided_) {

@@ -85,6 +85,7 @@ class PairMatchJob {
   std::size_t row_ = 0;
   bool guided_ = false;
   double F_[9] = {};
+  std::vector<std::uint64_t> b_words_;      // b's ORB descriptors in ib_ order (unguided rows)
   std::vector<int> col_best_, col_arg_, row_arg_;
   std::vector<std::uint8_t> row_ok_;
   std::vector<std::pair<int, int>> cand_;

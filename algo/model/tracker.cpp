@@ -118,6 +118,9 @@ Result<bool> Tracker::step_unit() {
 void Tracker::unit() {
   const cv::Size win(p_.klt_window, p_.klt_window);
   const cv::TermCriteria tc(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, std::max(1, p_.klt_iterations), 0.01);
+  const cv::TermCriteria tc_back(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
+                                 std::max(1, p_.klt_back_iterations < 0 ? p_.klt_iterations : p_.klt_back_iterations), 0.01);
+  const int back_levels = p_.klt_back_levels < 0 ? p_.klt_levels : std::min(p_.klt_back_levels, p_.klt_levels);
   const std::size_t chunk = static_cast<std::size_t>(std::max(1, p_.chunk_points));
   switch (phase_) {
     case Phase::idle: return;
@@ -147,7 +150,7 @@ void Tracker::unit() {
       if (fw)
         cv::calcOpticalFlowPyrLK(prev_pyr_, pyr_, from, to, st, cv::noArray(), win, p_.klt_levels, tc);
       else
-        cv::calcOpticalFlowPyrLK(pyr_, prev_pyr_, from, to, st, cv::noArray(), win, p_.klt_levels, tc, cv::OPTFLOW_USE_INITIAL_FLOW);
+        cv::calcOpticalFlowPyrLK(pyr_, prev_pyr_, from, to, st, cv::noArray(), win, back_levels, tc_back, cv::OPTFLOW_USE_INITIAL_FLOW);
       for (std::size_t k = cursor_; k < e; ++k) {
         const std::size_t i = fw ? k : back_idx_[k];
         (fw ? fwd_ : back_)[i] = to[k - cursor_];

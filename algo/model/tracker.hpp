@@ -26,6 +26,16 @@ struct TrackerParams {
   int klt_window = 21;
   int klt_levels = 3;
   int klt_iterations = 30;    // Lucas-Kanade iterations per level (or until it moves < 0.01 px)
+  // Pyramid levels and iterations of the backward (verification) pass, which starts where a
+  // good track ends (negative: as the forward pass). Not taken (134 views, arm priors, 11 px):
+  // level 0 only tracked the apple 1.2-1.7 s faster and covered it 52.4 -> 55.5 %, the banana
+  // 67.9 -> 71.8, the mustard 78.0 -> 80.3, but the built-in can 88.3 -> 87.4 and bottle
+  // 94.9 -> 94.5, medians 0.03-0.14 mm worse: it passes more bad tracks (the epipolar test then
+  // drops 29 % of the survivors instead of 20 %). With a 0.35 px check: can 87.9, bottle 94.6,
+  // apple 0.50 / 1.23 mm. One level: apple 0.51 / 1.22 mm, 52.2 %. Level 0 with 10
+  // iterations: soup can 0.66 / 1.30 mm (0.58 / 1.07).
+  int klt_back_levels = -1;
+  int klt_back_iterations = -1;
   double fb_max_px = 0.5;     // forward-backward disagreement that kills a track
   double epipolar_px = 1.5;   // RANSAC threshold against the previous frame
   int epipolar_sample = 384;  // the RANSAC sees at most this many tracks (spread over all); all are then classified

@@ -36,6 +36,9 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_KLT_WINDOW")) c.tracker.klt_window = std::atoi(e);
   if (const char* e = std::getenv("BENCH_KLT_ITERATIONS")) c.tracker.klt_iterations = std::atoi(e);
   if (const char* e = std::getenv("BENCH_KLT_LEVELS")) c.tracker.klt_levels = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_KLT_BACK_LEVELS")) c.tracker.klt_back_levels = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_KLT_BACK_ITERATIONS")) c.tracker.klt_back_iterations = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_FB_MAX_PX")) c.tracker.fb_max_px = std::atof(e);
   if (const char* e = std::getenv("BENCH_FEATURES")) c.tracker.max_features = std::atoi(e);
   if (const char* e = std::getenv("BENCH_SUBPIX_ITERATIONS")) c.tracker.subpix_iterations = std::atoi(e);
   if (const char* e = std::getenv("BENCH_SUBPIX_EPS")) c.tracker.subpix_eps = std::atof(e);
