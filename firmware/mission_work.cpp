@@ -18,6 +18,12 @@ std::uint64_t stopwatch(const void* ctx) { return static_cast<const hal::Clock*>
 constexpr double kCropRadius = 0.14;   // points kept within this of the given position (xy) [m]
 constexpr double kCropAbove = 0.012;   // and this far above the desk top (desk points are noisy) [m]
 constexpr int kMinObjectPoints = 200;
+// The tug of the person taking the object before the jaws open (the robot has no wrist force
+// sensor and opens after a fixed time): planned grasps must hold the weight plus this pull
+// along the base's forward axis (the base faces the person at handover). The emulator's
+// default person pulls 5 N; without it a top-edge grasp of the cracker box (centre of mass
+// 84 mm below an axis across the robot's view) was planned and slipped as the person reached.
+constexpr double kHandoverPullN = 5.0;
 constexpr double kStandoffMargin = 0.04;  // footprint to nearest obstacle at the standoff [m]
 constexpr double kMaxStandoffDistance = 1.2;  // base centre to the object [m]
 // The far standoff's bearing from the object lies within this of the opposite of the near
@@ -355,6 +361,8 @@ StepState MissionWork::do_plan(const Budget& b) {
     req.planner.seen_only = true;
     req.planner.seen_dir = seen_direction();
     req.planner.top_k = kMaxMissionGrasps;
+    req.planner.pull = kHandoverPullN;
+    req.planner.pull_dir = Vec2(1, 0);  // the base poses face +x (above)
     plan_.emplace();
     if (Status s = plan_->start(points_, req, {&d.arm, &d.gripper, &d.base}, **a); !s) {
       result_ = Error::make(s.code(), "planning: %s", s.message());
@@ -367,8 +375,9 @@ StepState MissionWork::do_plan(const Budget& b) {
   ngrasps_ = 0;
   for (const grasp::Grasp& g : pl.grasps())
     if (ngrasps_ < kMaxMissionGrasps) grasps_[static_cast<std::size_t>(ngrasps_++)] = g;
-  std::snprintf(detail_, sizeof detail_, "voxels=%zu candidates=%d grasps=%d best_F=%.3f", plan_->model().voxels.size(),
-                pl.stats().candidates, ngrasps_, ngrasps_ ? grasps_[0].F : 0.0);
+  std::snprintf(detail_, sizeof detail_, "voxels=%zu candidates=%d grasps=%d best_F=%.3f pull=%.1fN weak=%d",
+                plan_->model().voxels.size(), pl.stats().candidates, ngrasps_, ngrasps_ ? grasps_[0].F : 0.0,
+                kHandoverPullN, pl.stats().weak);
   if (s == StepState::failed || ngrasps_ == 0) {
     result_ = Error::make(Err::infeasible, "planning: no grasp (%s)", pl.reason());
     return StepState::failed;

@@ -210,38 +210,51 @@ bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, cons
   // the axis (tilting) within N times the patches' extents in the direction it tips. A drill
   // held far from its centre of mass twists out of the fingers however large the pads are;
   // F2 only prefers short arms, this rejects the ones that cannot hold.
+  // With `pull` > 0 the same holds for the weight plus a horizontal pull of that size at the
+  // centre of mass along pull_dir and pull_spread_deg either side of it (see PlannerParams).
   const VoxelModel& m = *m_;
   const GripperModel& g = *robot_.gripper;
   const double weight = m.mass.mass * 9.81, normal = p_.grip_force > 0 ? p_.grip_force : g.max_force;
   const Vec3 yaxis = zaxis.cross(x);
-  const Vec3 tau = (m.mass.com - centre).cross(Vec3(0, 0, -weight));
-  const double tau_axis = std::abs(tau.dot(x));
-  const Vec3 tau_perp = tau - tau.dot(x) * x;
-  const double tilt = tau_perp.norm();
-  Vec2 dir = Vec2::Zero();
-  if (tilt > 1e-12) {
-    const Vec3 d3 = x.cross(tau_perp / tilt);
-    dir = Vec2(d3.dot(yaxis), d3.dot(zaxis));
-  }
-  double rho[2] = {0, 0}, ext[2][2] = {{0, 0}, {0, 0}};  // [pad][+dir, -dir]
+  double rho[2] = {0, 0};
   int count[2] = {0, 0};
   for (const Contact& k : contacts) {
-    const int side = k.side;
-    const Vec2 q = Vec2(k.y, k.z) - (side == 0 ? c_minus : c_plus);
-    rho[side] += q.norm();
-    ++count[side];
-    const double t = q.dot(dir);
-    ext[side][0] = std::max(ext[side][0], t);
-    ext[side][1] = std::max(ext[side][1], -t);
+    rho[k.side] += (Vec2(k.y, k.z) - (k.side == 0 ? c_minus : c_plus)).norm();
+    ++count[k.side];
   }
   // A lone 5 mm voxel still presses a small square: its own mean radius is 0.38 h.
   const double self = 0.38 * m.h;
   const double lever = rho[0] / count[0] + rho[1] / count[1] + 2 * self / std::sqrt(double(count[0] + count[1]));
-  const double f_t = weight * std::sqrt(std::max(0.0, 1 - x.z() * x.z()));
-  const double rt = f_t / (2 * p_.friction * normal), rr = tau_axis / (p_.friction * normal * lever);
-  if (rt * rt + rr * rr > p_.hold_limit * p_.hold_limit) return false;
-  const double tilt_capacity = normal * std::min(ext[0][0] + ext[1][1], ext[0][1] + ext[1][0]);
-  return tilt <= p_.tilt_limit * tilt_capacity;
+  const int n_loads = p_.pull > 0 ? 4 : 1;  // the weight alone, then with the pull at -spread, 0, +spread
+  const double base_angle = std::atan2(p_.pull_dir.y(), p_.pull_dir.x()), spread = deg2rad(p_.pull_spread_deg);
+  for (int load = 0; load < n_loads; ++load) {
+    Vec3 f(0, 0, -weight);
+    if (load > 0) {
+      const double a = base_angle + (load - 2) * spread;
+      f += p_.pull * Vec3(std::cos(a), std::sin(a), 0);
+    }
+    const Vec3 tau = (m.mass.com - centre).cross(f);
+    const double tau_axis = std::abs(tau.dot(x));
+    const Vec3 tau_perp = tau - tau.dot(x) * x;
+    const double tilt = tau_perp.norm();
+    // (The weight alone in the closed form it always had, so a plan without a pull is unchanged.)
+    const double f_t = load == 0 ? weight * std::sqrt(std::max(0.0, 1 - x.z() * x.z())) : (f - f.dot(x) * x).norm();
+    const double rt = f_t / (2 * p_.friction * normal), rr = tau_axis / (p_.friction * normal * lever);
+    const double limit = load == 0 ? p_.hold_limit : p_.pull_limit;
+    if (rt * rt + rr * rr > limit * limit) return false;
+    if (tilt <= 1e-12) continue;
+    const Vec3 d3 = x.cross(tau_perp / tilt);
+    const Vec2 dir(d3.dot(yaxis), d3.dot(zaxis));
+    double ext[2][2] = {{0, 0}, {0, 0}};  // [pad][+dir, -dir]
+    for (const Contact& k : contacts) {
+      const double t = (Vec2(k.y, k.z) - (k.side == 0 ? c_minus : c_plus)).dot(dir);
+      ext[k.side][0] = std::max(ext[k.side][0], t);
+      ext[k.side][1] = std::max(ext[k.side][1], -t);
+    }
+    const double tilt_capacity = normal * std::min(ext[0][0] + ext[1][1], ext[0][1] + ext[1][0]);
+    if (tilt > p_.tilt_limit * tilt_capacity) return false;
+  }
+  return true;
 }
 
 void GraspPlanner::generate(std::int32_t a) {

@@ -65,6 +65,21 @@ struct PlannerParams {
   // Tilting uses the patches' extents, which the voxels see about right but a little wide: 0.9
   // let a power-drill grasp through that tips out on the true mesh (0.78 of its capacity).
   double tilt_limit = 0.75;
+  // [N] A horizontal pull at the centre of mass that the grasp must resist besides the weight:
+  // the person taking the object at handover tugs at it before the jaws open (the mission sets
+  // it; 0 = gravity only, as for planning alone). The hand keeps its orientation relative to
+  // the base from grasp to handover and the base then faces the person, so the pull runs along
+  // the base's forward axis: pull_dir in the planning frame (the base poses face +x), checked
+  // at pull_dir and pull_spread_deg either side of it (base yaw, the person a little off-axis).
+  double pull = 0;
+  Vec2 pull_dir = Vec2(1, 0);
+  double pull_spread_deg = 30;
+  // The friction-ellipse utilisation accepted with the pull (hold_limit is for the weight alone,
+  // carried the whole way). Measured in the mission on the emulator's desk with its 5 N person:
+  // at 0.45 the built-in can loses its only grasps (from above, 37 mm over the centre of mass),
+  // which hold the pull on the true mesh at 0.61 of capacity; at 0.7 they stay and the cracker
+  // box's top-edge grasp (1.56 of capacity on the true mesh) is still refused.
+  double pull_limit = 0.7;
   double manip_ref = 0;             // F3 scale: reference_manipulability(arm); required
   // Optional table bounding the manipulability at a flange pose (built once per arm with
   // manip_ref as its w_ref): the hierarchical search adds the F3 it implies to a candidate's

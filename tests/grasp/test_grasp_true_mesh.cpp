@@ -4,6 +4,7 @@
 // emulator board's arm, gripper and base; the masses are the YCB catalogue's.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -30,7 +31,7 @@ struct Planned {
   grasp::PlanJob job;
 };
 
-std::unique_ptr<Planned> plan_on(const mesh::Mesh& m, double mass, std::uint64_t seed) {
+std::unique_ptr<Planned> plan_on(const mesh::Mesh& m, double mass, std::uint64_t seed, double pull = 0) {
   grasp::SampleParams sp;
   sp.at = kAt;
   sp.seed = seed;
@@ -42,6 +43,7 @@ std::unique_ptr<Planned> plan_on(const mesh::Mesh& m, double mass, std::uint64_t
   req.voxel.mass = mass;
   static const double manip_ref = grasp::reference_manipulability(kBoard.arm);
   req.planner.manip_ref = manip_ref;
+  req.planner.pull = pull;  // along +x (the default pull_dir), checked at +-30 degrees
   REQUIRE(p->job.start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, p->arena).ok());
   REQUIRE(p->job.step(Budget::unlimited()) == StepState::done);
   return p;
@@ -87,4 +89,40 @@ TEST_CASE("an untouchably wide box gets no grasp on the true-mesh path either", 
   auto p = plan_on(box, 1.0, 7);
   CHECK(p->job.planner().grasps().empty());
   CHECK(std::string(p->job.planner().reason()).find("opening") != std::string::npos);
+}
+
+TEST_CASE("asked to resist the person's pull, the planner gives a grasp that the pull does not twist out",
+          "[grasp][true_mesh][handover]") {
+  // A tall box like the cracker box (66 mm across, 210 mm tall): planned for gravity alone the
+  // best grasps pinch its top edge, 9 cm above the centre of mass, where a 5 N tug across the
+  // grasp axis twists it out of the pads (the emulator's person pulls so at handover).
+  const mesh::Mesh box = mesh::make_box(Eigen::Vector3f(0.10f, 0.066f, 0.21f), 3, false);
+  const double mass = 0.41, pull = 5.0;
+  auto verdict = [&](const grasp::Grasp& g, double angle_deg) {
+    emu::GraspLoad load;
+    load.external = pull * Vec3(std::cos(deg2rad(angle_deg)), std::sin(deg2rad(angle_deg)), 0);
+    const emu::HandPose hand{g.center, g.approach, g.closing};
+    return emu::judge_grasp(box, placement(box), hand, kBoard.gripper, mass, emu::kDefaultMu, emu::kDefaultGripForce, load);
+  };
+  auto gravity_only = plan_on(box, mass, 7);
+  const auto g0 = gravity_only->job.planner().grasps();
+  REQUIRE_FALSE(g0.empty());
+  const emu::GraspVerdict v0 = verdict(g0[0], 0);
+  INFO("gravity-only plan: centre z " << g0[0].center.z() << ", under the pull " << emu::grasp_reason_name(v0.reason)
+                                      << " axis torque " << v0.axis_torque << " of " << v0.torsion_capacity);
+  CHECK_FALSE(v0.holds);  // the case the pull is for
+  auto with_pull = plan_on(box, mass, 7, pull);
+  const auto g1 = with_pull->job.planner().grasps();
+  INFO("with the pull: " << g1.size() << " grasps; " << with_pull->job.planner().reason());
+  REQUIRE_FALSE(g1.empty());
+  for (double angle : {-30.0, 0.0, 30.0}) {
+    const emu::GraspVerdict v = verdict(g1[0], angle);
+    INFO("pull at " << angle << " deg: centre z " << g1[0].center.z() << " " << emu::grasp_reason_name(v.reason)
+                    << " axis torque " << v.axis_torque << " of " << v.torsion_capacity << ", tilt " << v.tilt_torque
+                    << " of " << v.tilt_capacity);
+    CHECK(v.holds);
+  }
+  // And it still holds the box against gravity alone.
+  const emu::HandPose hand{g1[0].center, g1[0].approach, g1[0].closing};
+  CHECK(emu::judge_grasp(box, placement(box), hand, kBoard.gripper, mass).holds);
 }
