@@ -106,14 +106,25 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   mc.dense.stride = 3;
   // Long triangles (up to 100 px, 6.5 cm) where the neighbourhood is flat within 2 mm: a
   // smooth face has few corners. 134 views: built-in box coverage 75.8 -> 83.1 %.
-  // Not taken (134 views, against 2 mm): 3 mm covers the mustard bottle 78.0 -> 80.1 % and
-  // the banana 66.4 -> 69.7, but the banana's p90 goes 2.03 -> 2.20 mm and its normals 14.3 ->
-  // 14.5 degrees (with 3 neighbours required: the same); edges up to 140 px / 9 cm: mustard
+  // Not taken: 3 neighbours required (the same as 2); edges up to 140 px / 9 cm: mustard
   // 78.2, banana normals 14.6. A texture floor of 2 grey levels instead of 3 covers 0.1-1.8
   // points more (apple 54.2, banana 68.1, mustard 78.8) with p90 up to 0.07 mm worse.
   mc.dense.flat_edge_px = 100;
   mc.dense.flat_edge_m = 0.065;
   mc.dense.flat_tol_m = 0.002;
+  // Not taken (134 views, re-measured on all ten objects against 2 mm; the stream's results
+  // move by up to 1.5 points between runs, banana 66.4-67.9): 3 mm covers the mustard bottle
+  // 78.0 -> 80.1 % (no margin), banana 67.9 -> 69.7 (p90 2.07 -> 2.20 mm, normals 14.2 -> 14.5),
+  // apple 52.8, drill 69.9, built-in box 83.6, but the potted meat 97.4 -> 94.8; 2.5 mm: mustard
+  // 78.7, banana 68.7, the rest within 1 point. Neither passes the mustard with margin.
+  // Not taken either: the NCC threshold scaled by the camera noise (DenseParams::noise_grey
+  // 1.4, the emulator's 2 grey levels per channel in grey) with a texture floor of 2: mustard
+  // 78.0 -> 82.2 %, apple 52.4 -> 61.7, banana 67.9 -> 72.0 (p90 2.07 -> 2.28 mm), drill 68.5
+  // -> 72.2, built-in box 83.1 -> 90.3, cracker box 89.4 -> 92.3 (fills its 200k points), the
+  // rest +0-4.7, accuracy within 0.21 mm, but the untextured built-in box is then modelled
+  // (its shading passes as texture: honest failure lost). Counting only what a window's
+  // linear ramp leaves as texture refuses the plain box again (1164 points on it, 2000 needed)
+  // but covers less than the fixed 0.85 (apple 46.6 %, mustard 74.7): the gain was shading.
   mc.max_points = cfg.max_points;
   mc.crop = cfg.segment;
   mc.crop_centre = cfg.object;

@@ -45,7 +45,28 @@ inline double window_ncc(const cv::Mat& g, float cx, float cy, const float* tz, 
   return vb > 1e-6 ? sut / (tnorm * std::sqrt(vb)) : -1;
 }
 
+// The share of a (2h+1)^2 window's grey-level variance that its least-squares linear ramp
+// explains: the window is symmetric about its centre, so the ramp's slopes are
+// sum(g dx) / sum(dx^2) and sum(g dy) / sum(dy^2), and it holds
+// (sum(g dx)^2 + sum(g dy)^2) / sum(dx^2) of the sum of squares.
+double ramp_variance(const float* w, int h, double ramp_norm) {
+  double sgx = 0, sgy = 0;
+  for (int dy = -h, k = 0; dy <= h; ++dy)
+    for (int dx = -h; dx <= h; ++dx, ++k) {
+      sgx += static_cast<double>(w[k]) * dx;
+      sgy += static_cast<double>(w[k]) * dy;
+    }
+  const int n = (2 * h + 1) * (2 * h + 1);
+  return (sgx * sgx + sgy * sgy) / (ramp_norm * n);
+}
+
 }  // namespace
+
+double required_ncc(const DenseParams& p, double var) {
+  if (p.noise_grey <= 0) return p.min_ncc;
+  const double expected = 1 - p.noise_grey * p.noise_grey / var;
+  return std::max(p.min_ncc_floor, p.min_ncc * expected);
+}
 
 std::size_t DensePair::Key::operator()(const cv::Point2f& q) const {
   std::uint32_t a, b;
@@ -154,6 +175,7 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
   const cv::Mat& gb = in_.b->gray;
   const int h = p_.half_window, W = 2 * h + 1, S = p_.search_px;
   const int margin = h + S + 3;
+  const double ramp_norm = W * h * (h + 1) * (2.0 * h + 1) / 3;  // sum of dx^2 over the window
   const BaCamera* cams[2] = {&in_.ca, &in_.cb};
     cv::Point2f v[3] = {{t[0], t[1]}, {t[2], t[3]}, {t[4], t[5]}};
     int id[3];
@@ -237,10 +259,15 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
           }
         }
         double mean = sum / (W * W), var = sum2 / (W * W) - mean * mean;
-        if (var < p_.min_texture * p_.min_texture) {
+        // With the noise modelled, the window's texture is what is left after its linear ramp:
+        // NCC takes a ramp for a match at every shift along it, so a shaded but blank face
+        // would pass on its shading alone (the built-in plain box was modelled).
+        const double texture_var = p_.noise_grey > 0 ? var - ramp_variance(tpl_.data(), h, ramp_norm) : var;
+        if (texture_var < p_.min_texture * p_.min_texture) {
           ++st.rej_texture;
           continue;
         }
+        const double ncc_needed = required_ncc(p_, texture_var);
         double tnorm = std::sqrt(var * W * W);
         const float tmean = static_cast<float>(mean);
         for (float& g : tpl_) g -= tmean;
@@ -265,7 +292,7 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
           nccs[s + S] = ncc;
           if (ncc > best) best = ncc, bk = s;
         }
-        if (best < p_.min_ncc) {
+        if (best < ncc_needed) {
           ++st.rej_ncc;
           continue;
         }

@@ -29,6 +29,15 @@ struct DenseParams {
   int search_px = 2;           // search along the epipolar line, +- px
   double min_ncc = 0.85;       // photo-consistency
   double min_texture = 3.0;    // grey-level std dev of the window
+  // The camera's grey-level noise (std dev; 0: not modelled, the firmware's choice: see
+  // fw::streaming_model_config). A true match of a window whose grey-level variance is v,
+  // seen with independent noise of variance s^2 in both views, correlates only 1 - s^2 / v on
+  // average: a faint window cannot reach min_ncc even where it matches. With noise, the NCC a
+  // window must reach is min_ncc scaled by that expected correlation, never below
+  // min_ncc_floor, and v (and the min_texture test) counts only what the window's linear ramp
+  // leaves (NCC matches a ramp at every shift).
+  double noise_grey = 0;
+  double min_ncc_floor = 0.5;
   double max_edge_px = 45;     // longer Delaunay edges span gaps or depth jumps
   double max_edge_m = 0.03;    // so do triangles whose corners lie far apart in space: a rim
                                // corner and a desk corner behind it give a plane in mid-air
@@ -44,6 +53,9 @@ struct DenseParams {
   double max_grazing_deg = 78; // triangle normal vs viewing ray
   double plane_tol = 0.004;    // point-to-triangle-plane distance, in units of depth
 };
+
+// The NCC a window of grey-level variance `var` must reach (DenseParams::noise_grey).
+double required_ncc(const DenseParams& p, double var);
 
 struct DensePairInput {
   const Frame* a = nullptr;

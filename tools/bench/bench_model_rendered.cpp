@@ -40,6 +40,8 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_KLT_BACK_ITERATIONS")) c.tracker.klt_back_iterations = std::atoi(e);
   if (const char* e = std::getenv("BENCH_FB_MAX_PX")) c.tracker.fb_max_px = std::atof(e);
   if (const char* e = std::getenv("BENCH_FEATURES")) c.tracker.max_features = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_QUALITY")) c.tracker.quality = std::atof(e);
+  if (const char* e = std::getenv("BENCH_MIN_DISTANCE")) c.tracker.min_distance = std::atof(e);
   if (const char* e = std::getenv("BENCH_SUBPIX_ITERATIONS")) c.tracker.subpix_iterations = std::atoi(e);
   if (const char* e = std::getenv("BENCH_SUBPIX_EPS")) c.tracker.subpix_eps = std::atof(e);
   if (const char* e = std::getenv("BENCH_MATCH_WINDOW")) c.match_window = std::atoi(e);
@@ -53,6 +55,8 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_FALLBACK_RADIUS")) c.refine.fallback_radius = std::atof(e);
   if (const char* e = std::getenv("BENCH_MIN_TEXTURE")) c.dense.min_texture = std::atof(e);
   if (const char* e = std::getenv("BENCH_MIN_NCC")) c.dense.min_ncc = std::atof(e);
+  if (const char* e = std::getenv("BENCH_NOISE_GREY")) c.dense.noise_grey = std::atof(e);
+  if (const char* e = std::getenv("BENCH_MIN_NCC_FLOOR")) c.dense.min_ncc_floor = std::atof(e);
   if (const char* e = std::getenv("BENCH_HALF_WINDOW")) c.dense.half_window = std::atoi(e);
   if (const char* e = std::getenv("BENCH_MAX_EDGE_PX")) c.dense.max_edge_px = std::atof(e);
   if (const char* e = std::getenv("BENCH_MAX_EDGE_M")) c.dense.max_edge_m = std::atof(e);
