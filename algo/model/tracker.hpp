@@ -33,7 +33,12 @@ struct TrackerParams {
   // 94.9 -> 94.5, medians 0.03-0.14 mm worse: it passes more bad tracks (the epipolar test then
   // drops 29 % of the survivors instead of 20 %). With a 0.35 px check: can 87.9, bottle 94.6,
   // apple 0.50 / 1.23 mm. One level: apple 0.51 / 1.22 mm, 52.2 %. Level 0 with 10
-  // iterations: soup can 0.66 / 1.30 mm (0.58 / 1.07).
+  // iterations: soup can 0.66 / 1.30 mm (0.58 / 1.07). Level 0, all ten objects side by side
+  // (one run each): job CPU 0.1-1.6 s less on nine (<= 5 s on six instead of two), coverage
+  // mustard 78.0 -> 80.3, drill 68.5 -> 71.3, built-in box 83.1 -> 82.8, medians up to 0.14 mm
+  // worse (all still inside the targets), but the worst tracking slice ran 12-16 ms late on
+  // the mustard bottle in three runs (5-6 ms with the full backward pass): a 3 ms slice must
+  // not hold the loop for three control periods.
   int klt_back_levels = -1;
   int klt_back_iterations = -1;
   double fb_max_px = 0.5;     // forward-backward disagreement that kills a track
