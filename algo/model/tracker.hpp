@@ -38,7 +38,12 @@ struct TrackerParams {
   // mustard 78.0 -> 80.3, drill 68.5 -> 71.3, built-in box 83.1 -> 82.8, medians up to 0.14 mm
   // worse (all still inside the targets), but the worst tracking slice ran 12-16 ms late on
   // the mustard bottle in three runs (5-6 ms with the full backward pass): a 3 ms slice must
-  // not hold the loop for three control periods.
+  // not hold the loop for three control periods. The late units are the per-frame epipolar
+  // RANSAC (one unit, up to 1000 iterations) fed the extra outliers; capped at 300 iterations
+  // no unit passed 6 ms, and side by side on a quiet machine (default -> level 0 + 300): job
+  // CPU <= 5 s on 8 -> 9 of 10 (banana 5.44 -> 4.86, apple 5.47 -> 5.27 still over), mustard
+  // 78.0 -> 80.2 % (inside the 1.5-point run-to-run spread), medians 0.01-0.14 mm worse on all
+  // but the drill (can 0.58 / 0.95 -> 0.70 / 1.15): not taken for one doubtful coverage pass.
   int klt_back_levels = -1;
   int klt_back_iterations = -1;
   double fb_max_px = 0.5;     // forward-backward disagreement that kills a track
