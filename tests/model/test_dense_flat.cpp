@@ -11,13 +11,14 @@
 
 #include "algo/model/dense.hpp"
 #include "algo/model/triangulate.hpp"
+#include "tests/model/dense_pair_scene.hpp"
 
 using namespace magpie;
 using namespace magpie::model;
 
 namespace {
 
-const Intrinsics kK{615.0, 615.0, 319.5, 239.5};
+const Intrinsics& kK = dense_scene::kSceneK;
 
 // Surface z = h(x): a plane (slope 0) or a roof with its ridge along y at x = 0.
 double height(double x, double slope) { return -slope * std::abs(x); }
@@ -27,18 +28,6 @@ double texture(double x, double y) {
          20 * std::cos((3 * x - y) * 2100);
 }
 
-// Camera at `eye` looking at the origin (world z up, image y down), as the capture plan aims.
-BaCamera camera_at(const Vec3& eye) {
-  const Vec3 z = (-eye).normalized();
-  const Vec3 x = z.cross(Vec3::UnitZ()).normalized();
-  const Vec3 y = z.cross(x);
-  BaCamera c;
-  c.R.row(0) = x.transpose();
-  c.R.row(1) = y.transpose();
-  c.R.row(2) = z.transpose();
-  c.t = -c.R * eye;
-  return c;
-}
 
 // Ray cast onto the surface (a few fixed-point steps on z = h(x)).
 Vec3 hit(const BaCamera& c, double u, double v, double slope) {
@@ -65,10 +54,8 @@ Frame render(const BaCamera& c, double slope) {
   return f;
 }
 
-struct Run {
-  DenseStats st;
-  std::vector<pc::OrientedPoint> pts;
-};
+using Run = dense_scene::DenseRun;
+using dense_scene::camera_at;
 
 // Corner columns at x = x0 + 0.03 i (i = -2..2, those within +-0.06), rows 3 cm apart.
 Run densify(double slope, double x0, const DenseParams& p) {
@@ -83,18 +70,9 @@ Run densify(double slope, double x0, const DenseParams& p) {
       const double x = x0 + 0.03 * i;
       if (std::abs(x) > 0.0601) continue;
       const Vec3 X(x, 0.03 * j, height(x, slope));
-      Vec2 qa, qb;
-      if (!project(kK, in.ca.R, in.ca.t, X, qa) || !project(kK, in.cb.R, in.cb.t, X, qb)) continue;
-      in.pa.emplace_back(static_cast<float>(qa.x()), static_cast<float>(qa.y()));
-      in.pb.emplace_back(static_cast<float>(qb.x()), static_cast<float>(qb.y()));
-      in.X.push_back(X);
+      dense_scene::add_corner(in, X);
     }
-  std::pmr::vector<pc::OrientedPoint> out;
-  out.reserve(100000);
-  Run r;
-  REQUIRE(densify_pair(in, kK, p, out, r.st).ok());
-  r.pts.assign(out.begin(), out.end());
-  return r;
+  return dense_scene::run_dense_pair(in, p);
 }
 
 }  // namespace

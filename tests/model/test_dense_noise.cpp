@@ -15,13 +15,14 @@
 
 #include "algo/model/dense.hpp"
 #include "algo/model/triangulate.hpp"
+#include "tests/model/dense_pair_scene.hpp"
 
 using namespace magpie;
 using namespace magpie::model;
 
 namespace {
 
-const Intrinsics kK{615.0, 615.0, 319.5, 239.5};
+const Intrinsics& kK = dense_scene::kSceneK;
 constexpr double kNoise = 1.4;
 
 double faint(double x, double y) {
@@ -32,17 +33,6 @@ double blank(double, double) { return 60; }
 // Smooth shading over a blank face: locally a ramp of up to 3 grey levels per millimetre.
 double shaded(double x, double y) { return 128 + 100 * std::sin(x * 30) + 60 * std::cos(y * 25); }
 
-BaCamera camera_at(const Vec3& eye) {
-  const Vec3 z = (-eye).normalized();
-  const Vec3 x = z.cross(Vec3::UnitZ()).normalized();
-  const Vec3 y = z.cross(x);
-  BaCamera c;
-  c.R.row(0) = x.transpose();
-  c.R.row(1) = y.transpose();
-  c.R.row(2) = z.transpose();
-  c.t = -c.R * eye;
-  return c;
-}
 
 // The plane z = 0 seen by camera c, with the given texture and Gaussian noise from `rng`.
 template <class Texture>
@@ -63,10 +53,8 @@ Frame render(const BaCamera& c, Texture tex, cv::RNG& rng) {
   return f;
 }
 
-struct Run {
-  DenseStats st;
-  std::vector<pc::OrientedPoint> pts;
-};
+using Run = dense_scene::DenseRun;
+using dense_scene::camera_at;
 
 template <class Texture>
 Run densify(Texture tex, const DenseParams& p) {
@@ -80,18 +68,9 @@ Run densify(Texture tex, const DenseParams& p) {
   for (int i = -3; i <= 3; ++i)
     for (int j = -3; j <= 3; ++j) {
       const Vec3 X(0.02 * i, 0.02 * j, 0);
-      Vec2 qa, qb;
-      if (!project(kK, in.ca.R, in.ca.t, X, qa) || !project(kK, in.cb.R, in.cb.t, X, qb)) continue;
-      in.pa.emplace_back(static_cast<float>(qa.x()), static_cast<float>(qa.y()));
-      in.pb.emplace_back(static_cast<float>(qb.x()), static_cast<float>(qb.y()));
-      in.X.push_back(X);
+      dense_scene::add_corner(in, X);
     }
-  std::pmr::vector<pc::OrientedPoint> out;
-  out.reserve(100000);
-  Run r;
-  REQUIRE(densify_pair(in, kK, p, out, r.st).ok());
-  r.pts.assign(out.begin(), out.end());
-  return r;
+  return dense_scene::run_dense_pair(in, p);
 }
 
 DenseParams params(double noise_grey) {
