@@ -125,6 +125,16 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // (its shading passes as texture: honest failure lost). Counting only what a window's
   // linear ramp leaves as texture refuses the plain box again (1164 points on it, 2000 needed)
   // but covers less than the fixed 0.85 (apple 46.6 %, mustard 74.7): the gain was shading.
+  // Plain pixels of a triangle whose textured pixels matched (at least 4 with texture, 60 % of
+  // them passing) are filled on the triangle's plane. 134 views, side by side with it off:
+  // mustard 78.0 -> 84.1 % (p90 0.99 -> 1.17 mm), banana 67.9 -> 72.4 (p90 2.07 -> 2.37, normals
+  // 14.2 -> 14.3), apple 52.4 -> 57.8, drill 68.5 -> 70.5, cracker box 89.4 -> 94.7 (fills its
+  // 200k points; after the last frame 0.99-1.01 s against 1.06-1.11 off, on a loaded machine),
+  // built-in box 83.1 -> 90.6, the rest +1.5-3.9; the plain box is still refused (32 points on
+  // it). 40 %: mustard 85.1, banana 74.0 but p90 2.63, normals 14.7; 80 %: mustard 82.5, apple
+  // 55.1. Every 2nd plain pixel only (vouch_every 2): apple 56.3, the cracker box still full.
+  mc.dense.vouch_share = 0.6;
+  mc.dense.vouch_min = 4;
   mc.max_points = cfg.max_points;
   mc.crop = cfg.segment;
   mc.crop_centre = cfg.object;

@@ -126,6 +126,12 @@ DensePair::DensePair(const DensePairInput& in, const Intrinsics& K, const DenseP
   tpl_.resize(static_cast<std::size_t>(W * W));
   ofs_x_.resize(tpl_.size());
   ofs_y_.resize(tpl_.size());
+  if (p.vouch_share > 0) {
+    // A triangle's bounding box holds at most this many fill pixels (its edges are bounded).
+    const double e = std::max(p.max_edge_px, p.flat_edge_px);
+    const std::size_t side = static_cast<std::size_t>(e / std::max(1, p.stride)) + 2;
+    plain_.reserve(side * side);
+  }
 }
 
 StepState DensePair::step(const Budget& budget, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st) {
@@ -216,6 +222,8 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
     st.flat_used += is_long;
     st.projected_used += proj;
     const long acc0 = st.accepted;
+    long tested = 0;  // pixels with texture enough to match
+    plain_.clear();
 
     cv::Point2f src[3] = {v[0], v[1], v[2]};
     cv::Point2f dst[3] = {in_.pb[static_cast<std::size_t>(id[0])], in_.pb[static_cast<std::size_t>(id[1])],
@@ -265,8 +273,12 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
         const double texture_var = p_.noise_grey > 0 ? var - ramp_variance(tpl_.data(), h, ramp_norm) : var;
         if (texture_var < p_.min_texture * p_.min_texture) {
           ++st.rej_texture;
+          const int every = std::max(1, p_.vouch_every) * p_.stride;
+          if (x % every == 0 && y % every == 0 && plain_.size() < plain_.capacity())
+            plain_.emplace_back(x, y);  // never grows
           continue;
         }
+        ++tested;
         const double ncc_needed = required_ncc(p_, texture_var);
         double tnorm = std::sqrt(var * W * W);
         const float tmean = static_cast<float>(mean);
@@ -312,29 +324,55 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
           ++st.rej_plane;
           continue;
         }
-        if (out.size() >= out.capacity()) {
-          st.full = true;
-          return;
-        }
-        // The colour image may be stored smaller than the grey one (the firmware keeps it at a
-        // quarter of the size): sample it at the same relative position.
-        const cv::Mat& rgb = in_.a->rgb;
-        const std::uint8_t* c = rgb.ptr<std::uint8_t>(y * rgb.rows / ga.rows) + 3 * (x * rgb.cols / ga.cols);
-        pc::OrientedPoint op;
-        op.x = static_cast<float>(X.x());
-        op.y = static_cast<float>(X.y());
-        op.z = static_cast<float>(X.z());
-        op.nx = static_cast<float>(n.x());
-        op.ny = static_cast<float>(n.y());
-        op.nz = static_cast<float>(n.z());
-        op.r = c[0];
-        op.g = c[1];
-        op.b = c[2];
-        op.has_color = true;
-        out.push_back(op);
+        if (!emit(x, y, X, n, out, st)) return;
         ++st.accepted;
       }
     if (proj) st.projected_accepted += st.accepted - acc0;
+    // The plain pixels, on the word of the textured ones (DenseParams::vouch_share).
+    const long matched = st.accepted - acc0;
+    if (p_.vouch_share <= 0 || tested < p_.vouch_min || double(matched) < p_.vouch_share * double(tested)) return;
+    for (const cv::Point& px : plain_) {
+      Vec3 l = F_ * Vec3(px.x, px.y, 1);
+      const double ln = std::hypot(l.x(), l.y());
+      if (ln < 1e-12) continue;
+      l /= ln;
+      Vec2 q(A(0, 0) * px.x + A(0, 1) * px.y + A(0, 2), A(1, 0) * px.x + A(1, 1) * px.y + A(1, 2));
+      q -= (l.x() * q.x() + l.y() * q.y() + l.z()) * Vec2(l.x(), l.y());
+      if (!(q.x() >= 0 && q.y() >= 0 && q.x() < gb.cols - 1 && q.y() < gb.rows - 1)) continue;
+      Vec3 rays[2] = {pixel_ray(K_, px.x, px.y), pixel_ray(K_, q.x(), q.y())};
+      Vec3 X;
+      if (!triangulate_two(rays, cams, X)) continue;
+      const double depth = (in_.ca.R * X + in_.ca.t).z();
+      if (depth <= 0 || std::abs(n.dot(X - X0)) > p_.plane_tol * depth) continue;
+      if (!emit(px.x, px.y, X, n, out, st)) return;
+      ++st.vouched;
+    }
+}
+
+bool DensePair::emit(int x, int y, const Vec3& X, const Vec3& n, std::pmr::vector<pc::OrientedPoint>& out,
+                     DenseStats& st) {
+  if (out.size() >= out.capacity()) {
+    st.full = true;
+    return false;
+  }
+  // The colour image may be stored smaller than the grey one (the firmware keeps it at a
+  // quarter of the size): sample it at the same relative position.
+  const cv::Mat& ga = in_.a->gray;
+  const cv::Mat& rgb = in_.a->rgb;
+  const std::uint8_t* c = rgb.ptr<std::uint8_t>(y * rgb.rows / ga.rows) + 3 * (x * rgb.cols / ga.cols);
+  pc::OrientedPoint op;
+  op.x = static_cast<float>(X.x());
+  op.y = static_cast<float>(X.y());
+  op.z = static_cast<float>(X.z());
+  op.nx = static_cast<float>(n.x());
+  op.ny = static_cast<float>(n.y());
+  op.nz = static_cast<float>(n.z());
+  op.r = c[0];
+  op.g = c[1];
+  op.b = c[2];
+  op.has_color = true;
+  out.push_back(op);
+  return true;
 }
 
 Status densify_pair(const DensePairInput& in, const Intrinsics& K, const DenseParams& p,

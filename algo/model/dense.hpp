@@ -50,6 +50,17 @@ struct DenseParams {
   double flat_edge_px = 0;
   double flat_edge_m = 0.065;
   double flat_tol_m = 0.001;
+  // Pixels too plain to match (below min_texture) in a triangle whose textured pixels matched:
+  // when at least vouch_min of its pixels had texture and at least vouch_share of those passed
+  // every test, the triangle is a photo-consistent piece of the surface, and its plain pixels
+  // take the affine transfer as it is (on the epipolar line, triangulated, so on the triangle's
+  // plane: what refinement would converge to on a blank patch). A triangle nothing in it could
+  // vouch for (a blank face between silhouette corners) stays empty. 0: off.
+  // vouch_every: of the plain pixels, every n-th along each axis of the fill grid (n = 2: a
+  // quarter of them; plain stretches are smooth, coverage needs no finer grid).
+  double vouch_share = 0;
+  int vouch_min = 4;
+  int vouch_every = 1;
   double max_grazing_deg = 78; // triangle normal vs viewing ray
   double plane_tol = 0.004;    // point-to-triangle-plane distance, in units of depth
 };
@@ -76,6 +87,7 @@ struct DenseStats {
   int flat_used = 0;  // of those, long ones filled because their neighbourhood is flat
   long pixels = 0, accepted = 0;
   long rej_texture = 0, rej_ncc = 0, rej_edge = 0, rej_plane = 0;
+  long vouched = 0;  // plain pixels accepted on their triangle's word (DenseParams::vouch_share)
   // Of those, triangles with a corner projected (DensePairInput::projected) and their points.
   int projected_used = 0;
   long projected_accepted = 0;
@@ -94,6 +106,8 @@ class DensePair {
  private:
   void fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st);
   bool flat_neighbourhood(const int id[3], const Vec3& n, const Vec3& X0) const;
+  // Appends the point X seen at pixel (x, y) of view a with normal n; false when `out` is full.
+  bool emit(int x, int y, const Vec3& X, const Vec3& n, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st);
   struct Key {
     std::size_t operator()(const cv::Point2f& q) const;
   };
@@ -113,6 +127,7 @@ class DensePair {
   Vec3 Ca_;
   std::vector<float> tpl_;
   std::vector<float> ofs_x_, ofs_y_;  // the triangle's warped window offsets in b
+  std::vector<cv::Point> plain_;      // the triangle's pixels too plain to match (vouch_share)
 };
 
 // Runs a DensePair to the end in one call.

@@ -31,6 +31,7 @@ std::string summary_json(const ModelJob& job, const std::vector<std::string>& na
   kv("dense_rejected_texture", static_cast<double>(s.dense.rej_texture));
   kv("dense_rejected_ncc", static_cast<double>(s.dense.rej_ncc));
   kv("dense_rejected_plane", static_cast<double>(s.dense.rej_plane));
+  kv("dense_vouched", static_cast<double>(s.dense.vouched));
   kv("arena_high_water_bytes", static_cast<double>(s.arena_high_water));
   kv("arena_capacity_bytes", static_cast<double>(s.arena_capacity));
   j += "  \"stage_seconds\": {";

@@ -4,7 +4,10 @@
 #pragma once
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <memory_resource>
+#include <opencv2/core.hpp>
 #include <vector>
 
 #include "algo/model/dense.hpp"
@@ -36,6 +39,37 @@ inline void add_corner(DensePairInput& in, const Vec3& X) {
   in.X.push_back(X);
 }
 
+// The plane z = 0 seen by camera c: grey level tex(x, y) plus Gaussian noise of `noise` grey
+// levels from `rng` (the colour image carries the same grey).
+template <class Texture>
+Frame render_plane(const BaCamera& c, Texture tex, double noise, cv::RNG& rng) {
+  Frame f;
+  f.gray.create(480, 640, CV_8UC1);
+  f.rgb.create(480, 640, CV_8UC3);
+  const Vec3 o = camera_centre(c);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const Vec3 d = c.R.transpose() * pixel_ray(kSceneK, u, v);
+      const Vec3 p = o - (o.z() / d.z()) * d;
+      const double g = tex(p.x(), p.y()) + noise * rng.gaussian(1.0);
+      const auto q = static_cast<std::uint8_t>(std::clamp(std::round(g), 0.0, 255.0));
+      f.gray.at<std::uint8_t>(v, u) = q;
+      f.rgb.at<cv::Vec3b>(v, u) = cv::Vec3b(q, q, q);
+    }
+  return f;
+}
+
+// The plane pair: two cameras 0.26 m out and 0.15 m up, 3 cm apart (a close pair of the
+// capture ring), and corners on a 2 cm grid over the plane (ordinary triangles).
+inline void set_plane_cameras(DensePairInput& in) {
+  in.ca = camera_at(Vec3(0, -0.26, 0.15));
+  in.cb = camera_at(Vec3(0.03, -0.258, 0.15));
+}
+inline void add_plane_grid(DensePairInput& in) {
+  for (int i = -3; i <= 3; ++i)
+    for (int j = -3; j <= 3; ++j) add_corner(in, Vec3(0.02 * i, 0.02 * j, 0));
+}
+
 struct DenseRun {
   DenseStats st;
   std::vector<pc::OrientedPoint> pts;
@@ -48,6 +82,25 @@ inline DenseRun run_dense_pair(const DensePairInput& in, const DenseParams& p) {
   REQUIRE(densify_pair(in, kSceneK, p, out, r.st).ok());
   r.pts.assign(out.begin(), out.end());
   return r;
+}
+
+}  // namespace magpie::model::dense_scene
+
+namespace magpie::model::dense_scene {
+
+// The plane pair rendered with `tex` and noise (fixed seed) and densified with p; shift_b_px
+// moves every corner's position in b along the image x axis (wrong correspondences).
+template <class Texture>
+DenseRun run_plane_pair(Texture tex, double noise, std::uint64_t seed, const DenseParams& p, float shift_b_px = 0) {
+  cv::RNG rng(seed);
+  DensePairInput in;
+  set_plane_cameras(in);
+  const Frame a = render_plane(in.ca, tex, noise, rng), b = render_plane(in.cb, tex, noise, rng);
+  in.a = &a;
+  in.b = &b;
+  add_plane_grid(in);
+  for (auto& q : in.pb) q.x += shift_b_px;
+  return run_dense_pair(in, p);
 }
 
 }  // namespace magpie::model::dense_scene

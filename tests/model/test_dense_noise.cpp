@@ -22,7 +22,6 @@ using namespace magpie::model;
 
 namespace {
 
-const Intrinsics& kK = dense_scene::kSceneK;
 constexpr double kNoise = 1.4;
 
 double faint(double x, double y) {
@@ -34,43 +33,11 @@ double blank(double, double) { return 60; }
 double shaded(double x, double y) { return 128 + 100 * std::sin(x * 30) + 60 * std::cos(y * 25); }
 
 
-// The plane z = 0 seen by camera c, with the given texture and Gaussian noise from `rng`.
-template <class Texture>
-Frame render(const BaCamera& c, Texture tex, cv::RNG& rng) {
-  Frame f;
-  f.gray.create(480, 640, CV_8UC1);
-  f.rgb.create(480, 640, CV_8UC3);
-  const Vec3 o = camera_centre(c);
-  for (int v = 0; v < 480; ++v)
-    for (int u = 0; u < 640; ++u) {
-      const Vec3 d = c.R.transpose() * pixel_ray(kK, u, v);
-      const Vec3 p = o - (o.z() / d.z()) * d;
-      const double g = tex(p.x(), p.y()) + kNoise * rng.gaussian(1.0);
-      const auto q = static_cast<std::uint8_t>(std::clamp(std::round(g), 0.0, 255.0));
-      f.gray.at<std::uint8_t>(v, u) = q;
-      f.rgb.at<cv::Vec3b>(v, u) = cv::Vec3b(q, q, q);
-    }
-  return f;
-}
-
 using Run = dense_scene::DenseRun;
-using dense_scene::camera_at;
 
 template <class Texture>
 Run densify(Texture tex, const DenseParams& p) {
-  cv::RNG rng(7);
-  DensePairInput in;
-  in.ca = camera_at(Vec3(0, -0.26, 0.15));
-  in.cb = camera_at(Vec3(0.03, -0.258, 0.15));
-  const Frame a = render(in.ca, tex, rng), b = render(in.cb, tex, rng);
-  in.a = &a;
-  in.b = &b;
-  for (int i = -3; i <= 3; ++i)
-    for (int j = -3; j <= 3; ++j) {
-      const Vec3 X(0.02 * i, 0.02 * j, 0);
-      dense_scene::add_corner(in, X);
-    }
-  return dense_scene::run_dense_pair(in, p);
+  return dense_scene::run_plane_pair(tex, kNoise, 7, p);
 }
 
 DenseParams params(double noise_grey) {

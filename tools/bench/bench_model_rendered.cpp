@@ -63,6 +63,9 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_FLAT_EDGE_PX")) c.dense.flat_edge_px = std::atof(e);
   if (const char* e = std::getenv("BENCH_FLAT_EDGE_M")) c.dense.flat_edge_m = std::atof(e);
   if (const char* e = std::getenv("BENCH_FLAT_TOL_M")) c.dense.flat_tol_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_VOUCH_SHARE")) c.dense.vouch_share = std::atof(e);
+  if (const char* e = std::getenv("BENCH_VOUCH_MIN")) c.dense.vouch_min = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_VOUCH_EVERY")) c.dense.vouch_every = std::atoi(e);
   if (const char* e = std::getenv("BENCH_DENSE_PARTNERS")) c.dense_partners = std::atoi(e);
   if (const char* e = std::getenv("BENCH_REFINE_RADIUS")) c.refine.radius = std::atof(e);
   if (const char* e = std::getenv("BENCH_REFINE_PLANE_DIST")) c.refine.max_plane_dist = std::atof(e);
@@ -192,8 +195,8 @@ int main(int argc, char** argv) {
                    r.worst_late_ms, model::stage_name(r.worst_late_stage), m.dense_pairs, m.dense.triangles, m.dense.triangles_used, m.dense.pixels, m.dense.accepted,
                    m.dense.rej_texture, m.dense.rej_ncc, m.dense.rej_edge, m.dense.rej_plane,
                    m.segment.plane_found ? "plane" : "no-plane", m.segment.plane_inliers, m.segment.normal.z(), m.segment.kept, m.segment.removed);
-      std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld; long flat triangles %d\n",
-                   m.dense.projected_used, m.dense.projected_accepted, m.dense.flat_used);
+      std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld; long flat triangles %d; plain pixels vouched %ld\n",
+                   m.dense.projected_used, m.dense.projected_accepted, m.dense.flat_used, m.dense.vouched);
       std::fprintf(stderr, "  refine: %ld points, %ld refit (%ld wide), %ld isolated, %ld off surface, %ld in weak layers (%ld of %ld cells)\n", m.refine.points, m.refine.refit, m.refine.refit_wide, m.refine.isolated, m.refine.off_surface, m.refine.layered, m.refine.layers.cells_marked, m.refine.layers.cells);
       std::fprintf(stderr, "  [%s/%d] features %ld (median %d) tracks %d sparse %d rms %.2f px, arena %.1f MiB\n", name.c_str(),
                    views, m.features, m.median_features, m.tracks, m.sparse_points, m.rms_px, r.high_water_mib);
