@@ -1,10 +1,12 @@
 // Console commands of the mission and the object library:
 //   mission start X Y Z | mission status | mission abort | mission wait [TIMEOUT_S]
+//   mission export FILE.ply (the last mission's object model, once it has ended)
 //   library list | library show ID | library forget ID
 #include <cstdio>
 
 #include "firmware/firmware.hpp"
 #include "firmware/mission.hpp"
+#include "firmware/model_job.hpp"
 
 namespace magpie::fw {
 
@@ -41,7 +43,7 @@ struct MissionCommands {
 
   static Status cmd_mission(void* ctx, const Args& a, Reply& out, Pending& later) {
     Mission& m = of(ctx);
-    constexpr const char* kUsage = "mission start X Y Z | status | abort | wait [TIMEOUT_S]";
+    constexpr const char* kUsage = "mission start X Y Z | status | abort | wait [TIMEOUT_S] | export FILE.ply";
     if (a.n == 4 && a[0] == "start") {
       double v[3];
       static const char* kNames[] = {"X", "Y", "Z"};
@@ -82,6 +84,20 @@ struct MissionCommands {
       if (m.state() == MissionState::idle) return Error::make(Err::not_found, "no mission started");
       m.wait_timeout_us_ = m.now() + static_cast<std::uint64_t>(timeout * 1e6);
       later = Pending{&poll_wait, ctx};
+      return {};
+    }
+    if (a.n == 2 && a[0] == "export") {
+      char name[128];
+      MAGPIE_TRY(copy_token(a[1], name, sizeof name, "file name"));
+      // The model is read where the mission left it, so not while a mission may still write it.
+      if (m.active()) return Error::make(Err::busy, "mission export: a mission is running (state %s)", mission_state_name(m.state()));
+      const auto pts = m.work().model_points();
+      if (pts.empty())
+        return Error::make(Err::not_found, "mission export: no object model (none was made, or the modeling arena has been reused)");
+      // A job-context command: encoding the PLY allocates outside the arenas (as `model export`).
+      const std::string ply = encode_ply(pts);
+      MAGPIE_TRY(m.firmware().board().storage().write_atomic(name, ply.data(), ply.size()));
+      out.summary("mission exported %zu model points to %s (%zu bytes)", pts.size(), name, ply.size());
       return {};
     }
     return Error::make(Err::bad_argument, "usage: %s", kUsage);
@@ -135,7 +151,7 @@ struct MissionCommands {
 
 namespace {
 constexpr Command kMissionCommands[] = {
-    {"mission", "mission start X Y Z | status | abort | wait [T]",
+    {"mission", "mission start X Y Z | status | abort | wait [T] | export FILE.ply",
      "pick-and-carry: model the object at X Y Z, grasp it, hand it to the person", &MissionCommands::cmd_mission},
     {"library", "library list | show ID | forget ID", "object library: stored models and grasps",
      &MissionCommands::cmd_library},

@@ -323,10 +323,18 @@ Status MissionWork::crop_points(std::span<const pc::OrientedPoint> all) {
   for (const auto& p : all)
     if (inside(p)) (*out)[n++] = p;
   points_ = out->subspan(0, n);
+  points_resets_ = (*a)->resets();
   if (static_cast<int>(n) < kMinObjectPoints)
     return Error::make(Err::no_texture, "modeling: %zu points on the object (of %zu), need %d", n, all.size(),
                        kMinObjectPoints);
   return {};
+}
+
+std::span<const pc::OrientedPoint> MissionWork::model_points() {
+  if (points_.empty()) return {};
+  auto a = arena("modeling");
+  if (!a || !(*a)->live(points_.data(), points_.size_bytes(), points_resets_)) return {};
+  return points_;
 }
 
 // ---- plan -----------------------------------------------------------------------------------
@@ -409,6 +417,7 @@ Status MissionWork::do_load_library() {
   if (!pts) return pts.error();
   std::copy(cloud->points.begin(), cloud->points.end(), pts->begin());
   points_ = pts->subspan(0, cloud->points.size());
+  points_resets_ = (*a)->resets();
   if (ngrasps_ == 0) return Error::make(Err::corrupt_data, "library %s holds no grasps", hit_->id);
   std::snprintf(detail_, sizeof detail_, "reused %s points=%zu grasps=%d", hit_->id, points_.size(), ngrasps_);
   return {};

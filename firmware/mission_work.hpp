@@ -135,6 +135,9 @@ class MissionWork : public BackgroundJob {
   double hit_similarity() const { return hit_similarity_; }
   std::span<const grasp::Grasp> grasps() const { return {grasps_.data(), static_cast<std::size_t>(ngrasps_)}; }
   std::size_t points() const { return points_.size(); }
+  // The object's model points of the last mission (modeled or from the library), for export;
+  // empty when there are none or their arena has been reused since (a console `model` job).
+  std::span<const pc::OrientedPoint> model_points();
   const char* detail() const { return detail_; }  // one line about the last finished work
   const LibraryEntry* stored() const { return stored_; }
   const GraspMotion& motion() const { return motion_; }
@@ -184,6 +187,7 @@ class MissionWork : public BackgroundJob {
   bool plan_started_ = false;
   double manip_ref_ = 0;
   std::span<pc::OrientedPoint> points_;
+  std::uint32_t points_resets_ = 0;  // the modeling arena's reset count when points_ was filled
   std::array<grasp::Grasp, kMaxMissionGrasps> grasps_{};
   int ngrasps_ = 0;
   GraspMotion motion_;

@@ -193,9 +193,6 @@ bool ModelingJob::step(std::uint32_t budget_us, const hal::Clock& clock) {
 }
 
 // ---- console --------------------------------------------------------------------------------
-namespace {
-
-// Binary little-endian PLY, x y z nx ny nz (float) red green blue (uchar): Open3D/MeshLab read it.
 std::string encode_ply(std::span<const pc::OrientedPoint> pts) {
   char head[320];
   const int n = std::snprintf(head, sizeof head,
@@ -214,6 +211,8 @@ std::string encode_ply(std::span<const pc::OrientedPoint> pts) {
   }
   return out;
 }
+
+namespace {
 
 Status cmd_model(void* ctx, const Args& a, Reply& out, Pending&) {
   Firmware& fw = *static_cast<Firmware*>(ctx);

@@ -45,7 +45,17 @@ class Arena {
   // Rewind to a mark taken earlier (scratch memory for one phase of a job).
   std::size_t mark() const { return used_; }
   void rewind(std::size_t mark) { used_ = mark <= used_ ? mark : used_; }
-  void reset() { used_ = 0; }
+  void reset() {
+    used_ = 0;
+    ++resets_;
+  }
+  // Whether memory handed out earlier is still allocated: [p, p + bytes) lies below the top and
+  // the arena was not reset since `resets` (a count taken when it was handed out) was read.
+  std::uint32_t resets() const { return resets_; }
+  bool live(const void* p, std::size_t bytes, std::uint32_t resets) const {
+    const auto* q = static_cast<const std::uint8_t*>(p);
+    return resets == resets_ && q >= base_ && q + bytes <= base_ + used_;
+  }
 
   MemStats stats() const { return {name_, used_, high_water_, cap_}; }
   const char* name() const { return name_; }
@@ -58,6 +68,7 @@ class Arena {
   std::uint8_t* base_ = nullptr;
   std::size_t cap_ = 0;
   std::size_t used_ = 0;
+  std::uint32_t resets_ = 0;
   std::size_t high_water_ = 0;
 };
 

@@ -40,11 +40,22 @@ TEST_CASE("Arena allocates aligned, reports exhaustion by name, rewinds") {
   REQUIRE_FALSE(over.ok());
   CHECK(over.error().code == Err::pool_exhausted);
   CHECK(std::strstr(over.error().text, "planning") != nullptr);
+  // Memory handed out stays live until the arena is rewound below it or reset.
+  const std::uint32_t epoch = a.resets();
+  CHECK(a.live(r->data(), r->size_bytes(), epoch));
+  CHECK(a.live(*q, 16, epoch));
   a.rewind(mark);
   CHECK(a.used() == mark);
   CHECK(a.high_water() >= mark + 400);
+  CHECK_FALSE(a.live(r->data(), r->size_bytes(), epoch));
+  CHECK(a.live(*q, 16, epoch));
   a.reset();
   CHECK(a.used() == 0);
+  CHECK(a.resets() == epoch + 1);
+  REQUIRE(a.allocate(200, 64).ok());  // the same bytes handed out again
+  CHECK_FALSE(a.live(*q, 16, epoch));
+  CHECK(a.live(*q, 16, a.resets()));
+  CHECK_FALSE(a.live(buf.data() + 1000, 8, a.resets()));  // above the top
 }
 
 TEST_CASE("Pool hands out fixed slots and names itself when empty") {

@@ -3,12 +3,14 @@
 // the object), never from the firmware's own report.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <vector>
 
 #include <fstream>
 
+#include "algo/pointcloud/ply_io.hpp"
 #include "tests/firmware/fixture.hpp"
 #include "tests/support/test_data.hpp"
 
@@ -78,10 +80,24 @@ TEST_CASE("mission: pick-and-carry on the default scene, then the library is reu
   REQUIRE(b.boot(why));
   b.send("tasks reset");
   b.port.take_output();
+  // No mission yet: nothing to export; while one runs, its model is not read.
+  CHECK(final_line(b.send("mission export model.ply")).rfind("error:", 0) == 0);
   CHECK(final_line(b.send(kStart)).rfind("ok mission started", 0) == 0);
+  CHECK(final_line(b.send("mission export model.ply")).find("a mission is running") != std::string::npos);
   const std::string out = b.send("mission wait 1800", kMissionTicks);
   INFO(out);
   CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
+  // The model it grasped from, exported: a PLY the planner's reader takes, on the box.
+  const std::string exported = final_line(b.send("mission export model.ply"));
+  CHECK(exported.rfind("ok mission exported", 0) == 0);
+  auto cloud = magpie::pc::read_ply("test-tmp/mission-ok/model.ply");
+  REQUIRE(cloud.ok());
+  REQUIRE(cloud->points.size() > 2000);
+  CHECK(exported.find(" " + std::to_string(cloud->points.size()) + " model points") != std::string::npos);
+  std::size_t near_box = 0;
+  for (const auto& p : cloud->points)
+    near_box += std::hypot(p.x - 1.05, p.y) < 0.12 && p.z > 0.45 && p.z < 0.62;
+  CHECK(near_box >= cloud->points.size() * 99 / 100);
   // The truth: the person holds the object.
   CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
   // Modeling and planning ran as background work: every control task kept its rate.
