@@ -5,8 +5,9 @@
 #include <cstdio>
 
 #include "firmware/firmware.hpp"
+#include "firmware/object_library.hpp"
 #include "firmware/mission.hpp"
-#include "firmware/model_job.hpp"
+#include "algo/pointcloud/ply_io.hpp"
 
 namespace magpie::fw {
 
@@ -89,13 +90,14 @@ struct MissionCommands {
     if (a.n == 2 && a[0] == "export") {
       char name[128];
       MAGPIE_TRY(copy_token(a[1], name, sizeof name, "file name"));
+      MAGPIE_TRY(check_export_name(name));
       // The model is read where the mission left it, so not while a mission may still write it.
       if (m.active()) return Error::make(Err::busy, "mission export: a mission is running (state %s)", mission_state_name(m.state()));
       const auto pts = m.work().model_points();
       if (pts.empty())
         return Error::make(Err::not_found, "mission export: no object model (none was made, or the modeling arena has been reused)");
       // A job-context command: encoding the PLY allocates outside the arenas (as `model export`).
-      const std::string ply = encode_ply(pts);
+      const std::string ply = pc::encode_ply(pts, pc::PlyFormat::binary_little_endian, true);
       MAGPIE_TRY(m.firmware().board().storage().write_atomic(name, ply.data(), ply.size()));
       out.summary("mission exported %zu model points to %s (%zu bytes)", pts.size(), name, ply.size());
       return {};

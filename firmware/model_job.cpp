@@ -6,7 +6,9 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 
+#include "algo/pointcloud/ply_io.hpp"
 #include "firmware/firmware.hpp"
+#include "firmware/object_library.hpp"
 
 namespace magpie::fw {
 
@@ -193,24 +195,6 @@ bool ModelingJob::step(std::uint32_t budget_us, const hal::Clock& clock) {
 }
 
 // ---- console --------------------------------------------------------------------------------
-std::string encode_ply(std::span<const pc::OrientedPoint> pts) {
-  char head[320];
-  const int n = std::snprintf(head, sizeof head,
-                              "ply\nformat binary_little_endian 1.0\nelement vertex %zu\nproperty float x\n"
-                              "property float y\nproperty float z\nproperty float nx\nproperty float ny\n"
-                              "property float nz\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
-                              "end_header\n",
-                              pts.size());
-  std::string out(head, static_cast<std::size_t>(n));
-  out.reserve(out.size() + pts.size() * 27);
-  for (const auto& p : pts) {
-    const float f[6] = {p.x, p.y, p.z, p.nx, p.ny, p.nz};
-    out.append(reinterpret_cast<const char*>(f), sizeof f);  // this project builds for little-endian hosts
-    const char c[3] = {static_cast<char>(p.r), static_cast<char>(p.g), static_cast<char>(p.b)};
-    out.append(c, 3);
-  }
-  return out;
-}
 
 namespace {
 
@@ -234,9 +218,10 @@ Status cmd_model(void* ctx, const Args& a, Reply& out, Pending&) {
   if (a.n == 2 && a[0] == "export") {
     char name[128];
     MAGPIE_TRY(copy_token(a[1], name, sizeof name, "file name"));
+    MAGPIE_TRY(check_export_name(name));
     if (!job.done()) return Error::make(Err::busy, "model: no finished model to export");
     // A job-context command: encoding the PLY allocates outside the arenas (as the CLI does).
-    const std::string ply = encode_ply(job.points());
+    const std::string ply = pc::encode_ply(job.points(), pc::PlyFormat::binary_little_endian, true);
     MAGPIE_TRY(fw.board().storage().write_atomic(name, ply.data(), ply.size()));
     out.summary("model exported %zu points to %s (%zu bytes)", job.points().size(), name, ply.size());
     return {};

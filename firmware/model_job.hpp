@@ -15,7 +15,6 @@
 #include <cstdint>
 #include <optional>
 #include <span>
-#include <string>
 
 #include "algo/model/model_job.hpp"
 #include "firmware/command.hpp"
@@ -114,8 +113,5 @@ class ModelingJob final : public BackgroundJob {
 // `model status` and `model export FILE.ply`; the group's context is the Firmware.
 std::span<const Command> model_commands();
 
-// Binary little-endian PLY, x y z nx ny nz (float) red green blue (uchar), as Open3D, MeshLab and
-// `magpie plan --model` read it (`model export`, `mission export`).
-std::string encode_ply(std::span<const pc::OrientedPoint> pts);
 
 }  // namespace magpie::fw

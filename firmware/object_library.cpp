@@ -80,12 +80,6 @@ Status parse_index(std::string_view text, LibraryEntry* entries, int& n, int& ne
   return {};
 }
 
-void put_f32(std::string& s, float v) {
-  char b[4];
-  std::memcpy(b, &v, 4);  // the build machines are little-endian; the header says so
-  s.append(b, 4);
-}
-
 }  // namespace
 
 // ---- appearance -----------------------------------------------------------------------------
@@ -124,22 +118,17 @@ double appearance_similarity(const Appearance& a, const Appearance& b) {
 }
 
 // ---- serialisation --------------------------------------------------------------------------
+Status check_export_name(const char* name) {
+  const std::string_view n(name);
+  if (n.size() < 5 || n.substr(n.size() - 4) != ".ply")
+    return Error::make(Err::bad_argument, "export: '%s' must name a .ply file", name);
+  if (n == kIndex || n == kBackup || n.substr(0, 4) == "lib-")
+    return Error::make(Err::bad_argument, "export: '%s' is one of the object library's files", name);
+  return {};
+}
+
 std::string points_to_ply(std::span<const pc::OrientedPoint> points) {
-  char header[320];
-  std::snprintf(header, sizeof header,
-                "ply\nformat binary_little_endian 1.0\ncomment magpie object library\nelement vertex %zu\n"
-                "property float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\n"
-                "property float nz\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n",
-                points.size());
-  std::string s(header);
-  s.reserve(s.size() + points.size() * 27);
-  for (const pc::OrientedPoint& p : points) {
-    for (float v : {p.x, p.y, p.z, p.nx, p.ny, p.nz}) put_f32(s, v);
-    const char c[3] = {static_cast<char>(p.has_color ? p.r : 128), static_cast<char>(p.has_color ? p.g : 128),
-                       static_cast<char>(p.has_color ? p.b : 128)};
-    s.append(c, 3);
-  }
-  return s;
+  return pc::encode_ply(points, pc::PlyFormat::binary_little_endian, true);
 }
 
 std::string grasps_to_json_text(std::span<const grasp::Grasp> grasps) {

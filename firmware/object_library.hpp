@@ -87,6 +87,10 @@ class ObjectLibrary {
   char note_[120] = "empty";
 };
 
+// A name a console export may write to storage: FILE.ply, and none of the files the library
+// keeps (its index and backup, an entry's model or grasps), which an export would overwrite.
+Status check_export_name(const char* name);
+
 // Serialisations (exposed for tests and tools).
 std::string points_to_ply(std::span<const pc::OrientedPoint> points);
 std::string grasps_to_json_text(std::span<const grasp::Grasp> grasps);

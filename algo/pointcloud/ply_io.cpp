@@ -310,17 +310,18 @@ Result<PointCloud> read_ply(const std::string& path) {
   return parse_ply(bytes, path.c_str());
 }
 
-Status write_ply(const std::string& path, std::span<const OrientedPoint> points, PlyFormat format,
-                 bool with_color) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return Error::make(Err::io, "cannot create '%s'", path.c_str());
+std::string encode_ply(std::span<const OrientedPoint> points, PlyFormat format, bool with_color) {
   const bool ascii = format == PlyFormat::ascii;
-  out << "ply\nformat " << (ascii ? "ascii" : "binary_little_endian") << " 1.0\ncomment magpie oriented points\n"
-      << "element vertex " << points.size() << "\n"
-      << "property float x\nproperty float y\nproperty float z\n"
-      << "property float nx\nproperty float ny\nproperty float nz\n";
-  if (with_color) out << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
-  out << "end_header\n";
+  char head[400];
+  std::snprintf(head, sizeof head,
+                "ply\nformat %s 1.0\ncomment magpie oriented points\nelement vertex %zu\n"
+                "property float x\nproperty float y\nproperty float z\n"
+                "property float nx\nproperty float ny\nproperty float nz\n%s"
+                "end_header\n",
+                ascii ? "ascii" : "binary_little_endian", points.size(),
+                with_color ? "property uchar red\nproperty uchar green\nproperty uchar blue\n" : "");
+  std::string out(head);
+  out.reserve(out.size() + points.size() * (ascii ? 80 : 27));
   char buf[160];
   for (const OrientedPoint& p : points) {
     const std::uint8_t rgb[3] = {p.has_color ? p.r : std::uint8_t(128), p.has_color ? p.g : std::uint8_t(128),
@@ -329,16 +330,25 @@ Status write_ply(const std::string& path, std::span<const OrientedPoint> points,
       int n = std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g %.6g %.6g %.6g", p.x, p.y, p.z, p.nx, p.ny, p.nz);
       if (with_color) n += std::snprintf(buf + n, sizeof buf - n, " %u %u %u", rgb[0], rgb[1], rgb[2]);
       buf[n++] = '\n';
-      out.write(buf, n);
+      out.append(buf, static_cast<std::size_t>(n));
     } else {
       float v[6] = {p.x, p.y, p.z, p.nx, p.ny, p.nz};
       if constexpr (std::endian::native != std::endian::little) {
         for (float& f : v) f = std::bit_cast<float>(__builtin_bswap32(std::bit_cast<std::uint32_t>(f)));
       }
-      out.write(reinterpret_cast<const char*>(v), sizeof v);
-      if (with_color) out.write(reinterpret_cast<const char*>(rgb), 3);
+      out.append(reinterpret_cast<const char*>(v), sizeof v);
+      if (with_color) out.append(reinterpret_cast<const char*>(rgb), 3);
     }
   }
+  return out;
+}
+
+Status write_ply(const std::string& path, std::span<const OrientedPoint> points, PlyFormat format,
+                 bool with_color) {
+  const std::string bytes = encode_ply(points, format, with_color);
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) return Error::make(Err::io, "cannot create '%s'", path.c_str());
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   out.flush();
   if (!out) return Error::make(Err::io, "write failed on '%s'", path.c_str());
   return ok_status();

@@ -17,7 +17,10 @@ Result<PointCloud> read_ply(const std::string& path);
 // Parses a whole PLY file already in memory (`what` names it in error messages).
 Result<PointCloud> parse_ply(std::span<const char> bytes, const char* what);
 
-// Writes x y z nx ny nz, plus red green blue when with_color (points without colour get grey).
+// The PLY file's bytes: x y z nx ny nz (float), plus red green blue (uchar) when with_color
+// (points without colour get grey); binary is little-endian whatever the host.
+std::string encode_ply(std::span<const OrientedPoint> points, PlyFormat format, bool with_color);
+// Writes encode_ply's bytes to `path`.
 Status write_ply(const std::string& path, std::span<const OrientedPoint> points, PlyFormat format,
                  bool with_color);
 

@@ -142,6 +142,12 @@ TEST_CASE("firmware modeling job: frames fed during the run, 3 ms slices, model 
   out.clear();
   REQUIRE(c->fn(ctx, a, out, later).ok());
   CHECK(board.storage().exists("model-test.ply"));
+  // Not over the object library's files, nor as anything but a .ply.
+  for (const char* bad : {"library.json", "lib-obj1.ply", "model.txt"}) {
+    a.v[1] = bad;
+    CHECK(c->fn(ctx, a, out, later).code() == Err::bad_argument);
+    CHECK_FALSE(board.storage().exists(bad));
+  }
   a.v[0] = "bogus";
   CHECK(c->fn(ctx, a, out, later).code() == Err::bad_argument);
 }

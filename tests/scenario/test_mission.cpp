@@ -98,6 +98,12 @@ TEST_CASE("mission: pick-and-carry on the default scene, then the library is reu
   for (const auto& p : cloud->points)
     near_box += std::hypot(p.x - 1.05, p.y) < 0.12 && p.z > 0.45 && p.z < 0.62;
   CHECK(near_box >= cloud->points.size() * 99 / 100);
+  // An export never overwrites the object library's files, nor leaves storage.
+  const auto index = b.board.storage().read("library.json");
+  REQUIRE(index.ok());
+  for (const char* bad : {"mission export library.json", "mission export lib-obj1.ply", "mission export ../model.ply"})
+    CHECK(final_line(b.send(bad)).rfind("error:3 ", 0) == 0);
+  CHECK(*b.board.storage().read("library.json") == *index);
   // The truth: the person holds the object.
   CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
   // Modeling and planning ran as background work: every control task kept its rate.
