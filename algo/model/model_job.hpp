@@ -154,6 +154,12 @@ class ModelJob {
   bool registered(int f) const;
   const BaCamera& camera(int f) const;
   std::span<const pc::OrientedPoint> points() const { return {points_.data(), points_.size()}; }
+  // Diagnostics (the bench's coverage diagnosis): the features of a tracked frame (nullptr
+  // before it is tracked), and the structure from motion once it has run (nullptr before).
+  const FrameFeatures* frame_features(int f) const {
+    return f >= 0 && static_cast<std::size_t>(f) < features_.size() ? &features_[static_cast<std::size_t>(f)] : nullptr;
+  }
+  const Sfm* structure() const { return sfm2_ ? &*sfm2_ : sfm1_ ? &*sfm1_ : nullptr; }
 
  private:
   void unit(const Budget& budget);  // one unit of the current stage; may change stage_ or fail

@@ -174,7 +174,10 @@ int main(int argc, char** argv) {
         ++tot.missed;
       } else {
         print_row(name, r, rendered::score(**scene, truth, r.model), tot);
-        if (diagnose) rendered::print_coverage_diagnosis(stderr, **scene, samples, r.visibility, r.model);
+        if (diagnose) {
+          rendered::print_coverage_diagnosis(stderr, **scene, samples, r.visibility, r.model);
+          rendered::print_feature_diagnosis(stderr, **scene, samples, r.feature_truth, r.model);
+        }
         long low = 0, far = 0;
         long zh[8] = {};
         for (const auto& p : r.model) {

@@ -19,6 +19,9 @@
 #include <unordered_map>
 #include <vector>
 
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
 #include "algo/capture/capture_plan.hpp"
 #include "algo/mesh/builtin_objects.hpp"
 #include "algo/mesh/mesh.hpp"
@@ -317,6 +320,24 @@ struct RunResult {
   model::ModelSummary summary;
   std::vector<pc::OrientedPoint> model;
   std::vector<Visibility> visibility;  // per RunSpec::visibility sample (diagnostic)
+  // Per frame (with RunSpec::visibility): where each of its features truly lies, from the
+  // renderer's z-buffer (diagnostic: which parts of the object the tracker reaches at all).
+  struct FeatureTruth {
+    Vec3 X = Vec3::Zero();  // world position of the surface under the feature's pixel
+    bool on_object = false; // that surface is the object's (not the desk or the room)
+    bool born = false;      // detected in this frame (its KLT chain starts here)
+    bool kept = false;      // the frame store keeps this frame's pixels for the dense stage
+    bool has_point = false; // its track got an SfM point and this observation is an inlier
+    bool visible_next = false;  // the next view sees this surface point (not hidden, in the image)
+    // When its chain ends though the next view sees it: what the tracker's LK (11 px window, 3
+    // levels) gives again: 1 status lost, 2 forward-backward over 0.5 px, 3 passed both (so the
+    // epipolar test dropped it), with the forward end's distance to the true projection.
+    int relk = 0;
+    float relk_err_px = 0;
+    std::int32_t chain = -1;
+    cv::Point2f px;
+  };
+  std::vector<std::vector<FeatureTruth>> feature_truth;
 };
 
 
@@ -357,6 +378,163 @@ inline void record_visibility(const emu::Renderer& r, const Pose3& camera_world,
     ++vis[i].kept;
     vis[i].best_deg = std::min(vis[i].best_deg, static_cast<float>(rad2deg(std::acos(std::clamp(cosang, -1.0, 1.0)))));
   }
+}
+
+// The true positions of frame `f`'s features just tracked (RunResult::feature_truth).
+inline void record_features(const emu::Renderer& r, const emu::StudioScene& S, const Pose3& camera_world, bool kept,
+                            const model::FrameFeatures& feats, std::int32_t& max_chain,
+                            std::vector<RunResult::FeatureTruth>* prev, std::vector<RunResult::FeatureTruth>& out,
+                            const cv::Mat* prev_gray = nullptr, const cv::Mat* gray = nullptr) {
+  const CameraModel& c = r.camera();
+  const auto depth = r.depth();
+  if (prev) {
+    const Pose3 to_cam = camera_world.inverse();
+    for (RunResult::FeatureTruth& t : *prev) {
+      if (!t.on_object) continue;
+      const Vec3 p = to_cam * t.X;
+      if (p.z() < emu::Renderer::kNear) continue;
+      const int u = static_cast<int>(std::lround(c.fx * p.x() / p.z() + c.cx));
+      const int v = static_cast<int>(std::lround(c.fy * p.y() / p.z() + c.cy));
+      if (u < 0 || v < 0 || u >= c.width || v >= c.height) continue;
+      t.visible_next = depth[static_cast<std::size_t>(v * c.width + u)] >= p.z() - 0.003;
+    }
+    if (prev_gray && gray) {
+      std::vector<std::int32_t> chains(feats.chain.begin(), feats.chain.end());
+      std::sort(chains.begin(), chains.end());
+      std::vector<cv::Point2f> from, truth;
+      std::vector<std::size_t> which;
+      for (std::size_t j = 0; j < prev->size(); ++j) {
+        const RunResult::FeatureTruth& t = (*prev)[j];
+        if (!t.on_object || !t.visible_next || std::binary_search(chains.begin(), chains.end(), t.chain)) continue;
+        const Vec3 p = to_cam * t.X;
+        from.push_back(t.px);
+        truth.emplace_back(static_cast<float>(c.fx * p.x() / p.z() + c.cx), static_cast<float>(c.fy * p.y() / p.z() + c.cy));
+        which.push_back(j);
+      }
+      if (!from.empty()) {
+        std::vector<cv::Point2f> to, back;
+        std::vector<std::uint8_t> s1, s2;
+        const cv::TermCriteria tc(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+        cv::calcOpticalFlowPyrLK(*prev_gray, *gray, from, to, s1, cv::noArray(), cv::Size(11, 11), 3, tc);
+        cv::calcOpticalFlowPyrLK(*gray, *prev_gray, to, back, s2, cv::noArray(), cv::Size(11, 11), 3, tc);
+        for (std::size_t k = 0; k < which.size(); ++k) {
+          RunResult::FeatureTruth& t = (*prev)[which[k]];
+          const cv::Point2f d = back[k] - from[k], e = to[k] - truth[k];
+          t.relk = !s1[k] || !s2[k] ? 1 : d.dot(d) > 0.25f ? 2 : 3;
+          t.relk_err_px = std::sqrt(e.dot(e));
+        }
+      }
+    }
+  }
+  const auto ids = r.instance_ids();
+  const auto view = S.view();
+  std::int32_t seen = max_chain;
+  out.assign(feats.px.size(), {});
+  for (std::size_t j = 0; j < feats.px.size(); ++j) {
+    RunResult::FeatureTruth& t = out[j];
+    const int u = std::clamp(static_cast<int>(std::lround(feats.px[j].x)), 0, c.width - 1);
+    const int v = std::clamp(static_cast<int>(std::lround(feats.px[j].y)), 0, c.height - 1);
+    const std::size_t k = static_cast<std::size_t>(v * c.width + u);
+    const std::uint16_t id = ids[k];
+    t.on_object = id > 0 && view.instances[id - 1u].is_object && std::isfinite(depth[k]);
+    if (t.on_object) {
+      const double z = depth[k];
+      t.X = camera_world * Vec3((feats.px[j].x - c.cx) / c.fx * z, (feats.px[j].y - c.cy) / c.fy * z, z);
+    }
+    t.born = feats.chain[j] > seen;
+    t.chain = feats.chain[j];
+    t.px = feats.px[j];
+    t.kept = kept;
+    max_chain = std::max(max_chain, feats.chain[j]);
+  }
+}
+
+// After the run: which features' tracks got an SfM point (an inlier observation of it).
+inline void mark_points(const model::Sfm& sfm, std::vector<std::vector<RunResult::FeatureTruth>>& ft) {
+  const model::Tracks& T = sfm.tracks();
+  for (std::size_t f = 0; f < ft.size() && f < T.track_of.size(); ++f)
+    for (std::size_t j = 0; j < ft[f].size() && j < T.track_of[f].size(); ++j) {
+      const std::int32_t t = T.track_of[f][j];
+      if (t < 0 || !sfm.has_point(t)) continue;
+      for (const model::Observation* o = T.begin(t); o != T.end(t); ++o)
+        if (o->frame == static_cast<std::int32_t>(f) && o->feat == static_cast<std::int32_t>(j))
+          ft[f][j].has_point = sfm.obs_ok(static_cast<std::size_t>(o - T.obs.data()));
+    }
+}
+
+// The tracker's reach by height (fifths of the object's height): per stage, the object's
+// features (over all frames) and the share of the true surface within 5 mm of one of them.
+// Stages: any feature; one born there; one in a frame kept for the dense stage; one of those
+// whose track has an SfM point (the dense stage's triangle corners); the model itself.
+inline void print_feature_diagnosis(std::FILE* f, const emu::StudioScene& S, const std::vector<pc::OrientedPoint>& samples,
+                                    const std::vector<std::vector<RunResult::FeatureTruth>>& ft,
+                                    std::span<const pc::OrientedPoint> model_pts) {
+  double top = S.table_z;
+  for (const auto& q : samples) top = std::max(top, static_cast<double>(q.z));
+  auto band = [&](double z) { return std::clamp(static_cast<int>(5 * (z - S.table_z) / std::max(1e-6, top - S.table_z)), 0, 4); };
+  const char* names[4] = {"any feature", "born", "kept frame", "sfm point"};
+  for (int stage = 0; stage < 5; ++stage) {
+    std::vector<pc::OrientedPoint> pts;
+    long count[5] = {};
+    if (stage < 4) {
+      for (const auto& frame : ft)
+        for (const auto& t : frame) {
+          if (!t.on_object) continue;
+          if ((stage == 1 && !t.born) || (stage >= 2 && !t.kept) || (stage == 3 && !t.has_point)) continue;
+          pc::OrientedPoint p;
+          p.x = static_cast<float>(t.X.x()), p.y = static_cast<float>(t.X.y()), p.z = static_cast<float>(t.X.z());
+          pts.push_back(p);
+          ++count[band(t.X.z())];
+        }
+    } else {
+      pts.assign(model_pts.begin(), model_pts.end());
+      for (const auto& p : pts) ++count[band(p.z)];
+    }
+    const PointGrid grid(pts, 0.005);
+    long n[5] = {}, c[5] = {};
+    for (const auto& q : samples) {
+      const int b = band(q.z);
+      ++n[b];
+      c[b] += grid.any_within(Vec3(q.x, q.y, q.z), 0.005);
+    }
+    std::fprintf(f, "  reach of %-12s", stage < 4 ? names[stage] : "model");
+    for (int b = 0; b < 5; ++b)
+      std::fprintf(f, " %d-%d%%: %7ld pts %5.1f%%;", 20 * b, 20 * b + 20, count[b], n[b] ? 100.0 * static_cast<double>(c[b]) / static_cast<double>(n[b]) : 0.0);
+    std::fprintf(f, "\n");
+  }
+  // Where the KLT chains on the object end, by height: of the features in a frame whose chain
+  // does not go on into the next frame, those whose surface the next view still sees (lost by
+  // the tracker) and the rest (hidden or out of the image); and the chains' mean length.
+  long lost[5] = {}, hidden[5] = {}, carried[5] = {}, births[5] = {}, relk[5][4] = {};
+  std::vector<float> err[5];
+  for (std::size_t i = 0; i + 1 < ft.size(); ++i) {
+    std::vector<std::int32_t> next;
+    for (const auto& t : ft[i + 1]) next.push_back(t.chain);
+    std::sort(next.begin(), next.end());
+    for (const auto& t : ft[i]) {
+      if (!t.on_object) continue;
+      const int b = band(t.X.z());
+      births[b] += t.born;
+      if (std::binary_search(next.begin(), next.end(), t.chain)) ++carried[b];
+      else if (t.visible_next) {
+        ++lost[b];
+        ++relk[b][t.relk];
+        if (t.relk == 3) err[b].push_back(t.relk_err_px);
+      }
+      else ++hidden[b];
+    }
+  }
+  std::fprintf(f, "  chains ending          ");
+  for (int b = 0; b < 5; ++b)
+    std::fprintf(f, " %d-%d%%: %5ld carried %5ld lost %5ld hidden, %4.1f frames;", 20 * b, 20 * b + 20, carried[b], lost[b], hidden[b],
+                 births[b] ? static_cast<double>(carried[b] + lost[b] + hidden[b]) / static_cast<double>(births[b]) : 0.0);
+  std::fprintf(f, "\n  lost chains, LK again ");
+  for (int b = 0; b < 5; ++b) {
+    std::vector<double> e(err[b].begin(), err[b].end());
+    std::fprintf(f, " %d-%d%%: status %ld fb %ld passed %ld (err median %.2f px);", 20 * b, 20 * b + 20, relk[b][1], relk[b][2],
+                 relk[b][3], quantile(e, 0.5));
+  }
+  std::fprintf(f, "\n");
 }
 
 // Where the coverage is lost: the uncovered share of the true surface by height above the desk
@@ -434,6 +612,8 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
   const auto slice = static_cast<std::uint64_t>(spec.slice_ms * 1000);
   const auto clock = spec.cpu_clock ? thread_cpu_us : wall_us;
   StepState st = StepState::running;
+  std::int32_t max_chain = -1;  // diagnostic: the last KLT chain seen (record_features)
+  cv::Mat prev_gray;            // diagnostic: the previous view in grey (record_features)
   auto run_slices = [&](bool until_waiting) {
     const double c0 = thread_cpu_s();
     const auto w0 = wall_us(nullptr);
@@ -460,6 +640,17 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
       return out;
     }
     run_slices(true);  // the arm moves to the next view meanwhile
+    if (spec.visibility && st == StepState::running)
+      if (const model::FrameFeatures* ff = job.frame_features(i)) {
+        out.feature_truth.emplace_back();
+        const std::size_t n = out.feature_truth.size();
+        cv::Mat gray;
+        cv::cvtColor(cv::Mat(cam.height, cam.width, CV_8UC3, rgb.data()), gray, cv::COLOR_RGB2GRAY);
+        record_features(renderer, S, poses[static_cast<std::size_t>(i)], i % store.kept_every() == 0, *ff, max_chain,
+                        n > 1 ? &out.feature_truth[n - 2] : nullptr, out.feature_truth.back(),
+                        prev_gray.empty() ? nullptr : &prev_gray, &gray);
+        prev_gray = gray;
+      }
   }
   job.end_capture();
   const double c_before = out.cpu_s, w_before = out.wall_s;
@@ -476,6 +667,7 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
     out.status = job.error();
     return out;
   }
+  if (spec.visibility && job.structure()) mark_points(*job.structure(), out.feature_truth);
   out.model.assign(job.points().begin(), job.points().end());
   out.points = static_cast<long>(out.model.size());
   return out;
