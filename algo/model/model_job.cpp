@@ -299,7 +299,7 @@ void ModelJob::track_unit() {
     if (!fr) return fail(fr.error());
     track_frame_.emplace(std::move(*fr));
     features_.emplace_back(&mr_);
-    Status s = tracker_.begin_frame(track_frame_->gray, features_.back(), keyframe(i));
+    Status s = tracker_.begin_frame(track_frame_->gray, features_.back(), keyframe(i), birth_roi(i));
     if (!s) return fail(s.error());
     return;
   }
@@ -313,6 +313,16 @@ void ModelJob::track_unit() {
   sum_.features += features_.back().size();
   sum_.frames = static_cast<int>(features_.size());
   if (cfg_.tracker.sequential && keyframe(i)) queue_pairs_of(i);
+}
+
+// The object's image region in frame f (ModelConfig::birth_roi_m), from its prior pose.
+cv::Vec3f ModelJob::birth_roi(int f) const {
+  if (cfg_.birth_roi_m <= 0 || !cfg_.crop || cfg_.poses == PoseMode::none || static_cast<int>(cfg_.given_R.size()) <= f)
+    return {};
+  const Vec3 c = cfg_.given_R[static_cast<std::size_t>(f)] * cfg_.crop_centre + cfg_.given_t[static_cast<std::size_t>(f)];
+  if (c.z() <= cfg_.birth_roi_m) return {};
+  return {static_cast<float>(cfg_.K.fx * c.x() / c.z() + cfg_.K.cx), static_cast<float>(cfg_.K.fy * c.y() / c.z() + cfg_.K.cy),
+          static_cast<float>(cfg_.K.fx * cfg_.birth_roi_m / c.z())};
 }
 
 // A new keyframe is matched with the previous match_window keyframes and, with arm priors,

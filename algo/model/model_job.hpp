@@ -83,6 +83,10 @@ struct ModelConfig {
   // standing on it within crop_radius (desk_segment.hpp); without a plane, the radius crop.
   bool crop = false;
   DeskSegmentParams segment;
+  // With crop and pose priors: the tracker's births favour the object's image region, the disc
+  // of this radius about crop_centre seen from the frame's prior pose (TrackerParams::
+  // roi_quality; 0: no region).
+  double birth_roi_m = 0;
   Vec3 crop_centre = Vec3::Zero();
   double crop_radius = 0.15;
   // With crop: fewer model points than this left on the object (standing on the desk within
@@ -175,6 +179,7 @@ class ModelJob {
   bool keyframe(int f) const { return !cfg_.keyframes_only || !cfg_.tracker.sequential || src_.keeps(f); }
   bool loop_from_given() const { return cfg_.poses == PoseMode::prior && cfg_.tracker.sequential; }
   void queue_pairs_of(int f);
+  cv::Vec3f birth_roi(int f) const;
   const Sfm& sfm() const { return sfm2_ ? *sfm2_ : *sfm1_; }
 
   const FrameSource& src_;

@@ -87,12 +87,13 @@ Status Tracker::add_frame(const cv::Mat& gray, FrameFeatures& out) {
   }
 }
 
-Status Tracker::begin_frame(const cv::Mat& gray, FrameFeatures& out, bool keyframe) {
+Status Tracker::begin_frame(const cv::Mat& gray, FrameFeatures& out, bool keyframe, cv::Vec3f roi) {
   if (gray.empty() || gray.type() != CV_8UC1) return Error::make(Err::bad_argument, "tracker needs an 8-bit gray frame");
   if (in_frame()) return Error::make(Err::busy, "frame %d still being tracked", frames_);
   gray_ = gray;
   out_ = &out;
   keyframe_ = keyframe;
+  roi_ = p_.roi_quality > 0 ? roi : cv::Vec3f();
   px_.clear();
   chain_.clear();
   cursor_ = 0;
@@ -226,7 +227,7 @@ void Tracker::unit() {
       const int r0 = static_cast<int>(cursor_), r1 = std::min(gray_.rows, r0 + std::max(1, p_.strip_rows));
       cv::Mat strip = eig_.rowRange(r0, r1), dil;
       cv::dilate(strip, dil, cv::Mat());
-      const float thresh = static_cast<float>(p_.quality) * eig_max_;
+      const float thresh = static_cast<float>(roi_[2] > 0 ? std::min(p_.quality, p_.roi_quality) : p_.quality) * eig_max_;
       for (int y = std::max(r0, 1); y < std::min(r1, gray_.rows - 1); ++y) {
         const float* e = eig_.ptr<float>(y);
         const float* d = dil.ptr<float>(y - r0);
@@ -240,6 +241,7 @@ void Tracker::unit() {
     }
     case Phase::select: {
       // Strongest first, none nearer than min_distance to a tracked or an accepted corner.
+      if (roi_[2] > 0) rank_roi_first();
       std::sort(corners_.begin(), corners_.end(), [](const Corner& a, const Corner& b) {
         return a.v != b.v ? a.v > b.v : (a.y != b.y ? a.y < b.y : a.x < b.x);
       });
@@ -413,6 +415,25 @@ bool Tracker::derivative_strip_unit() {
   level_row_ = r1;
   if (level_row_ >= img.rows) ++level_, level_row_ = 0;
   return level_ <= levels;
+}
+
+bool Tracker::in_roi(int x, int y) const {
+  const float dx = static_cast<float>(x) - roi_[0], dy = static_cast<float>(y) - roi_[1];
+  return dx * dx + dy * dy <= roi_[2] * roi_[2];
+}
+
+// roi_quality: a candidate inside the object's region ranks by its share of the frame's best
+// corner plus one, above every candidate outside (ranked by that share alone); each keeps only
+// what passes its own level (roi_quality inside, quality outside).
+void Tracker::rank_roi_first() {
+  const float q_roi = static_cast<float>(p_.roi_quality) * eig_max_, q = static_cast<float>(p_.quality) * eig_max_;
+  std::size_t w = 0;
+  for (const Corner& c : corners_) {
+    const bool inside = in_roi(c.x, c.y);
+    if (c.v < (inside ? q_roi : q)) continue;
+    corners_[w++] = {(inside ? 1 : 0) + c.v / eig_max_, c.x, c.y};
+  }
+  corners_.resize(w);
 }
 
 void Tracker::start_tracking() {

@@ -58,6 +58,12 @@ struct TrackerParams {
   // an offline choice for small wide-baseline sets, not the firmware's stream.
   Descriptor descriptor = Descriptor::orb;
   SiftParams sift;
+  // Births where the object is (0: off). A frame may come with the object's image region (a
+  // disc: Tracker::begin_frame); corners inside it above roi_quality x the frame's best corner
+  // are born before any outside it (those keep `quality`). The lit desk and room hold most of a
+  // view's strong corners, and the shaded, faintly textured lower side of a round object lost
+  // nearly every birth to them (apple, 134 views: 5 of 1500 features a frame on its lower fifth).
+  double roi_quality = 0;
   int subpix_iterations = 20; // cornerSubPix iterations of a new corner (or until it moves < subpix_eps px)
   double subpix_eps = 0.01;
   int chunk_points = 96;      // points per LK / sub-pixel / ORB unit
@@ -78,7 +84,8 @@ class Tracker {
   // that is not a `keyframe` gets no descriptors (has_desc all 0, desc empty) and, unless it
   // lost more than half of max_features, no new corners: a stream matches by descriptor and
   // adjusts only its keyframes, and KLT carries the corners through the frames between them.
-  Status begin_frame(const cv::Mat& gray, FrameFeatures& out, bool keyframe = true);
+  // `roi` (x, y, radius in pixels; radius <= 0: none) is where the object is (roi_quality).
+  Status begin_frame(const cv::Mat& gray, FrameFeatures& out, bool keyframe = true, cv::Vec3f roi = {});
   // One bounded unit; true when the frame is complete (features in `out`).
   Result<bool> step_unit();
   bool in_frame() const { return phase_ != Phase::idle; }
@@ -95,6 +102,8 @@ class Tracker {
   void unit();  // may throw cv::Exception
   Result<bool> sift_unit();
   void start_births();
+  bool in_roi(int x, int y) const;
+  void rank_roi_first();
   void start_tracking();
   bool pyramid_level_unit();  // false when every level is built
   bool derivative_strip_unit();
@@ -120,6 +129,7 @@ class Tracker {
   std::vector<std::int32_t> cand_id_;
   cv::Mat eig_;                        // corner response of the frame
   float eig_max_ = 0;
+  cv::Vec3f roi_;                      // the frame's object region (roi_quality)
   struct Corner { float v; int x, y; };
   std::vector<Corner> corners_;
   std::size_t born_begin_ = 0;

@@ -41,6 +41,8 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_FB_MAX_PX")) c.tracker.fb_max_px = std::atof(e);
   if (const char* e = std::getenv("BENCH_FEATURES")) c.tracker.max_features = std::atoi(e);
   if (const char* e = std::getenv("BENCH_QUALITY")) c.tracker.quality = std::atof(e);
+  if (const char* e = std::getenv("BENCH_ROI_M")) c.birth_roi_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_ROI_QUALITY")) c.tracker.roi_quality = std::atof(e);
   if (const char* e = std::getenv("BENCH_MIN_DISTANCE")) c.tracker.min_distance = std::atof(e);
   if (const char* e = std::getenv("BENCH_SUBPIX_ITERATIONS")) c.tracker.subpix_iterations = std::atoi(e);
   if (const char* e = std::getenv("BENCH_SUBPIX_EPS")) c.tracker.subpix_eps = std::atof(e);
