@@ -142,14 +142,16 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // (bench_model_rendered --diagnose) showed the lower parts lost at the corners: on the apple
   // 88 % of a frame's 1500 features lay on the desk and room, 5 a frame on its lower fifth, and
   // the few SfM points there left Delaunay triangles over 6.5 cm long (rejected). 134 views,
-  // side by side with it off (coverage %, median / p90 mm): banana 72.4 -> 85.4 (0.73 / 2.37 ->
-  // 0.90 / 2.50, normals 14.3 -> 14.1 deg), apple 57.8 -> 66.2 (0.48 / 1.30 -> 0.57 / 1.42),
-  // drill 70.5 -> 70.9, mustard 84.1 -> 85.2, built-in box 90.6 -> 92.0, can 92.0 -> 92.7,
-  // cracker box 94.7 -> 93.8, bottle 98.8 -> 98.3, soup can 92.9 and potted meat 97.4 the same,
-  // medians 0.01-0.17 mm worse; the plain box still refused (62 points on it); the same features
-  // per frame, so the same tracking work. 10 cm: banana 90.1 (normals 14.8), apple 62.5, drill
-  // 72.2; 12 cm: banana 82.1, apple 60.3, drill 73.6. Inside the region at a sixth of the
-  // quality level (0.0005): apple 69.8, banana 94.7 but normals 16.6, drill p90 13.3 mm.
+  // side by side with it off (coverage %, median / p90 mm; deterministic, the same in 3 runs):
+  // banana 72.4 -> 85.2 (0.73 / 2.37 -> 0.89 / 2.55, normals 14.3 -> 14.0 deg), apple 57.8 ->
+  // 69.7 (0.48 / 1.30 -> 0.60 / 1.42), drill 70.5 -> 70.9, mustard 84.1 -> 85.2, built-in box
+  // 90.6 -> 92.0, can 92.0 -> 92.7, cracker box 94.7 -> 93.8, bottle 98.8 -> 98.3, soup can 92.9
+  // and potted meat 97.4 the same, medians 0.01-0.16 mm worse; the plain box still refused (42
+  // points on it); the same features per frame, so the same tracking work (job CPU within the
+  // loaded machine's noise). Inside the region at half the quality level (0.0015): apple 68.0,
+  // drill 76.7, but banana normals 15.5. Measured with an earlier ranking (the region's corners
+  // by their share of its own best): 10 cm: banana 90.1 (normals 14.8), apple 62.5, drill 72.2;
+  // 12 cm: banana 82.1, apple 60.3, drill 73.6; 8 cm at 0.0005: drill p90 13.3 mm.
   mc.birth_roi_m = 0.08;
   mc.tracker.roi_quality = mc.tracker.quality;
   mc.max_points = cfg.max_points;
