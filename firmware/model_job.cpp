@@ -136,7 +136,17 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // it). 40 %: mustard 85.1, banana 74.0 but p90 2.63, normals 14.7; 80 %: mustard 82.5, apple
   // 55.1. Every 2nd plain pixel only (vouch_every 2): apple 56.3, the cracker box still full.
   mc.dense.vouch_share = 0.6;
-  mc.dense.vouch_min = 4;
+  // One textured pixel that matched is word enough (with the births in the object's region
+  // below). The lower sides' triangles are dark: on the apple 81 % of the pixels between 40 and
+  // 60 % of its height are too plain to match, so few triangles there had 4 textured pixels.
+  // 134 views, side by side with 4: apple 69.7 -> 74.3 % (0.60 / 1.42 -> 0.61 / 1.45 mm),
+  // banana 85.2 -> 86.4 (0.89 / 2.55 -> 0.90 / 2.64, normals 14.0 -> 14.3 deg), drill 70.9 ->
+  // 71.9, mustard 85.2 -> 86.2, can 92.7 -> 93.8, cracker box 93.8 -> 93.2, the rest within 0.4
+  // points, p90 up to 0.12 mm worse (soup can 1.50 -> 1.62); the plain box still refused (42
+  // points on it); dense stage CPU the same within noise (apple 0.15-0.19 s, mustard 0.25-0.30).
+  // 2: apple 72.6, drill 71.5. Not taken: Delaunay edges up to 4 cm (max_edge_m) instead of 3:
+  // apple 74.3, drill 73.7, but banana p90 2.86 mm, normals 15.1; 3.5 cm: banana normals 14.9.
+  mc.dense.vouch_min = 1;
   // Corner births inside the object's image region (8 cm about the given position, seen from
   // each frame's prior pose) before any outside it, at the same quality level. The diagnosis
   // (bench_model_rendered --diagnose) showed the lower parts lost at the corners: on the apple
