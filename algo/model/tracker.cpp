@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <numeric>
+#include <random>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -77,6 +78,48 @@ void describe(const cv::Mat& gray, FrameFeatures& f) {
   describe_range(gray, f, 0, f.size());
 }
 
+void EpipolarRansac::start(std::vector<cv::Point2f> a, std::vector<cv::Point2f> b, double px, int unit_iterations, int max_iterations) {
+  a_ = std::move(a), b_ = std::move(b);
+  px_ = px;
+  unit_ = std::max(1, unit_iterations);
+  max_ = std::max(unit_, max_iterations);
+  units_ = 0, best_ = -1, iterations_ = 0;
+  order_.resize(a_.size());
+  std::iota(order_.begin(), order_.end(), std::size_t{0});
+}
+
+bool EpipolarRansac::step() {
+  const std::size_t n = std::min(a_.size(), b_.size());
+  if (n < 8) return true;
+  const std::vector<cv::Point2f>* pa = &a_;
+  const std::vector<cv::Point2f>* pb = &b_;
+  if (units_ > 0) {
+    std::mt19937 rng(1000003u * static_cast<unsigned>(units_) + 17u);
+    std::shuffle(order_.begin(), order_.end(), rng);
+    sa_.clear(), sb_.clear();
+    for (std::size_t k = 0; k < n; ++k) sa_.push_back(a_[order_[k]]), sb_.push_back(b_[order_[k]]);
+    pa = &sa_, pb = &sb_;
+  }
+  const int iters = static_cast<int>(std::min<long>(unit_, max_ - iterations_));
+  ++units_;
+  iterations_ += iters;
+  std::vector<std::uint8_t> inl;
+  cv::Mat F = cv::findFundamentalMat(*pa, *pb, cv::FM_RANSAC, px_, 0.999, iters, inl);
+  if (F.rows == 3 && F.cols == 3) {
+    cv::Matx33d Fm;
+    F.convertTo(cv::Mat(3, 3, CV_64F, Fm.val), CV_64F);
+    const double t2 = px_ * px_;
+    int count = 0;
+    for (std::size_t i = 0; i < n; ++i) count += epipolar_error2(Fm, a_[i], b_[i]) <= t2;
+    if (count > best_) best_ = count, F_ = Fm;
+  }
+  // Hypotheses needed for 0.999 confidence at the best model's inlier share (as OpenCV's
+  // RANSAC stops inside a unit).
+  const double w = std::max(0, best_) / static_cast<double>(n);
+  const double need = w >= 1 ? 1 : (w <= 0 ? 1e18 : std::log(1 - 0.999) / std::log(1 - std::pow(w, 7)));
+  return static_cast<double>(iterations_) >= std::min(need, static_cast<double>(max_));
+}
+
 Status Tracker::add_frame(const cv::Mat& gray, FrameFeatures& out) {
   Status s = begin_frame(gray, out);
   if (!s) return s;
@@ -96,6 +139,7 @@ Status Tracker::begin_frame(const cv::Mat& gray, FrameFeatures& out, bool keyfra
   roi_ = p_.roi_quality > 0 ? roi : cv::Vec3f();
   px_.clear();
   chain_.clear();
+  ransac_started_ = false;
   cursor_ = 0;
   level_ = 0;
   level_row_ = 0;
@@ -183,24 +227,27 @@ void Tracker::unit() {
     }
     case Phase::epipolar: {
       // Tracks that slid along an edge or jumped to a look-alike break the epipolar geometry.
-      // The RANSAC runs on an even sample of the tracks (its cost is bounded by the sample),
-      // then every track is classified against the model found.
+      // The RANSAC runs on an even sample of the tracks, a bounded number of hypotheses per unit
+      // (EpipolarRansac), then every track is classified against the model found.
       const std::size_t n = cand_a_.size();
-      std::vector<std::uint8_t> keep(n, 1);
       if (n >= 8) {
-        const std::size_t cap = static_cast<std::size_t>(std::max(8, p_.epipolar_sample));
-        const std::size_t stride = (n + cap - 1) / cap;
-        std::vector<cv::Point2f> sa, sb;
-        for (std::size_t i = 0; i < n; i += stride) sa.push_back(cand_a_[i]), sb.push_back(cand_b_[i]);
-        work_.points = static_cast<int>(sa.size());
-        std::vector<std::uint8_t> inl;
-        cv::Mat F = cv::findFundamentalMat(sa, sb, cv::FM_RANSAC, p_.epipolar_px, 0.999, 1000, inl);
-        if (F.rows == 3 && F.cols == 3) {
-          cv::Matx33d Fm;
-          F.convertTo(cv::Mat(3, 3, CV_64F, Fm.val), CV_64F);
-          const double t2 = p_.epipolar_px * p_.epipolar_px;
-          for (std::size_t i = 0; i < n; ++i) keep[i] = epipolar_error2(Fm, cand_a_[i], cand_b_[i]) <= t2;
+        if (!ransac_started_) {
+          const std::size_t cap = static_cast<std::size_t>(std::max(8, p_.epipolar_sample));
+          const std::size_t stride = (n + cap - 1) / cap;
+          std::vector<cv::Point2f> sa, sb;
+          for (std::size_t i = 0; i < n; i += stride) sa.push_back(cand_a_[i]), sb.push_back(cand_b_[i]);
+          ransac_.start(std::move(sa), std::move(sb), p_.epipolar_px, p_.epipolar_unit_iterations, p_.epipolar_iterations);
+          ransac_started_ = true;
         }
+        const bool done = ransac_.step();
+        work_.points = static_cast<int>(std::min<std::size_t>(n, static_cast<std::size_t>(std::max(8, p_.epipolar_sample))));
+        if (!done) return;
+      }
+      ransac_started_ = false;
+      std::vector<std::uint8_t> keep(n, 1);
+      if (n >= 8 && ransac_.has_model()) {
+        const double t2 = p_.epipolar_px * p_.epipolar_px;
+        for (std::size_t i = 0; i < n; ++i) keep[i] = epipolar_error2(ransac_.model(), cand_a_[i], cand_b_[i]) <= t2;
       }
       for (std::size_t i = 0; i < n; ++i)
         if (keep[i]) px_.push_back(cand_b_[i]), chain_.push_back(cand_id_[i]);
@@ -455,7 +502,7 @@ void Tracker::start_births() {
   want_ = p_.max_features - static_cast<int>(px_.size());
   corners_.clear();
   cursor_ = 0;
-  if (want_ > p_.max_features / 10 && (keyframe_ || want_ > p_.max_features / 2)) {
+  if (want_ > p_.max_features / 10 && (keyframe_ || want_ > p_.nonkey_birth_lost * p_.max_features)) {
     eig_.create(gray_.size(), CV_32FC1);
     eig_max_ = 0;
     phase_ = Phase::response;

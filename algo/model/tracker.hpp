@@ -38,8 +38,9 @@ struct TrackerParams {
   // mustard 78.0 -> 80.3, drill 68.5 -> 71.3, built-in box 83.1 -> 82.8, medians up to 0.14 mm
   // worse (all still inside the targets), but the worst tracking slice ran 12-16 ms late on
   // the mustard bottle in three runs (5-6 ms with the full backward pass): a 3 ms slice must
-  // not hold the loop for three control periods. The late units are the per-frame epipolar
-  // RANSAC (one unit, up to 1000 iterations) fed the extra outliers; capped at 300 iterations
+  // not hold the loop for three control periods. The late units were the per-frame epipolar
+  // RANSAC (then one unit, up to 1000 iterations; now in units, epipolar_unit_iterations) fed
+  // the extra outliers; capped at 300 iterations
   // no unit passed 6 ms, and side by side on a quiet machine (default -> level 0 + 300): job
   // CPU <= 5 s on 8 -> 9 of 10 (banana 5.44 -> 4.86, apple 5.47 -> 5.27 still over), mustard
   // 78.0 -> 80.2 % (inside the 1.5-point run-to-run spread), medians 0.01-0.14 mm worse on all
@@ -47,8 +48,36 @@ struct TrackerParams {
   int klt_back_levels = -1;
   int klt_back_iterations = -1;
   double fb_max_px = 0.5;     // forward-backward disagreement that kills a track
+  // A frame that is not a keyframe gets new corners only when it lost more than this share of
+  // max_features. Most of tracking's CPU goes to corners born where they die at once (on the
+  // rendered desk's wood grain 59 % of tracks fail the forward-backward check; a 40 px square
+  // whose newborns all died keeps 8 % of the next ones), and a stream loses more than half of
+  // its 1500 features in nearly every frame, so at 0.5 every frame is refilled. Not taken
+  // (134 views, one run each, same binary, loaded machine, before the object-region births):
+  // 1 (refill keyframes only) cut the job's CPU by 33-45 % on all ten objects (banana 7.25 -> 4.49 s, apple 6.97 -> 4.23) with
+  // banana 0.73 / 2.37 -> 0.63 / 2.13 mm, soup 0.64 / 1.51 -> 0.58 / 1.16, but built-in box
+  // covered 90.6 -> 85.2 %, apple 57.8 -> 54.0 (0.48 / 1.30 -> 0.52 / 1.37 mm), mustard
+  // 0.37 -> 0.42 mm, potted meat 0.61 -> 0.65; with 2000 features banana 78.7 %, box still
+  // 85.2, potted meat 0.72 / 1.42 mm; with 2500 banana 82.3 %, apple 61.8 % but 0.57 / 1.40 mm,
+  // box 85.2. 0.75: banana 75.9 %, apple 0.59 mm; 0.85: apple 54.4 %.
+  // Also measured and dropped: no sub-pixel refinement of a non-keyframe's newborns (banana
+  // 0.65 / 2.15 mm 74.4 %, apple 0.57 / 1.50 mm); births capped at 2 in such dead squares
+  // (banana covered 66.0 %); each track's LK started where its last motion would take it
+  // (constant image velocity; no fewer failures: the failing tracks are the newborn ones), or
+  // newborns where their square's tracks moved (15 % fewer failures, banana covered 67.4 %).
+  double nonkey_birth_lost = 0.5;
   double epipolar_px = 1.5;   // RANSAC threshold against the previous frame
   int epipolar_sample = 384;  // the RANSAC sees at most this many tracks (spread over all); all are then classified
+  // The RANSAC runs in units of at most epipolar_unit_iterations hypotheses (EpipolarRansac),
+  // until the usual 0.999 confidence bound or epipolar_iterations in all. One 1000-hypothesis
+  // unit (the default: one call, as before) held a slice 12-24 ms when many tracks were bad
+  // (level-0 backward pass; refilling keyframes only); 200 a unit kept those runs at 5.1 ms
+  // (apple, was 24.7) and 2.2 ms (mustard, was 12.0). Not the default: 134 views after the
+  // object-region births, 200 gives the same models on nine of ten objects, but the mustard
+  // bottle 0.41 / 1.04 -> 0.42 / 1.11 mm, 85.2 -> 85.0 % (before them 0.37 / 1.17 -> 0.34 /
+  // 1.18, 84.1 -> 86.2): a bound to take together with what feeds the RANSAC more outliers.
+  int epipolar_unit_iterations = 1000;
+  int epipolar_iterations = 1000;
   // true: frames are a stream (the arm's capture) and KLT follows features from one frame to
   // the next. false: an unordered set (Middlebury files are not in ring order): every frame
   // detects its own corners and only descriptor matches link them.
@@ -74,6 +103,32 @@ struct TrackerParams {
 struct UnitWork {
   int points = 0;  // features handled (LK, sub-pixel, ORB, RANSAC sample)
   long pixels = 0; // pixels handled (pyramid, corner response)
+};
+
+// Fundamental-matrix RANSAC (OpenCV's 7-point FM_RANSAC) over fixed correspondences, resumable:
+// each step() runs at most unit_iterations hypotheses, the first on the points in the order
+// given (so a set that converges within one unit gets what one whole call would give), each
+// later one on a fresh seeded shuffle (OpenCV's RANSAC draws the same hypotheses for the same
+// input). The model with the most inliers (error epipolar_error2 <= px^2 over all points) is
+// kept; it is done when its inlier share makes the iterations so far reach 0.999 confidence for
+// 7-point samples, or after max_iterations.
+class EpipolarRansac {
+ public:
+  void start(std::vector<cv::Point2f> a, std::vector<cv::Point2f> b, double px, int unit_iterations, int max_iterations);
+  bool step();  // true when done (also when there are fewer than 8 points)
+  bool has_model() const { return best_ >= 0; }
+  const cv::Matx33d& model() const { return F_; }
+  int inliers() const { return best_; }
+  int units() const { return units_; }
+  long iterations() const { return iterations_; }
+
+ private:
+  std::vector<cv::Point2f> a_, b_, sa_, sb_;
+  std::vector<std::size_t> order_;
+  double px_ = 1.5;
+  int unit_ = 200, max_ = 1000, units_ = 0, best_ = -1;
+  long iterations_ = 0;
+  cv::Matx33d F_;
 };
 
 class Tracker {
@@ -127,6 +182,8 @@ class Tracker {
   std::vector<std::int32_t> chain_;
   std::vector<cv::Point2f> cand_a_, cand_b_;  // tracks that passed forward-backward
   std::vector<std::int32_t> cand_id_;
+  EpipolarRansac ransac_;
+  bool ransac_started_ = false;
   cv::Mat eig_;                        // corner response of the frame
   float eig_max_ = 0;
   cv::Vec3f roi_;                      // the frame's object region (roi_quality)

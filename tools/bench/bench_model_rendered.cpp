@@ -39,6 +39,9 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_KLT_BACK_LEVELS")) c.tracker.klt_back_levels = std::atoi(e);
   if (const char* e = std::getenv("BENCH_KLT_BACK_ITERATIONS")) c.tracker.klt_back_iterations = std::atoi(e);
   if (const char* e = std::getenv("BENCH_FB_MAX_PX")) c.tracker.fb_max_px = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EPIPOLAR_UNIT_ITERATIONS")) c.tracker.epipolar_unit_iterations = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_EPIPOLAR_ITERATIONS")) c.tracker.epipolar_iterations = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_NONKEY_BIRTH_LOST")) c.tracker.nonkey_birth_lost = std::atof(e);
   if (const char* e = std::getenv("BENCH_FEATURES")) c.tracker.max_features = std::atoi(e);
   if (const char* e = std::getenv("BENCH_QUALITY")) c.tracker.quality = std::atof(e);
   if (const char* e = std::getenv("BENCH_ROI_M")) c.birth_roi_m = std::atof(e);
