@@ -284,12 +284,9 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
         const float tmean = static_cast<float>(mean);
         for (float& g : tpl_) g -= tmean;
         // Affine prediction, snapped onto the epipolar line.
-        Vec3 l = F_ * Vec3(x, y, 1);
-        double ln = std::hypot(l.x(), l.y());
-        if (ln < 1e-12) continue;
-        l /= ln;
-        Vec2 q(A(0, 0) * x + A(0, 1) * y + A(0, 2), A(1, 0) * x + A(1, 1) * y + A(1, 2));
-        q -= (l.x() * q.x() + l.y() * q.y() + l.z()) * Vec2(l.x(), l.y());
+        Vec3 l;
+        Vec2 q;
+        if (!predict_on_epipolar(A, x, y, l, q)) continue;
         Vec2 d(-l.y(), l.x());
         if (q.x() < margin_bx || q.y() < margin_by || q.x() >= gb.cols - margin_bx || q.y() >= gb.rows - margin_by) {
           ++st.rej_edge;
@@ -332,12 +329,9 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
     const long matched = st.accepted - acc0;
     if (p_.vouch_share <= 0 || tested < p_.vouch_min || double(matched) < p_.vouch_share * double(tested)) return;
     for (const cv::Point& px : plain_) {
-      Vec3 l = F_ * Vec3(px.x, px.y, 1);
-      const double ln = std::hypot(l.x(), l.y());
-      if (ln < 1e-12) continue;
-      l /= ln;
-      Vec2 q(A(0, 0) * px.x + A(0, 1) * px.y + A(0, 2), A(1, 0) * px.x + A(1, 1) * px.y + A(1, 2));
-      q -= (l.x() * q.x() + l.y() * q.y() + l.z()) * Vec2(l.x(), l.y());
+      Vec3 l;
+      Vec2 q;
+      if (!predict_on_epipolar(A, px.x, px.y, l, q)) continue;
       if (!(q.x() >= 0 && q.y() >= 0 && q.x() < gb.cols - 1 && q.y() < gb.rows - 1)) continue;
       Vec3 rays[2] = {pixel_ray(K_, px.x, px.y), pixel_ray(K_, q.x(), q.y())};
       Vec3 X;
@@ -347,6 +341,16 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
       if (!emit(px.x, px.y, X, n, out, st)) return;
       ++st.vouched;
     }
+}
+
+bool DensePair::predict_on_epipolar(const cv::Matx23d& A, int x, int y, Vec3& l, Vec2& q) const {
+  l = F_ * Vec3(x, y, 1);
+  const double ln = std::hypot(l.x(), l.y());
+  if (ln < 1e-12) return false;
+  l /= ln;
+  q = Vec2(A(0, 0) * x + A(0, 1) * y + A(0, 2), A(1, 0) * x + A(1, 1) * y + A(1, 2));
+  q -= (l.x() * q.x() + l.y() * q.y() + l.z()) * Vec2(l.x(), l.y());
+  return true;
 }
 
 bool DensePair::emit(int x, int y, const Vec3& X, const Vec3& n, std::pmr::vector<pc::OrientedPoint>& out,

@@ -106,6 +106,9 @@ class DensePair {
  private:
   void fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st);
   bool flat_neighbourhood(const int id[3], const Vec3& n, const Vec3& X0) const;
+  // Pixel (x, y) of view a carried into b by the triangle's affine map A and moved onto its
+  // epipolar line l (normalised); false when the line is degenerate.
+  bool predict_on_epipolar(const cv::Matx23d& A, int x, int y, Vec3& l, Vec2& q) const;
   // Appends the point X seen at pixel (x, y) of view a with normal n; false when `out` is full.
   bool emit(int x, int y, const Vec3& X, const Vec3& n, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st);
   struct Key {
