@@ -4,8 +4,9 @@
 // with met / MISSED. Times are this thread's CPU time (one core), medians over --runs runs,
 // model building (voxels, fill, hierarchy) included, PLY/OBJ loading and sampling excluded.
 //
-//   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound]
-// --only and --mode exist for profiling one object under callgrind or perf.
+//   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--grasps]
+// --only and --mode exist for profiling one object under callgrind or perf; --grasps prints
+// every grasp each search returned (F, centre, approach, closing: to compare two builds).
 //
 // Measured 2026-12-14 20:00 with the arm-vs-desk test (d1294d7, otherwise idle machine, medians of
 // 3): hier total 8.0-42.0 ms (median 15.6; MISSED: cracker box 42.0, drill 26.5), exh / hier
@@ -137,7 +138,7 @@ std::string verdict_of(const Object& o, const grasp::SampleParams& sp, std::span
 int main(int argc, char** argv) {
   int runs = 5;
   std::string only, mode = "both";
-  bool judge = true, use_bound = true;
+  bool judge = true, use_bound = true, print_grasps = false;
   double seat_turn = grasp::PlannerParams{}.max_seat_turn_deg;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
@@ -145,9 +146,10 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--mode") && i + 1 < argc) mode = argv[++i];
     else if (!std::strcmp(argv[i], "--no-judge")) judge = false;
     else if (!std::strcmp(argv[i], "--no-bound")) use_bound = false;
+    else if (!std::strcmp(argv[i], "--grasps")) print_grasps = true;
     else if (!std::strcmp(argv[i], "--seat-turn") && i + 1 < argc) seat_turn = std::atof(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--seat-turn DEG]\n");
+      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--seat-turn DEG] [--grasps]\n");
       return 2;
     }
   }
@@ -230,6 +232,18 @@ int main(int argc, char** argv) {
                 se.verified, sh.weak, sh.collisions, sh.unreachable, sh.bounded, sh.certified, se.weak, se.collisions, se.unreachable, se.certified,
                 any.model_ms, h_search, e_search, search_ratio, h.ms, e.ms, ratio, fh, fe, gap,
                 std::max(h.high_water, e.high_water) / 1024, verdict.c_str());
+    if (print_grasps) {
+      auto dump = [&](const char* search, std::span<const grasp::Grasp> gs) {
+        for (std::size_t r = 0; r < gs.size(); ++r) {
+          const grasp::Grasp& g = gs[r];
+          std::printf("  %s %s #%zu F %.6f centre %.5f %.5f %.5f approach %.4f %.4f %.4f closing %.4f %.4f %.4f\n",
+                      o.name.c_str(), search, r + 1, g.F, g.center.x(), g.center.y(), g.center.z(), g.approach.x(),
+                      g.approach.y(), g.approach.z(), g.closing.x(), g.closing.y(), g.closing.z());
+        }
+      };
+      dump("hier", gh);
+      dump("exh", ge);
+    }
     std::fflush(stdout);
     const bool wide = o.name == "builtin:wide_box_200mm";
     if (wide) {
