@@ -3,6 +3,7 @@
 #include <ccd/ccd.h>
 
 #include <cmath>
+#include <limits>
 
 namespace magpie::grasp {
 
@@ -59,7 +60,24 @@ bool box_hits_desk(const Box& b, double table_z) {
   return b.centre.z() - reach < table_z;
 }
 
+// Whether one of the first `max_samples` points of box b's centre line along its approach axis,
+// every half voxel from the front face back, lies in a solid cell (a surface voxel or inside):
+// then the box certainly meets a voxel cube or the filled inside.
+bool axis_hits_solid(const Box& b, const VoxelModel& m, int max_samples) {
+  const Vec3 axis = b.axes.col(2);
+  const int n = static_cast<int>(std::floor(2 * b.half.z() / (0.5 * m.h)));
+  for (int i = n; i >= 0 && n - i < max_samples; --i)
+    if (m.solid(b.centre + (-b.half.z() + i * 0.5 * m.h) * axis)) return true;
+  return false;
+}
+
 }  // namespace
+
+bool hand_collides_quick(const std::array<Box, 3>& boxes, const VoxelModel& m, int palm_samples) {
+  for (const Box& b : boxes)
+    if (box_hits_desk(b, m.table_z)) return true;
+  return axis_hits_solid(boxes[2], m, palm_samples);
+}
 
 bool hand_collides(const std::array<Box, 3>& boxes, const VoxelModel& m, const Hierarchy& h) {
   // Cheapest rejections first. The desk: a few multiplies per box (a fifth of the rejections).
@@ -69,13 +87,8 @@ bool hand_collides(const std::array<Box, 3>& boxes, const VoxelModel& m, const H
   // collides (three quarters of the rejections). The palm first, walked from its front face
   // back, then the fingers from the tips: the object sits in front of the palm and between
   // the fingertips, so the first solid cell is usually met within a few lookups.
-  for (int k : {2, 0, 1}) {
-    const Box& b = boxes[k];
-    const Vec3 axis = b.axes.col(2);
-    const int n = static_cast<int>(std::floor(2 * b.half.z() / (0.5 * m.h)));
-    for (int i = n; i >= 0; --i)
-      if (m.solid(b.centre + (-b.half.z() + i * 0.5 * m.h) * axis)) return true;
-  }
+  for (int k : {2, 0, 1})
+    if (axis_hits_solid(boxes[k], m, std::numeric_limits<int>::max())) return true;
   const double hc = 0.5 * m.h;
   const double inflate = hc * std::sqrt(3.0);
   ccd_t ccd;

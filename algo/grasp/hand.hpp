@@ -27,6 +27,11 @@ struct HandPose {
 // -approach by `sweep` (the approach path from that far back; 0 = the pose only).
 std::array<Box, 3> hand_boxes(const GripperModel& g, const HandPose& pose, double opening, double sweep);
 
+// True only when hand_collides is certainly true, from its cheapest tests: a box below the desk
+// top, or one of the first `palm_samples` points of the palm's centre line, walked from its
+// front face back, in a solid cell of the model. False says nothing (hand_collides decides).
+bool hand_collides_quick(const std::array<Box, 3>& boxes, const VoxelModel& m, int palm_samples);
+
 // True when any box meets the desk (the half-space below table_z) or a voxel cube of the model.
 // The C cells' bounding spheres cull whole groups of voxels; a centre test decides the clear
 // voxel cases and the rest go to libccd's GJK.

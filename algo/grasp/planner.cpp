@@ -480,19 +480,35 @@ void GraspPlanner::generate(std::int32_t a) {
     // never be verified; skip the friction check and the heap (the bound only falls).
     if (!p_.exhaustive && key >= threshold()) continue;
     const Vec3 z_seat = (z - z.dot(seat) * seat).normalized();
-    if (!holds_against_gravity(seat, centre, z_seat, footprint_.first(nc), sum_m / minus, sum_p / plus)) {
-      stats_.weak += n_want;
-      continue;
-    }
+    // Cheapest first: a side whose hand certainly collides (a box below the desk top, or the
+    // palm's front in the object: 85-94 % of the sides that get this far on the cracker box,
+    // the drill and the built-in bottle) is dropped before the friction check, F3's bound and
+    // the heap. Exact: the same pose and boxes verify() builds, and hand_collides would say so.
+    Candidate cand[2];
+    bool alive[2] = {false, false};
     for (int s = 0; s < 2; ++s) {
       if (!want[s]) continue;
       const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
-      Candidate c{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
-                  static_cast<float>(f1), static_cast<float>(f2), 0.0f};
+      cand[s] = Candidate{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
+                          static_cast<float>(f1), static_cast<float>(f2), 0.0f};
+      alive[s] = certain[s] || !hand_collides_quick(hand_boxes(g, pose_of(cand[s]), cand[s].width + 2 * clearance,
+                                                                p_.pregrasp_back),
+                                                     m, kQuickPalmSamples);
+      if (!alive[s]) ++stats_.collisions, ++stats_.quick_collisions;
+    }
+    const int n_alive = int(alive[0]) + int(alive[1]);
+    if (n_alive == 0) continue;
+    if (!holds_against_gravity(seat, centre, z_seat, footprint_.first(nc), sum_m / minus, sum_p / plus)) {
+      stats_.weak += n_alive;
+      continue;
+    }
+    for (int s = 0; s < 2; ++s) {
+      if (!alive[s]) continue;
+      const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
+      Candidate c = cand[s];
       if (certain[s]) {  // only when checking certificates: it must collide
-        const HandPose pose{c.center.cast<double>(), c.closing.cast<double>(), c.approach.cast<double>()};
         stats_.certificate_broken +=
-            !hand_collides(hand_boxes(g, pose, c.width + 2 * clearance, p_.pregrasp_back), m, h);
+            !hand_collides(hand_boxes(g, pose_of(c), c.width + 2 * clearance, p_.pregrasp_back), m, h);
         ++stats_.certificate_checked;
         continue;
       }
@@ -568,7 +584,7 @@ void GraspPlanner::verify(const Candidate& c) {
     ++stats_.bounded;
     return;
   }
-  HandPose pose{c.center.cast<double>(), c.closing.cast<double>(), c.approach.cast<double>()};
+  const HandPose pose = pose_of(c);
   const double clearance = std::max(0.6 * m_->h, 0.002);
   const auto boxes = hand_boxes(g, pose, c.width + 2 * clearance, p_.pregrasp_back);
   if (hand_collides(boxes, *m_, *h_)) {

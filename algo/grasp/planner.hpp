@@ -10,7 +10,10 @@
 // Both searches use the same candidates. Neither builds an approach whose every candidate
 // certainly collides: a surface voxel lies inside the swept palm box of all of them, however
 // far the seat can turn the closing axis (palm_certain; 95-99 % of candidates collide, most of
-// them through the palm). Exhaustive evaluates every other candidate of every A voxel in full. Hierarchical is a branch and bound over C -> B -> A cells: a cell's bound on
+// them through the palm). A candidate whose hand certainly collides by hand_collides' cheapest
+// tests (the desk, the palm's front in the object) is dropped as soon as its pose is known,
+// before the friction check, F3 and the heap, in both searches (PlanStats::quick_collisions).
+// Exhaustive evaluates every other candidate of every A voxel in full. Hierarchical is a branch and bound over C -> B -> A cells: a cell's bound on
 // F2 (from its bounding sphere and normal cone; F1, F3 >= 0) orders the walk and prunes cells
 // that cannot beat the current best; seeds enter the heap by their own F2 bound and are
 // generated only when they come first; collision and IK run only on candidates whose F1 + F2
@@ -116,6 +119,7 @@ struct PlanStats {
   int verified = 0;     // went through collision and IK
   int weak = 0;         // the pads' friction could not hold the weight (torsion, slip)
   int collisions = 0;
+  int quick_collisions = 0;  // of them, dropped by hand_collides_quick before scoring (not verified)
   int unreachable = 0;
   int cells_visited = 0;
   int certified = 0;     // approaches not built: a voxel inside the palm of all their candidates
@@ -172,6 +176,13 @@ class GraspPlanner {
     std::int32_t side;
   };
 
+  // The hand pose a candidate stands for (verify() and the early collision test build the same).
+  static HandPose pose_of(const Candidate& c) {
+    return {c.center.cast<double>(), c.closing.cast<double>(), c.approach.cast<double>()};
+  }
+  // Palm centre-line points hand_collides_quick tests in generate(): the palm's front 7.5 mm,
+  // where the object is when it collides (measured: about one point tested per collision found).
+  static constexpr int kQuickPalmSamples = 4;
   double seat_slack() const;
   float f2_lower(const Vec3& q, const Vec3& x, double cone, double radius) const;
   float cell_bound(const Cell& c) const;
