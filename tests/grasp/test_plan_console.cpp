@@ -84,11 +84,13 @@ TEST_CASE("plan start/status/export runs the planner as the background job", "[g
   CHECK(test::final_line(b.send("plan status")).rfind("ok plan state=idle", 0) == 0);
   CHECK(test::final_line(b.send("plan export early.json")).rfind("error:5 ", 0) == 0);  // nothing planned yet
 
-  const std::string started = test::final_line(b.send("plan start can.ply"));
-  INFO(started);
-  REQUIRE(started.rfind("ok plan started can.ply points=", 0) == 0);
-  // The slot is taken while it runs: a second start is refused.
-  CHECK(test::final_line(b.send("plan start can.ply")).rfind("error:5 ", 0) == 0);
+  // The slot is taken while it runs: a second start is refused. Both lines go in one console
+  // read, so the second meets the slot before the job's first slice: the can's whole plan
+  // fits in a few slices of simulated time, and a start a few ticks later may find it done.
+  const std::string both = b.send("plan start can.ply\nplan start can.ply");
+  INFO(both);
+  REQUIRE(both.rfind("ok plan started can.ply points=", 0) == 0);
+  CHECK(test::final_line(both).rfind("error:5 ", 0) == 0);
   run_until_idle(b);
 
   const std::string status = test::final_line(b.send("plan status"));
