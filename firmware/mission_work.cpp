@@ -17,6 +17,7 @@ std::uint64_t stopwatch(const void* ctx) { return static_cast<const hal::Clock*>
 
 constexpr double kCropRadius = 0.14;   // points kept within this of the given position (xy) [m]
 constexpr double kCropAbove = 0.012;   // and this far above the desk top (desk points are noisy) [m]
+constexpr double kMaxObjectHeight = 0.40;  // above the desk top: the standing-parts grid's height [m]
 constexpr int kMinObjectPoints = 200;
 // The tug of the person taking the object before the jaws open (the robot has no wrist force
 // sensor and opens after a fixed time): planned grasps must hold the weight plus this pull
@@ -64,6 +65,7 @@ Result<model::Frame> CapturedFrames::load(int index) const {
 
 // ---- requests -------------------------------------------------------------------------------
 void MissionWork::begin_mission() {
+  parts_.reset();
   model_.reset();
   plan_.reset();
   hit_ = nullptr;
@@ -219,6 +221,7 @@ Status MissionWork::do_capture_plan() {
   // the rest.
   auto a = arena("modeling");
   if (!a) return a.error();
+  parts_.reset();
   model_.reset();
   (*a)->reset();
   const int capacity = views_.count + (legs_ > 1 ? kFarLegViews : 0);
@@ -292,6 +295,7 @@ StepState MissionWork::do_model(const Budget& b) {
     cfg.segment.up = Vec3::UnitZ();
     model_.emplace(frames_, **a, std::move(cfg));
   }
+  if (parts_) return keep_standing_parts(b);
   const StepState s = model_->step(b);
   if (s == StepState::running) return s;
   const model::ModelSummary& m = model_->summary();
@@ -303,6 +307,44 @@ StepState MissionWork::do_model(const Budget& b) {
   }
   if (Status c = crop_points(model_->points()); !c) {
     result_ = c;
+    return StepState::failed;
+  }
+  auto a = arena("modeling");
+  if (!a) {
+    result_ = a.error();
+    return StepState::failed;
+  }
+  // The site's desk top, world z up: the object stands on it.
+  model::DeskFrame desk;
+  desk.normal = Vec3::UnitZ();
+  desk.offset = -site_.desk.height;
+  desk.foot = Vec3(object_.x(), object_.y(), site_.desk.height);
+  desk.radius = kCropRadius;
+  desk.height = kMaxObjectHeight;
+  parts_memory_.emplace(**a);
+  try {
+    parts_.emplace(points_, desk, model::StandingPartsParams{}, &*parts_memory_);
+  } catch (const std::bad_alloc&) {
+    result_ = Error::make(Err::pool_exhausted, "modeling: standing parts: %s", parts_memory_->last_failure());
+    return StepState::failed;
+  }
+  return StepState::running;
+}
+
+StepState MissionWork::keep_standing_parts(const Budget& b) {
+  try {
+    if (parts_->step(b) == StepState::running) return StepState::running;
+  } catch (const std::bad_alloc&) {
+    result_ = Error::make(Err::pool_exhausted, "modeling: standing parts: %s", parts_memory_->last_failure());
+    return StepState::failed;
+  }
+  const std::size_t before = points_.size();
+  points_ = points_.first(parts_->size());
+  const std::size_t len = std::strlen(detail_);
+  std::snprintf(detail_ + len, sizeof detail_ - len, " floating=%zu", before - points_.size());
+  if (static_cast<int>(points_.size()) < kMinObjectPoints) {
+    result_ = Error::make(Err::no_texture, "modeling: %zu points stand on the desk, need %d", points_.size(),
+                          kMinObjectPoints);
     return StepState::failed;
   }
   return StepState::done;

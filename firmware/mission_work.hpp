@@ -26,7 +26,9 @@
 #include "algo/capture/capture_plan.hpp"
 #include "algo/core/arena.hpp"
 #include "algo/grasp/plan_job.hpp"
+#include "algo/model/arena_resource.hpp"
 #include "algo/model/model_job.hpp"
+#include "algo/model/standing_parts.hpp"
 #include "algo/nav/route.hpp"
 #include "firmware/object_library.hpp"
 #include "firmware/scheduler.hpp"
@@ -151,6 +153,7 @@ class MissionWork : public BackgroundJob {
   Status do_capture_plan();
   Status do_capture_frame();
   StepState do_model(const Budget& b);
+  StepState keep_standing_parts(const Budget& b);
   StepState do_plan(const Budget& b);
   Status do_load_library();
   Status do_motions();
@@ -183,6 +186,10 @@ class MissionWork : public BackgroundJob {
   int camera_failures_ = 0;
 
   std::optional<model::ModelJob> model_;
+  // After the crop: only the parts of the model that stand on the site's desk (the model's
+  // own desk plane is often not found: its dense pairs see little of the desk).
+  std::optional<model::ArenaResource> parts_memory_;
+  std::optional<model::StandingParts> parts_;
   std::optional<grasp::PlanJob> plan_;
   bool plan_started_ = false;
   double manip_ref_ = 0;

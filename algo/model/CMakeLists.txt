@@ -11,6 +11,7 @@ add_library(magpie_algo_model STATIC
   pose_eval.cpp
   dense.cpp
   desk_segment.cpp
+  standing_parts.cpp
   layer_check.cpp
   point_refine.cpp
   model_job.cpp

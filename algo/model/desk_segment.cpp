@@ -13,7 +13,7 @@ Vec3 pos(const pc::OrientedPoint& q) { return Vec3(q.x, q.y, q.z); }
 
 DeskSegmenter::DeskSegmenter(std::pmr::vector<pc::OrientedPoint>& pts, const Vec3& object, const DeskSegmentParams& p,
                              std::pmr::memory_resource* mr)
-    : pts_(pts), object_(object), p_(p), sample_(mr), rng_(p.seed) {}
+    : pts_(pts), object_(object), p_(p), mr_(mr), sample_(mr), rng_(p.seed) {}
 
 StepState DeskSegmenter::step(const Budget& budget) {
   while (phase_ != Phase::done) {
@@ -66,6 +66,19 @@ void DeskSegmenter::unit() {
       st_.kept = static_cast<long>(write_);
       st_.removed = static_cast<long>(pts_.size() - write_);
       pts_.resize(write_);
+      phase_ = found_ && p_.parts.cell_m > 0 ? Phase::parts : Phase::done;
+      return;
+    }
+    case Phase::parts: {
+      if (!parts_) {
+        const DeskFrame desk{best_n_, best_d_, foot_obj_, p_.radius, p_.max_height};
+        parts_.emplace(std::span<pc::OrientedPoint>(pts_), desk, p_.parts, mr_);
+      }
+      if (!parts_->advance()) return;
+      pts_.resize(parts_->size());
+      st_.parts = parts_->stats();
+      st_.kept -= st_.parts.removed;
+      st_.removed += st_.parts.removed;
       phase_ = Phase::done;
       return;
     }

@@ -10,11 +10,13 @@
 #pragma once
 #include <cstdint>
 #include <memory_resource>
+#include <optional>
 #include <random>
 #include <vector>
 
 #include "algo/core/budget.hpp"
 #include "algo/core/geometry.hpp"
+#include "algo/model/standing_parts.hpp"
 #include "algo/pointcloud/oriented_point.hpp"
 
 namespace magpie::model {
@@ -43,6 +45,9 @@ struct DeskSegmentParams {
   double max_below = 0.25;
   int chunk_points = 8192;         // points per counting / sampling / crop unit
   int chunk_evaluations = 49152;   // point-to-plane tests per RANSAC unit (hypotheses x sample)
+  // With a plane: of what stands in the crop, only the parts an object can be (standing_parts.hpp);
+  // cell_m 0 keeps every part.
+  StandingPartsParams parts;
 };
 
 struct DeskSegmentStats {
@@ -50,6 +55,7 @@ struct DeskSegmentStats {
   Vec3 normal = Vec3::UnitZ();  // unit, pointing to the object's side
   double offset = 0;            // plane: normal . x + offset = 0
   long plane_inliers = 0, kept = 0, removed = 0;
+  StandingPartsStats parts;  // `removed` above includes parts.removed
 };
 
 // Removes from `pts` everything that is not on the object; without a plane (too few inliers),
@@ -63,7 +69,7 @@ class DeskSegmenter {
   const DeskSegmentStats& stats() const { return st_; }
 
  private:
-  enum class Phase { count, sample, ransac, refit, crop, done };
+  enum class Phase { count, sample, ransac, refit, crop, parts, done };
   void unit();
   void ransac_unit();
   void refit();
@@ -76,7 +82,9 @@ class DeskSegmenter {
   Phase phase_ = Phase::count;
   std::size_t next_ = 0, write_ = 0;  // point cursor; crop: where the next kept point goes
   std::size_t near_ = 0, stride_ = 1; // points within fit_radius; every stride-th is sampled
+  std::pmr::memory_resource* mr_;
   std::pmr::vector<Vec3> sample_;
+  std::optional<StandingParts> parts_;
   std::mt19937 rng_;
   int iteration_ = 0;
   Vec3 best_n_ = Vec3::UnitZ();

@@ -190,13 +190,33 @@ TEST_CASE("mission: a can whose narrow side faces the robot is grasped across it
   const std::string loaded = b.send("scene load " + file);
   INFO(loaded);
   REQUIRE(final_line(loaded).rfind("ok scene loaded", 0) == 0);
+  // The true can where it stands, for judging the model below.
+  const auto& world = b.board.world();
+  Eigen::AlignedBox3d truth;
+  for (const auto& v : world.object_mesh().vertices) truth.extend(world.object_pose() * v.cast<double>());
   b.send(kStart);
   const std::string out = b.send("mission wait 1800", kMissionTicks);
   INFO(out);
   CHECK(out.find("far=yes") != std::string::npos);
   CHECK(out.find("# mission capture leg=1 frames=") != std::string::npos);
+  CHECK(out.find(" floating=") != std::string::npos);
   CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
   CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+  // The model it planned from holds nothing floating above the can: every point within 1 cm
+  // of the true can's box (with the standing-parts pass off, 11 points of a sheet of wrong
+  // matches stood 8 cm above its top and went into the planner's volumetric fill).
+  REQUIRE(final_line(b.send("mission export model.ply")).rfind("ok mission exported", 0) == 0);
+  auto cloud = magpie::pc::read_ply("test-tmp/mission-far-side/model.ply");
+  REQUIRE(cloud.ok());
+  REQUIRE(cloud->points.size() > 2000);
+  Eigen::AlignedBox3d near = truth;
+  near.min() -= Eigen::Vector3d::Constant(0.01);
+  near.max() += Eigen::Vector3d::Constant(0.01);
+  std::size_t outside = 0;
+  for (const auto& p : cloud->points) outside += !near.contains(Eigen::Vector3d(p.x, p.y, p.z));
+  INFO("true can z " << truth.min().z() << " .. " << truth.max().z() << "; " << outside << " of "
+                     << cloud->points.size() << " model points beyond 1 cm of it");
+  CHECK(outside == 0);
 }
 
 TEST_CASE("mission: black camera frames end it with an error naming the camera", "[mission]") {

@@ -199,10 +199,11 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, wall ? "  [%s/%d] stages wall s:" : "  [%s/%d] stages cpu s:", name.c_str(), views);
       for (int k = 0; k < model::kStages - 2; ++k)
         std::fprintf(stderr, " %s %.2f", model::stage_name(static_cast<model::Stage>(k)), m.stage_us[k] * 1e-6);
-      std::fprintf(stderr, " | late %.1f ms in %s | dense pairs %d tri %d used %d px %ld acc %ld rej tex %ld ncc %ld edge %ld plane %ld | seg %s (inliers %ld, normal z %.3f) kept %ld removed %ld\n",
+      std::fprintf(stderr, " | late %.1f ms in %s | dense pairs %d tri %d used %d px %ld acc %ld rej tex %ld ncc %ld edge %ld plane %ld | seg %s (inliers %ld, normal z %.3f) kept %ld removed %ld (floating parts %d of %d, %ld points)\n",
                    r.worst_late_ms, model::stage_name(r.worst_late_stage), m.dense_pairs, m.dense.triangles, m.dense.triangles_used, m.dense.pixels, m.dense.accepted,
                    m.dense.rej_texture, m.dense.rej_ncc, m.dense.rej_edge, m.dense.rej_plane,
-                   m.segment.plane_found ? "plane" : "no-plane", m.segment.plane_inliers, m.segment.normal.z(), m.segment.kept, m.segment.removed);
+                   m.segment.plane_found ? "plane" : "no-plane", m.segment.plane_inliers, m.segment.normal.z(), m.segment.kept, m.segment.removed,
+                   m.segment.parts.parts - m.segment.parts.kept_parts, m.segment.parts.parts, m.segment.parts.removed);
       std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld; long flat triangles %d; plain pixels vouched %ld\n",
                    m.dense.projected_used, m.dense.projected_accepted, m.dense.flat_used, m.dense.vouched);
       std::fprintf(stderr, "  refine: %ld points, %ld refit (%ld wide), %ld isolated, %ld off surface, %ld in weak layers (%ld of %ld cells)\n", m.refine.points, m.refine.refit, m.refine.refit_wide, m.refine.isolated, m.refine.off_surface, m.refine.layered, m.refine.layers.cells_marked, m.refine.layers.cells);
