@@ -63,7 +63,7 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   auto footprint = arena.alloc_array<Contact>(n);
   if (!footprint) return footprint.error();
   footprint_ = *footprint;
-  auto ring_in = arena.alloc_array<std::int32_t>(n);
+  auto ring_in = arena.alloc_array<std::int32_t>(n * kSweep);
   if (!ring_in) return ring_in.error();
   ring_in_ = *ring_in;
   // The C cells' bounding spheres packed for generate()'s first cull.
@@ -80,6 +80,10 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
     c_x_[i] = h.c[i].centre.x(), c_y_[i] = h.c[i].centre.y(), c_z_[i] = h.c[i].centre.z();
     c_r_[i] = h.c[i].radius;
   }
+  auto packed = arena.alloc_array<Packed>(h.order.size());
+  if (!packed) return packed.error();
+  packed_ = *packed;
+  for (std::size_t i = 0; i < h.order.size(); ++i) packed_[i] = {m.voxels[h.order[i]].p, m.voxels[h.order[i]].n};
   if (p.check_bounds) {
     for (std::span<std::int32_t>* dst : {&b_of_, &c_of_}) {
       auto a = arena.alloc_array<std::int32_t>(n);
@@ -330,7 +334,7 @@ void GraspPlanner::generate(std::int32_t a) {
       const Cell& b = h.b[bi];
       if (!sphere_meets(b)) continue;
       for (std::int32_t i = b.a_first; i < b.a_first + b.a_count; ++i) {
-        const Voxel& vx = m.voxels[h.order[i]];
+        const Packed& vx = packed_[i];
         const Eigen::Vector3f q = vx.p - pf;
         const float xl = q.dot(xf);
         if (xl < xlo_f || xl > xhi_f) continue;
@@ -372,11 +376,19 @@ void GraspPlanner::generate(std::int32_t a) {
   const bool paired = n_approach % 2 == 0;
   const int n_pass = paired ? n_approach / 2 : n_approach;
   const Local* loc = local_.data();
-  std::int32_t* ring_in = ring_in_.data();
+  std::int32_t* ring_in_all = ring_in_.data();
   Contact* foot = footprint_.data();
+  // Every pass's wanted approach sides and certificates first; then the ring's voxels are swept
+  // once for up to kSweep passes at a time (each voxel loaded once, not once per pass; the
+  // same arithmetic per pass, so the same footprints in the same order).
+  struct Pass {
+    int k;
+    bool want[2], certain[2];
+  };
+  Pass passes[kMaxApproach];
+  int n_run = 0;
   for (int k = 0; k < n_pass; ++k) {
-    const double cp = approach_cos_[k], sp = approach_sin_[k];
-    const Vec3 z = cp * u + sp * v;  // approach
+    const Vec3 z = approach_cos_[k] * u + approach_sin_[k] * v;  // approach
     // From under the object is out (the desk is there); the opposite approach may still do.
     // With seen_only, an approach from the side nobody saw is out too.
     bool want[2] = {z.z() <= p_.max_approach_up && !(p_.seen_only && unseen_side(z)),
@@ -390,144 +402,168 @@ void GraspPlanner::generate(std::int32_t a) {
         ++stats_.certified;
         want[s] = p_.check_certificates;  // checking: built all the same, see below
       }
-    if (!want[0] && !want[1]) continue;
-    // The ring's voxels inside this footprint (branch-free: indices stored unconditionally,
-    // the count advanced by the test) and the footprint's extent along x.
-    const float cpf = static_cast<float>(cp), spf = static_cast<float>(sp);
-    float xmin = core_min, xmax = core_max;
-    std::size_t nr = 0;
+    if (want[0] || want[1]) passes[n_run++] = {k, {want[0], want[1]}, {certain[0], certain[1]}};
+  }
+  const std::size_t lane_stride = local_.size();
+  for (int first = 0; first < n_run; first += kSweep) {
+    // The ring's voxels inside each footprint (branch-free: indices stored unconditionally,
+    // the count advanced by the test) and each footprint's extent along x. Lanes past the
+    // last pass sweep a dummy footprint nobody reads.
+    float lane_c[kSweep], lane_s[kSweep], lane_xmin[kSweep], lane_xmax[kSweep];
+    std::size_t lane_n[kSweep];
+    for (int j = 0; j < kSweep; ++j) {
+      const int k = first + j < n_run ? passes[first + j].k : 0;
+      lane_c[j] = static_cast<float>(approach_cos_[k]);
+      lane_s[j] = static_cast<float>(approach_sin_[k]);
+      lane_xmin[j] = core_min, lane_xmax[j] = core_max, lane_n[j] = 0;
+    }
     for (std::size_t i = ring_first; i < ring_end; ++i) {
-      const float zl = cpf * loc[i].u + spf * loc[i].v;
-      const float yl = spf * loc[i].u - cpf * loc[i].v;
-      const bool in = std::abs(zl) <= hl && std::abs(yl) <= hw;
-      ring_in[nr] = static_cast<std::int32_t>(i);
-      nr += in;
-      xmin = in ? std::min(xmin, loc[i].x) : xmin;
-      xmax = in ? std::max(xmax, loc[i].x) : xmax;
+      const float ui = loc[i].u, vi = loc[i].v, xi = loc[i].x;
+      for (int j = 0; j < kSweep; ++j) {
+        const float zl = lane_c[j] * ui + lane_s[j] * vi;
+        const float yl = lane_s[j] * ui - lane_c[j] * vi;
+        const bool in = std::abs(zl) <= hl && std::abs(yl) <= hw;
+        ring_in_all[j * lane_stride + lane_n[j]] = static_cast<std::int32_t>(i);
+        lane_n[j] += in;
+        lane_xmin[j] = in ? std::min(lane_xmin[j], xi) : lane_xmin[j];
+        lane_xmax[j] = in ? std::max(lane_xmax[j], xi) : lane_xmax[j];
+      }
     }
-    if (!(xmax >= xmin) || double(xmax) - double(xmin) > max_w) continue;
-    // Contact voxels per pad (within a voxel of the pad's extreme, normal facing the pad),
-    // with their pad-plane (y, z) for the torsion estimate, for holds_against_gravity.
-    int minus = 0, plus = 0;
-    Vec2 sum_m = Vec2::Zero(), sum_p = Vec2::Zero();
-    Vec3 normal_m = Vec3::Zero(), normal_p = Vec3::Zero();  // patch normal sums, (x, u, v) frame
-    std::size_t nc = 0;
-    auto contact = [&](std::size_t i) {
-      const Local& l = loc[i];
-      const bool at_minus = l.x <= xmin + band && l.nx <= -cos_cone;
-      const bool at_plus = !at_minus && l.x >= xmax - band && l.nx >= cos_cone;
-      if (!at_minus && !at_plus) return;
-      const Contact f{spf * l.u - cpf * l.v, cpf * l.u + spf * l.v, at_minus ? 0 : 1};
-      (at_minus ? (++minus, sum_m) : (++plus, sum_p)) += Vec2(f.y, f.z);
-      (at_minus ? normal_m : normal_p) += Vec3(l.nx, l.nu, l.nv);
-      foot[nc++] = f;
-    };
-    for (std::size_t i = 0; i < ncore; ++i) contact(i);
-    for (std::size_t j = 0; j < nr; ++j) contact(static_cast<std::size_t>(ring_in[j]));
-    if (minus == 0 || plus == 0) continue;  // not antipodal: a pad would touch nothing it can hold
-    const int n_want = int(want[0]) + int(want[1]);
-    // Flat pads seat on a surface only when they are parallel to it: closing along one seed
-    // voxel's normal (a few degrees of noise) touches the patch along an edge (3 degrees across
-    // a 20 mm pad leave 1 mm of air, the pad's whole compliance). The closing axis is turned to
-    // the two patches' mean normals; patches leaning further apart than max_patch_lean_deg
-    // (not parallel faces) are no seat for parallel jaws.
-    const Vec3 seat_l = (normal_p - normal_m).normalized();
-    if (-normal_m.normalized().dot(seat_l) < cos_seat_ || normal_p.normalized().dot(seat_l) < cos_seat_) {
-      stats_.weak += n_want;
-      continue;
-    }
-    // A seat turned further than max_seat_turn_deg from the seed's line is not this seed's
-    // candidate (the seed bounds allow only that much turn); a seed on those patches whose
-    // normal is nearer the seat makes it.
-    if (seat_l.x() < cos_turn_) {
-      stats_.weak += n_want;
-      continue;
-    }
-    const Vec3 seat = seat_l.x() * x + seat_l.y() * u + seat_l.z() * v;
-    // The jaws close along `seat` now: the opening they need is the footprint's extent along
-    // it (the footprint itself barely moves for a few degrees of turn).
-    double smin = 1e9, smax = -1e9;
-    auto extent = [&](std::size_t i) {
-      const double s_i = seat_l.x() * loc[i].x + seat_l.y() * loc[i].u + seat_l.z() * loc[i].v;
-      smin = std::min(smin, s_i);
-      smax = std::max(smax, s_i);
-    };
-    for (std::size_t i = 0; i < ncore; ++i) extent(i);
-    for (std::size_t j = 0; j < nr; ++j) extent(static_cast<std::size_t>(ring_in[j]));
-    const double width = smax - smin;
-    if (width > max_w) continue;
-    stats_.candidates += n_want;
-    const double area = std::min(minus, plus) * voxel_area;
-    const double f1 = 1 - clamp01(area / pad_area);
-    const Vec3 centre = p + 0.5 * (smin + smax) * seat;
-    double d_axis, d_line;
-    line_terms(m.mass.com, centre, seat, d_axis, d_line);
-    const double f2 = 0.5 * clamp01(d_axis / L_) + 0.5 * clamp01((m.mass.com - centre).norm() / L_);
-    (void)d_line;
-    const double key = p_.w1 * f1 + p_.w2 * f2;
-    if (p_.check_bounds) {
-      const double bs = seed_bound(seed), bb = cell_bound(h.b[b_of_[a]]), bc = cell_bound(h.c[c_of_[a]]);
-      const float kf = static_cast<float>(key);  // the heap compares float keys
-      stats_.bounds_checked += n_want;  // counted like stats_.candidates: once per approach kept
-      stats_.seed_bound_broken += n_want * (kf < static_cast<float>(bs));
-      stats_.cell_bound_broken += n_want * ((kf < static_cast<float>(bb)) + (kf < static_cast<float>(bc)));
-      double d_axis0, d_line0;
-      line_terms(m.mass.com, p, x, d_axis0, d_line0);
-      stats_.line_bound_broken += n_want * (key < p_.w2 * (0.5 * clamp01(d_axis0 / L_) + 0.5 * clamp01(d_line0 / L_)));
-      stats_.bound_margin = std::min(stats_.bound_margin, key - std::max({bs, bb, bc}));
-    }
-    // Hierarchical: F3 >= 0, so a candidate whose F1 + F2 already reaches the best grasp can
-    // never be verified; skip the friction check and the heap (the bound only falls).
-    if (!p_.exhaustive && key >= threshold()) continue;
-    const Vec3 z_seat = (z - z.dot(seat) * seat).normalized();
-    // Cheapest first: a side whose hand certainly collides (a box below the desk top, or the
-    // palm's front in the object: 85-94 % of the sides that get this far on the cracker box,
-    // the drill and the built-in bottle) is dropped before the friction check, F3's bound and
-    // the heap. Exact: the same pose and boxes verify() builds, and hand_collides would say so.
-    Candidate cand[2];
-    bool alive[2] = {false, false};
-    for (int s = 0; s < 2; ++s) {
-      if (!want[s]) continue;
-      const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
-      cand[s] = Candidate{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
-                          static_cast<float>(f1), static_cast<float>(f2), 0.0f};
-      alive[s] = certain[s] || !hand_collides_quick(hand_boxes(g, pose_of(cand[s]), cand[s].width + 2 * clearance,
-                                                                p_.pregrasp_back),
-                                                     m, kQuickPalmSamples);
-      if (!alive[s]) ++stats_.collisions, ++stats_.quick_collisions;
-    }
-    const int n_alive = int(alive[0]) + int(alive[1]);
-    if (n_alive == 0) continue;
-    if (!holds_against_gravity(seat, centre, z_seat, footprint_.first(nc), sum_m / minus, sum_p / plus)) {
-      stats_.weak += n_alive;
-      continue;
-    }
-    for (int s = 0; s < 2; ++s) {
-      if (!alive[s]) continue;
-      const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
-      Candidate c = cand[s];
-      if (certain[s]) {  // only when checking certificates: it must collide
-        stats_.certificate_broken +=
-            !hand_collides(hand_boxes(g, pose_of(c), c.width + 2 * clearance, p_.pregrasp_back), m, h);
-        ++stats_.certificate_checked;
+    for (int j = 0; j < kSweep && first + j < n_run; ++j) {
+      const Pass& pass = passes[first + j];
+      const int k = pass.k;
+      const double cp = approach_cos_[k], sp = approach_sin_[k];
+      const Vec3 z = cp * u + sp * v;  // approach
+      const bool* want = pass.want;
+      const bool* certain = pass.certain;
+      const float cpf = lane_c[j], spf = lane_s[j];
+      const float xmin = lane_xmin[j], xmax = lane_xmax[j];
+      const std::size_t nr = lane_n[j];
+      const std::int32_t* ring_in = ring_in_all + j * lane_stride;
+      if (!(xmax >= xmin) || double(xmax) - double(xmin) > max_w) continue;
+      // Contact voxels per pad (within a voxel of the pad's extreme, normal facing the pad),
+      // with their pad-plane (y, z) for the torsion estimate, for holds_against_gravity.
+      int minus = 0, plus = 0;
+      Vec2 sum_m = Vec2::Zero(), sum_p = Vec2::Zero();
+      Vec3 normal_m = Vec3::Zero(), normal_p = Vec3::Zero();  // patch normal sums, (x, u, v) frame
+      std::size_t nc = 0;
+      auto contact = [&](std::size_t i) {
+        const Local& l = loc[i];
+        const bool at_minus = l.x <= xmin + band && l.nx <= -cos_cone;
+        const bool at_plus = !at_minus && l.x >= xmax - band && l.nx >= cos_cone;
+        if (!at_minus && !at_plus) return;
+        const Contact f{spf * l.u - cpf * l.v, cpf * l.u + spf * l.v, at_minus ? 0 : 1};
+        (at_minus ? (++minus, sum_m) : (++plus, sum_p)) += Vec2(f.y, f.z);
+        (at_minus ? normal_m : normal_p) += Vec3(l.nx, l.nu, l.nv);
+        foot[nc++] = f;
+      };
+      for (std::size_t i = 0; i < ncore; ++i) contact(i);
+      for (std::size_t j = 0; j < nr; ++j) contact(static_cast<std::size_t>(ring_in[j]));
+      if (minus == 0 || plus == 0) continue;  // not antipodal: a pad would touch nothing it can hold
+      const int n_want = int(want[0]) + int(want[1]);
+      // Flat pads seat on a surface only when they are parallel to it: closing along one seed
+      // voxel's normal (a few degrees of noise) touches the patch along an edge (3 degrees across
+      // a 20 mm pad leave 1 mm of air, the pad's whole compliance). The closing axis is turned to
+      // the two patches' mean normals; patches leaning further apart than max_patch_lean_deg
+      // (not parallel faces) are no seat for parallel jaws.
+      const Vec3 seat_l = (normal_p - normal_m).normalized();
+      if (-normal_m.normalized().dot(seat_l) < cos_seat_ || normal_p.normalized().dot(seat_l) < cos_seat_) {
+        stats_.weak += n_want;
         continue;
       }
-      if (p_.exhaustive) {
-        verify(c);
+      // A seat turned further than max_seat_turn_deg from the seed's line is not this seed's
+      // candidate (the seed bounds allow only that much turn); a seed on those patches whose
+      // normal is nearer the seat makes it.
+      if (seat_l.x() < cos_turn_) {
+        stats_.weak += n_want;
         continue;
       }
-      // The F3 bound of this approach joins the key: a candidate that cannot win even with
-      // F3 at its bound never reaches the heap.
-      c.F3_lb = static_cast<float>(f3_lower({centre, seat, zs}));
-      const double key_s = key + p_.w3 * c.F3_lb;
-      if (key_s >= threshold()) {
-        ++stats_.bounded;
+      const Vec3 seat = seat_l.x() * x + seat_l.y() * u + seat_l.z() * v;
+      // The jaws close along `seat` now: the opening they need is the footprint's extent along
+      // it (the footprint itself barely moves for a few degrees of turn).
+      double smin = 1e9, smax = -1e9;
+      auto extent = [&](std::size_t i) {
+        const double s_i = seat_l.x() * loc[i].x + seat_l.y() * loc[i].u + seat_l.z() * loc[i].v;
+        smin = std::min(smin, s_i);
+        smax = std::max(smax, s_i);
+      };
+      for (std::size_t i = 0; i < ncore; ++i) extent(i);
+      for (std::size_t j = 0; j < nr; ++j) extent(static_cast<std::size_t>(ring_in[j]));
+      const double width = smax - smin;
+      if (width > max_w) continue;
+      stats_.candidates += n_want;
+      const double area = std::min(minus, plus) * voxel_area;
+      const double f1 = 1 - clamp01(area / pad_area);
+      const Vec3 centre = p + 0.5 * (smin + smax) * seat;
+      double d_axis, d_line;
+      line_terms(m.mass.com, centre, seat, d_axis, d_line);
+      const double f2 = 0.5 * clamp01(d_axis / L_) + 0.5 * clamp01((m.mass.com - centre).norm() / L_);
+      (void)d_line;
+      const double key = p_.w1 * f1 + p_.w2 * f2;
+      if (p_.check_bounds) {
+        const double bs = seed_bound(seed), bb = cell_bound(h.b[b_of_[a]]), bc = cell_bound(h.c[c_of_[a]]);
+        const float kf = static_cast<float>(key);  // the heap compares float keys
+        stats_.bounds_checked += n_want;  // counted like stats_.candidates: once per approach kept
+        stats_.seed_bound_broken += n_want * (kf < static_cast<float>(bs));
+        stats_.cell_bound_broken += n_want * ((kf < static_cast<float>(bb)) + (kf < static_cast<float>(bc)));
+        double d_axis0, d_line0;
+        line_terms(m.mass.com, p, x, d_axis0, d_line0);
+        stats_.line_bound_broken += n_want * (key < p_.w2 * (0.5 * clamp01(d_axis0 / L_) + 0.5 * clamp01(d_line0 / L_)));
+        stats_.bound_margin = std::min(stats_.bound_margin, key - std::max({bs, bb, bc}));
+      }
+      // Hierarchical: F3 >= 0, so a candidate whose F1 + F2 already reaches the best grasp can
+      // never be verified; skip the friction check and the heap (the bound only falls).
+      if (!p_.exhaustive && key >= threshold()) continue;
+      const Vec3 z_seat = (z - z.dot(seat) * seat).normalized();
+      // Cheapest first: a side whose hand certainly collides (a box below the desk top, or the
+      // palm's front in the object: 85-94 % of the sides that get this far on the cracker box,
+      // the drill and the built-in bottle) is dropped before the friction check, F3's bound and
+      // the heap. Exact: the same pose and boxes verify() builds, and hand_collides would say so.
+      Candidate cand[2];
+      bool alive[2] = {false, false};
+      for (int s = 0; s < 2; ++s) {
+        if (!want[s]) continue;
+        const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
+        cand[s] = Candidate{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
+                            static_cast<float>(f1), static_cast<float>(f2), 0.0f};
+        alive[s] = certain[s] || !hand_collides_quick(hand_boxes(g, pose_of(cand[s]), cand[s].width + 2 * clearance,
+                                                                  p_.pregrasp_back),
+                                                       m, kQuickPalmSamples);
+        if (!alive[s]) ++stats_.collisions, ++stats_.quick_collisions;
+      }
+      const int n_alive = int(alive[0]) + int(alive[1]);
+      if (n_alive == 0) continue;
+      if (!holds_against_gravity(seat, centre, z_seat, footprint_.first(nc), sum_m / minus, sum_p / plus)) {
+        stats_.weak += n_alive;
         continue;
       }
-      if (ncand_ < cands_.size()) {
-        cands_[ncand_] = c;
-        push({static_cast<float>(key_s), 2, static_cast<std::int32_t>(ncand_)});
-        ++ncand_;
+      for (int s = 0; s < 2; ++s) {
+        if (!alive[s]) continue;
+        const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
+        Candidate c = cand[s];
+        if (certain[s]) {  // only when checking certificates: it must collide
+          stats_.certificate_broken +=
+              !hand_collides(hand_boxes(g, pose_of(c), c.width + 2 * clearance, p_.pregrasp_back), m, h);
+          ++stats_.certificate_checked;
+          continue;
+        }
+        if (p_.exhaustive) {
+          verify(c);
+          continue;
+        }
+        // The F3 bound of this approach joins the key: a candidate that cannot win even with
+        // F3 at its bound never reaches the heap.
+        c.F3_lb = static_cast<float>(f3_lower({centre, seat, zs}));
+        const double key_s = key + p_.w3 * c.F3_lb;
+        if (key_s >= threshold()) {
+          ++stats_.bounded;
+          continue;
+        }
+        if (ncand_ < cands_.size()) {
+          cands_[ncand_] = c;
+          push({static_cast<float>(key_s), 2, static_cast<std::int32_t>(ncand_)});
+          ++ncand_;
+        }
       }
     }
   }

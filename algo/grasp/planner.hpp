@@ -206,6 +206,7 @@ class GraspPlanner {
   PlannerParams p_;
   double cos_cone_ = 0, cos_seat_ = 0, cos_turn_ = 0, turn_angle_ = 0, L_ = 0;
   static constexpr int kMaxApproach = 64;
+  static constexpr int kSweep = 4;  // passes whose footprints one sweep of the ring computes
   double approach_cos_[kMaxApproach] = {}, approach_sin_[kMaxApproach] = {};
   std::span<Candidate> cands_;
   std::size_t ncand_ = 0;
@@ -215,6 +216,12 @@ class GraspPlanner {
   std::span<Contact> footprint_;
   std::span<std::int32_t> ring_in_;  // the ring voxels inside the current footprint
   std::span<float> c_x_, c_y_, c_z_, c_r_;  // C cell spheres, packed
+  // The A voxels' positions and normals in Hierarchy::order (the order generate() gathers them
+  // in): contiguous reads instead of an index into the 40-byte voxels.
+  struct Packed {
+    Eigen::Vector3f p, n;
+  };
+  std::span<Packed> packed_;
   std::span<std::uint8_t> c_hit_;
   std::span<std::int32_t> b_of_, c_of_;  // check_bounds: each A voxel's B and C cell
   std::size_t cursor_ = 0;  // exhaustive: next A voxel
