@@ -516,7 +516,7 @@ void GraspPlanner::generate(std::int32_t a) {
       if (!p_.exhaustive && key >= threshold()) continue;
       const Vec3 z_seat = (z - z.dot(seat) * seat).normalized();
       // Cheapest first: a side whose hand certainly collides (a box below the desk top, or the
-      // palm's front in the object: 85-94 % of the sides that get this far on the cracker box,
+      // palm's front in the object: 84-94 % of the sides that get this far on the cracker box,
       // the drill and the built-in bottle) is dropped before the friction check, F3's bound and
       // the heap. Exact: the same pose and boxes verify() builds, and hand_collides would say so.
       Candidate cand[2];

@@ -8,6 +8,18 @@
 // --only and --mode exist for profiling one object under callgrind or perf; --grasps prints
 // every grasp each search returned (F, centre, approach, closing: to compare two builds).
 //
+// Measured 2026-12-15 02:40 with the early collision test (hand_collides_quick before the friction
+// check, F3 and the heap), the packed gather and the shared ring sweep (shared 2-core machine, load
+// 5, thread CPU, medians of 3; main just before in brackets, same run conditions): hier total
+// cracker box 36.1 (42.5), soup 13.4 (21.2), mustard 17.6 (18.1), meat 12.0 (12.1), banana 6.5
+// (7.9), apple 8.2 (9.3), drill 24.7 (26.4), built-in box 13.3 (13.9), can 11.8 (14.3), bottle 14.7
+// (19.7) ms, median 13.3 (16.2): MISSED on the cracker box and the drill; exh / hier 0.95-3.5
+// (MISSED); every grasp of both searches the same on all 11 objects (--grasps), gap 0.00 %, 7/7
+// hold, arena 4.3 MiB. Instructions (callgrind, hierarchical search): cracker box 276M -> 246M,
+// drill 139M -> 133M. Of the candidates that reach the collision test 84-94 % collide at the desk
+// or the palm's front (cracker box, drill, built-in bottle), found there with about one lookup.
+// What is left on the drill is the gather and the footprints (97 % of its search in generate, the
+// A-voxel loop about 38 %), spread over plain float arithmetic.
 // Measured 2026-12-14 20:00 with the arm-vs-desk test (d1294d7, otherwise idle machine, medians of
 // 3): hier total 8.0-42.0 ms (median 15.6; MISSED: cracker box 42.0, drill 26.5), exh / hier
 // 0.9-3.6, gap 0.00 %, arena 4.1 MiB, 7/7 hold.
@@ -194,7 +206,7 @@ int main(int argc, char** argv) {
     objects.push_back({"builtin:wide_box_200mm", mesh::make_box(Eigen::Vector3f(0.2f, 0.2f, 0.1f), 1, false), 1.0, false});
 
   const bool do_h = mode != "exh", do_e = mode != "hier";
-  std::printf("| object | A | B | C | candidates | seeds hier / exh | verified hier / exh | hier: weak/coll/unreach/F3-bounded/certified | exh: weak/coll/unreach/certified | model ms | hier search ms | exh search ms | search ratio | hier total ms | exh total ms | total ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
+  std::printf("| object | A | B | C | candidates | seeds hier / exh | verified hier / exh | hier: weak/coll(quick)/unreach/F3-bounded/certified | exh: weak/coll(quick)/unreach/certified | model ms | hier search ms | exh search ms | search ratio | hier total ms | exh total ms | total ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   double worst_h = 0, worst_ratio = 1e30, worst_gap = 0, worst_search_ratio = 1e30;
   std::vector<double> all_h, all_ratio, all_search_ratio;
@@ -227,9 +239,10 @@ int main(int argc, char** argv) {
     grasp::PlanStats se = do_e ? e.job->planner().stats() : grasp::PlanStats{};
     // Candidates: every candidate of every A voxel, as exhaustive search generates them.
     const int candidates = do_e ? se.candidates : sh.candidates;
-    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d / %d | %d/%d/%d/%d/%d | %d/%d/%d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
+    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d / %d | %d/%d(%d)/%d/%d/%d | %d/%d(%d)/%d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
                 o.name.c_str(), mdl.voxels.size(), hi.kept_b, hi.kept_c, candidates, sh.seeds, se.seeds, sh.verified,
-                se.verified, sh.weak, sh.collisions, sh.unreachable, sh.bounded, sh.certified, se.weak, se.collisions, se.unreachable, se.certified,
+                se.verified, sh.weak, sh.collisions, sh.quick_collisions, sh.unreachable, sh.bounded, sh.certified, se.weak,
+                se.collisions, se.quick_collisions, se.unreachable, se.certified,
                 any.model_ms, h_search, e_search, search_ratio, h.ms, e.ms, ratio, fh, fe, gap,
                 std::max(h.high_water, e.high_water) / 1024, verdict.c_str());
     if (print_grasps) {
@@ -268,7 +281,8 @@ int main(int argc, char** argv) {
   std::printf("\nthread CPU ms, medians of %d (hier) / %d (exh) runs. 'model ms' = voxels, fill, mass and hierarchy\n"
               "(shared by both searches); 'search ms' = the grasp search alone; 'total ms' = model + search (what the\n"
               "targets judge). 'seeds' = A voxels whose candidates were generated; 'verified' = candidates that reached\n"
-              "collision + IK; 'F3-bounded' = kept from them by the F3 bound; 'certified' = approach sides not built at\n"
+              "collision + IK; 'quick' = of the collisions, those found by the desk and palm-front test before scoring\n"
+              "(not verified); 'F3-bounded' = kept from them by the F3 bound; 'certified' = approach sides not built at\n"
               "all because a voxel lies inside the palm of every candidate they could give (both searches; so\n"
               "'candidates' counts only the approaches built). Medians over objects: hier total %.1f ms, total ratio\n"
               "%.2f, search ratio %.2f\n",
