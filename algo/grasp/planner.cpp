@@ -352,6 +352,10 @@ void GraspPlanner::generate(std::int32_t a) {
     }
   }
   const std::size_t ring_first = back, ring_end = local_.size();
+  // Every footprint holds the core, so a core wider than the opening rules out every approach
+  // of this seed at once (each pass below would find its footprint too wide; 17 % of the drill's
+  // seeds): no turn bound, certificates or footprints for it.
+  if (double(core_max) - double(core_min) > max_w) return;
   // How far the seat can turn the closing axis from x: it is the normalised sum of contact
   // normals (minus side negated), each within the contact cone of x, so it is no farther from
   // x than the farthest of them; every contact is among the gathered voxels.
