@@ -164,6 +164,24 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // 12 cm: banana 82.1, apple 60.3, drill 73.6; 8 cm at 0.0005: drill p90 13.3 mm.
   mc.birth_roi_m = 0.08;
   mc.tracker.roi_quality = mc.tracker.quality;
+  // New corners on keyframes only (every 3rd frame of 134: those the frame store keeps, which
+  // get descriptors, are adjusted and are paired for the dense stage); the frames between
+  // them only carry their tracks on. Corners born between keyframes mostly died within a frame
+  // or two (on the desk's wood grain), and those that lived took the slots of the next
+  // keyframe's births, which the object's region gets first. 134 views, side by side with
+  // TrackerParams' 0.5 (a refill whenever half of max_features was lost: nearly every frame),
+  // job CPU s medians of 3 interleaved runs on a loaded machine, coverage %, median / p90 mm:
+  // cracker box 4.29 -> 3.01 s (93.2 -> 92.7 %, 0.60 / 1.00 -> 0.60 / 0.98), soup can 4.28 ->
+  // 3.16 (92.9, 0.64 / 1.62 -> 0.66 / 1.42), mustard 4.77 -> 2.99 (86.2 -> 88.0, 0.43 / 1.10 ->
+  // 0.52 / 1.24), potted meat 4.21 -> 2.71 (97.4, 0.64 / 1.34 -> 0.62 / 1.17), banana 5.63 -> 3.39
+  // (86.4 -> 88.0, 0.90 / 2.64 -> 0.80 / 2.57, normals 14.3 -> 12.9 deg), apple 5.53 -> 3.32
+  // (74.3 -> 76.7, 0.61 / 1.45 -> 0.51 / 1.37), drill 3.40 -> 2.26 (71.9 -> 73.3), built-in box
+  // 4.51 -> 2.42 (92.1 -> 89.8), can 3.14 -> 1.51 (93.8 -> 89.2), bottle 5.33 -> 2.05 (98.7 ->
+  // 98.6); after the last frame the same or less (cracker box 0.75 -> 0.72 s); the plain box
+  // still refused. The worst slice ran later on the mustard bottle (9.8-13.8 ms against
+  // 6.7-7.4, in tracking). Not taken: 0.7 (apple 68.5 %, mustard 6.3 s), 0.8 (apple 70.7 %,
+  // banana 6.1 s); with RANSAC units of 200 (epipolar_unit_iterations) mustard 85.8 %.
+  mc.tracker.nonkey_birth_lost = 1;
   mc.max_points = cfg.max_points;
   mc.crop = cfg.segment;
   mc.crop_centre = cfg.object;

@@ -59,7 +59,9 @@ struct TrackerParams {
   // covered 90.6 -> 85.2 %, apple 57.8 -> 54.0 (0.48 / 1.30 -> 0.52 / 1.37 mm), mustard
   // 0.37 -> 0.42 mm, potted meat 0.61 -> 0.65; with 2000 features banana 78.7 %, box still
   // 85.2, potted meat 0.72 / 1.42 mm; with 2500 banana 82.3 %, apple 61.8 % but 0.57 / 1.40 mm,
-  // box 85.2. 0.75: banana 75.9 %, apple 0.59 mm; 0.85: apple 54.4 %.
+  // box 85.2. 0.75: banana 75.9 %, apple 0.59 mm; 0.85: apple 54.4 %. With the object-region
+  // births (roi_quality) 1 gains coverage instead and the firmware's stream takes it
+  // (fw::streaming_model_config).
   // Also measured and dropped: no sub-pixel refinement of a non-keyframe's newborns (banana
   // 0.65 / 2.15 mm 74.4 %, apple 0.57 / 1.50 mm); births capped at 2 in such dead squares
   // (banana covered 66.0 %); each track's LK started where its last motion would take it

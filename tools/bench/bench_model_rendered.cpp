@@ -51,6 +51,11 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_SUBPIX_EPS")) c.tracker.subpix_eps = std::atof(e);
   if (const char* e = std::getenv("BENCH_MATCH_WINDOW")) c.match_window = std::atoi(e);
   if (const char* e = std::getenv("BENCH_LOOP_PER_FRAME")) c.loop_per_frame = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_MATCH_RANSAC_METHOD")) c.match.ransac_method = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_MATCH_RANSAC_UNIT_ITERATIONS")) c.match.ransac_unit_iterations = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_MATCH_RANSAC_ITERATIONS")) c.match.ransac_iterations = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_MATCH_RANSAC_SAMPLE")) c.match.ransac_sample = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_MATCH_MIN_PUTATIVE")) c.match.min_putative = std::atoi(e);
   if (const char* e = std::getenv("BENCH_KEYFRAMES_ONLY")) c.keyframes_only = std::atoi(e) != 0;
   if (const char* e = std::getenv("BENCH_BA_TOL")) c.sfm.ba_rel_tolerance = std::atof(e);
   if (const char* e = std::getenv("BENCH_FINAL_BA_ITERATIONS")) c.sfm.final_ba_iterations = std::atoi(e);
@@ -207,8 +212,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld; long flat triangles %d; plain pixels vouched %ld\n",
                    m.dense.projected_used, m.dense.projected_accepted, m.dense.flat_used, m.dense.vouched);
       std::fprintf(stderr, "  refine: %ld points, %ld refit (%ld wide), %ld isolated, %ld off surface, %ld in weak layers (%ld of %ld cells)\n", m.refine.points, m.refine.refit, m.refine.refit_wide, m.refine.isolated, m.refine.off_surface, m.refine.layered, m.refine.layers.cells_marked, m.refine.layers.cells);
-      std::fprintf(stderr, "  [%s/%d] features %ld (median %d) tracks %d sparse %d rms %.2f px, arena %.1f MiB\n", name.c_str(),
-                   views, m.features, m.median_features, m.tracks, m.sparse_points, m.rms_px, r.high_water_mib);
+      std::fprintf(stderr, "  [%s/%d] features %ld (median %d) tracks %d sparse %d rms %.2f px, arena %.1f MiB; pairs matched %d (%d matches)\n",
+                   name.c_str(), views, m.features, m.median_features, m.tracks, m.sparse_points, m.rms_px, r.high_water_mib,
+                   m.pairs_matched + m.loop_pairs, m.matches);
     }
   }
   // The untextured object must be refused with the texture error, not modeled.
