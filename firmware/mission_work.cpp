@@ -1,7 +1,5 @@
 #include "firmware/mission_work.hpp"
 
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -41,28 +39,6 @@ Pose3 camera_world_of(hal::Board& b, const JointVector& q, const Pose2& base) {
 
 }  // namespace
 
-// ---- frames ---------------------------------------------------------------------------------
-void CapturedFrames::reset(std::span<std::uint8_t> pixels, int width, int height, int capacity) {
-  pixels_ = pixels;
-  w_ = width;
-  h_ = height;
-  capacity_ = capacity;
-  count_ = 0;
-}
-
-Result<model::Frame> CapturedFrames::load(int index) const {
-  if (index < 0 || index >= count_) return Error::make(Err::out_of_range, "frame %d of %d captured", index, count_);
-  try {
-    model::Frame f;
-    auto* p = const_cast<std::uint8_t*>(pixels_.data()) + static_cast<std::size_t>(index) * frame_bytes();
-    f.rgb = cv::Mat(h_, w_, CV_8UC3, p);  // a view of the arena, no copy
-    cv::cvtColor(f.rgb, f.gray, cv::COLOR_RGB2GRAY);
-    return f;
-  } catch (const cv::Exception& e) {
-    return Error::make(Err::internal, "frame %d: %s", index, e.what());
-  }
-}
-
 // ---- requests -------------------------------------------------------------------------------
 void MissionWork::begin_mission() {
   parts_.reset();
@@ -74,7 +50,7 @@ void MissionWork::begin_mission() {
   ngrasps_ = 0;
   points_ = {};
   views_ = capture::CapturePlan{};
-  frames_.reset({}, 0, 0, 0);
+  frames_.clear();
   legs_ = 1;
   leg_ = 0;
   went_far_ = false;
@@ -225,10 +201,7 @@ Status MissionWork::do_capture_plan() {
   model_.reset();
   (*a)->reset();
   const int capacity = views_.count + (legs_ > 1 ? kFarLegViews : 0);
-  const std::size_t bytes = static_cast<std::size_t>(d.camera.width) * d.camera.height * 3;
-  auto px = (*a)->alloc_array<std::uint8_t>(bytes * static_cast<std::size_t>(capacity));
-  if (!px) return px.error();
-  frames_.reset(*px, d.camera.width, d.camera.height, capacity);
+  if (Status r = frames_.reset(**a, d.camera.width, d.camera.height, capacity); !r) return r;
   std::snprintf(detail_, sizeof detail_, "leg=0 views=%d unreachable=%d near_desk=%d", views_.count,
                 views_.rejected_unreachable, views_.rejected_desk);
   return {};
@@ -249,11 +222,10 @@ Status MissionWork::do_capture_frame() {
     return Error::make(Err::corrupt_data, "camera: frame %dx%d, expected %dx%d", f->width, f->height, d.camera.width,
                        d.camera.height);
   const int i = frames_.count();
-  std::memcpy(frames_.slot(i), f->rgb, frames_.frame_bytes());
+  if (Status r = frames_.add(f->rgb, f->width, f->height, i); !r) return r;
   // The pose prior is where the arm really is (measured joints), not where it was sent.
   const Pose3 cam = camera_world_of(board_, board_.arm().state().q, board_.wheels().odometry().pose);
   camera_world_[static_cast<std::size_t>(i)] = cam;
-  frames_.commit();
   if (i == 0) {
     // Appearance signature around the object's projection in the first view.
     const Vec3 pc = cam.inverse(Eigen::Isometry) * object_;

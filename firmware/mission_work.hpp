@@ -30,6 +30,7 @@
 #include "algo/model/model_job.hpp"
 #include "algo/model/standing_parts.hpp"
 #include "algo/nav/route.hpp"
+#include "firmware/model_job.hpp"
 #include "firmware/object_library.hpp"
 #include "firmware/scheduler.hpp"
 #include "firmware/site.hpp"
@@ -38,22 +39,6 @@
 namespace magpie::fw {
 
 class MemoryMap;
-
-// Frames captured by the mission, in the modeling arena; gray made on demand.
-class CapturedFrames final : public model::FrameSource {
- public:
-  void reset(std::span<std::uint8_t> pixels, int width, int height, int capacity);
-  int count() const override { return count_; }
-  int capacity() const { return capacity_; }
-  Result<model::Frame> load(int index) const override;
-  std::uint8_t* slot(int index) { return pixels_.data() + static_cast<std::size_t>(index) * frame_bytes(); }
-  void commit() { ++count_; }
-  std::size_t frame_bytes() const { return static_cast<std::size_t>(w_) * h_ * 3; }
-
- private:
-  std::span<std::uint8_t> pixels_;
-  int w_ = 0, h_ = 0, count_ = 0, capacity_ = 0;
-};
 
 constexpr int kMaxMissionGrasps = 16;
 // Capture legs: from the near standoff the arm sees the object's near half and its sides; the
@@ -176,7 +161,9 @@ class MissionWork : public BackgroundJob {
   bool went_far_ = false;
   nav::Route far_route_;
   capture::CapturePlan views_;  // the current leg's viewpoints
-  CapturedFrames frames_;       // every leg's frames, in capture order
+  // Every leg's frames in capture order, grey at full size and colour at a quarter (364 KiB a
+  // VGA frame, against 900 KiB as RGB: 45 frames take 16 MiB of the modeling arena, not 40).
+  FrameStore frames_;
   std::array<Pose3, kMaxMissionFrames> camera_world_{};  // measured pose of each frame
   Appearance look_;
   ObjectLibrary library_;

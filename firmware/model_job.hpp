@@ -58,6 +58,7 @@ class FrameStore final : public model::FrameSource {
   static constexpr int kColourDiv = 4;
   static constexpr int kPassSlots = 4;  // frames in flight between capture and tracking
   Status reset(Arena& arena, int width, int height, int capacity, int keep = 0 /* 0: every frame */);
+  void clear() { *this = FrameStore{}; }  // no frames, no capacity (the arena is not touched)
   // `tracked`: frames the job has finished tracking (a pass-through slot holding a frame not yet
   // tracked is never overwritten: Err::busy).
   Status add(const std::uint8_t* rgb, int width, int height, int tracked);
