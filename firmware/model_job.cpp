@@ -182,6 +182,13 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // 6.7-7.4, in tracking). Not taken: 0.7 (apple 68.5 %, mustard 6.3 s), 0.8 (apple 70.7 %,
   // banana 6.1 s); with RANSAC units of 200 (epipolar_unit_iterations) mustard 85.8 %.
   mc.tracker.nonkey_birth_lost = 1;
+  // With it, profiled on the banana (134 views): tracking 57 % of the job's CPU (LK 31, new
+  // corners' sub-pixel 11, corner response 3), keyframe descriptor matching 36-44 % (its
+  // fundamental-matrix RANSAC 27, Hamming distances 16), SfM 5, dense 4. Not taken for that
+  // matching (one run each, side by side; MatchParams, env BENCH_MATCH_RANSAC_*): plain RANSAC
+  // (FM_RANSAC) instead of USAC_FAST, job CPU mustard 2.97 -> 5.14 s, banana 3.23 -> 5.50,
+  // apple 3.17 -> 5.64 and covered 76.7 -> 64.8 %; 100 hypotheses a unit instead of 200: 3-7 %
+  // less CPU, apple 70.9 %, banana 86.0, mustard 86.8.
   mc.max_points = cfg.max_points;
   mc.crop = cfg.segment;
   mc.crop_centre = cfg.object;
