@@ -189,6 +189,15 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // (FM_RANSAC) instead of USAC_FAST, job CPU mustard 2.97 -> 5.14 s, banana 3.23 -> 5.50,
   // apple 3.17 -> 5.64 and covered 76.7 -> 64.8 %; 100 hypotheses a unit instead of 200: 3-7 %
   // less CPU, apple 70.9 %, banana 86.0, mustard 86.8.
+  // The per-frame tracking RANSAC in units of 200 hypotheses (EpipolarRansac), so no slice runs
+  // a whole 1000-hypothesis fit: with keyframe-only corners more bad tracks reach it and the
+  // mustard bottle's worst slice ran 8.3-13.8 ms past its 3 ms deadline, in tracking, a control
+  // tick lost. 134 views, side by side with 1000 (one unit): worst late slice over all ten
+  // objects 8.3 -> 2.9 ms (mustard; the rest 1.1-2.7), mustard 0.52 / 1.24 -> 0.49 / 1.15 mm
+  // and points over 10 mm off the true surface 1299 -> 16, covered 88.0 -> 85.8 %; built-in
+  // bottle 0.61 / 1.08 -> 0.58 / 1.05 mm; the other eight objects the same models (their fits
+  // end within 200 hypotheses).
+  mc.tracker.epipolar_unit_iterations = 200;
   mc.max_points = cfg.max_points;
   mc.crop = cfg.segment;
   mc.crop_centre = cfg.object;

@@ -78,6 +78,7 @@ struct TrackerParams {
   // object-region births, 200 gives the same models on nine of ten objects, but the mustard
   // bottle 0.41 / 1.04 -> 0.42 / 1.11 mm, 85.2 -> 85.0 % (before them 0.37 / 1.17 -> 0.34 /
   // 1.18, 84.1 -> 86.2): a bound to take together with what feeds the RANSAC more outliers.
+  // The firmware stream, which now refills keyframes only, takes 200 (fw::streaming_model_config).
   int epipolar_unit_iterations = 1000;
   int epipolar_iterations = 1000;
   // true: frames are a stream (the arm's capture) and KLT follows features from one frame to
