@@ -297,18 +297,21 @@ StepState MissionWork::do_model(const Budget& b) {
   try {
     parts_.emplace(points_, desk, model::StandingPartsParams{}, &*parts_memory_);
   } catch (const std::bad_alloc&) {
-    result_ = Error::make(Err::pool_exhausted, "modeling: standing parts: %s", parts_memory_->last_failure());
-    return StepState::failed;
+    return standing_parts_exhausted();
   }
   return StepState::running;
+}
+
+StepState MissionWork::standing_parts_exhausted() {
+  result_ = Error::make(Err::pool_exhausted, "modeling: standing parts: %s", parts_memory_->last_failure());
+  return StepState::failed;
 }
 
 StepState MissionWork::keep_standing_parts(const Budget& b) {
   try {
     if (parts_->step(b) == StepState::running) return StepState::running;
   } catch (const std::bad_alloc&) {
-    result_ = Error::make(Err::pool_exhausted, "modeling: standing parts: %s", parts_memory_->last_failure());
-    return StepState::failed;
+    return standing_parts_exhausted();
   }
   const std::size_t before = points_.size();
   points_ = points_.first(parts_->size());

@@ -139,6 +139,7 @@ class MissionWork : public BackgroundJob {
   Status do_capture_frame();
   StepState do_model(const Budget& b);
   StepState keep_standing_parts(const Budget& b);
+  StepState standing_parts_exhausted();  // the modeling arena ran out in the standing-parts pass
   StepState do_plan(const Budget& b);
   Status do_load_library();
   Status do_motions();

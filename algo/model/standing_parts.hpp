@@ -8,8 +8,8 @@
 // pieces together; a piece further away is kept when it stands on the desk itself.
 //
 // Resumable: binning and compaction a chunk of points at a time, the labelling a bounded number
-// of cells at a time. Memory (from `mr`): four 32-bit words per grid cell, 36 000 cells for the
-// default crop (radius 0.15 m, height 0.40 m at 1 cm).
+// of cells at a time. Memory (from `mr`): two 32-bit words per grid cell (36 000 cells for the
+// default crop: radius 0.15 m, height 0.40 m at 1 cm) and three per occupied cell.
 #pragma once
 #include <cstdint>
 #include <memory_resource>
