@@ -37,6 +37,7 @@ ModelJob::ModelJob(const FrameSource& src, Arena& arena, ModelConfig cfg)
   sum_.arena_capacity = arena_.capacity();
   capture_open_ = cfg_.streaming;
   cap_ = cfg_.streaming ? std::max(cfg_.max_frames, 2) : std::max(src_.count(), 1);
+  unit_cost_us_.fill(-1);
 }
 
 Status ModelJob::add_pose(const Mat3& R, const Vec3& t) {
@@ -83,12 +84,30 @@ StepState ModelJob::step(const Budget& budget) {
     // One clock reading per unit: the end of one unit is the start of the next and the test of
     // the deadline (a thread-CPU clock is a system call).
     std::uint64_t t0 = budget.now ? budget.now(budget.ctx) : 0;
-    bool expired = false;
+    bool expired = false, ran = false;
     do {
+      // The slice guard: after the slice's first unit (which always runs, so every slice makes
+      // progress), a unit whose kind lately cost more than the time left, or whose kind has not
+      // run yet, waits for the next slice. The deadline is then kept to within a unit's
+      // variation, not a whole unit: the control tasks get their share of the tick back on time.
+      const int kind = unit_kind();
+      const double cost = kind >= 0 ? unit_cost_us_[static_cast<std::size_t>(kind)] : 0;
+      if (cfg_.slice_guard && ran && kind >= 0 && budget.now &&
+          (cost < 0 || static_cast<double>(t0) + cost > static_cast<double>(budget.deadline_us))) {
+        ++sum_.deferred_units;
+        break;
+      }
       Stage s = stage_;
       unit(budget);
+      ran = true;
       if (budget.now) {
         const std::uint64_t t1 = budget.now(budget.ctx);
+        if (kind >= 0) {
+          const double took = static_cast<double>(t1 - t0);
+          double& c = unit_cost_us_[static_cast<std::size_t>(kind)];
+          c = took >= c ? took : c + (took - c) / 8;
+
+        }
         sum_.stage_us[static_cast<int>(s)] += static_cast<double>(t1 - t0);
         if (t1 > budget.deadline_us && static_cast<double>(t1 - budget.deadline_us) > sum_.max_late_us) {
           sum_.max_late_us = static_cast<double>(t1 - budget.deadline_us);
@@ -104,6 +123,28 @@ StepState ModelJob::step(const Budget& budget) {
   sum_.arena_high_water = arena_.high_water();
   if (stage_ == Stage::failed) return StepState::failed;
   return stage_ == Stage::done ? StepState::done : StepState::running;
+}
+
+int ModelJob::unit_kind() const {
+  switch (stage_) {
+    case Stage::track:
+      if (match_job_) return kStages + match_job_->phase_index();
+      if (todo_next_ < todo_.size()) return kStages;  // a queued pair's first matching unit
+      if (!tracker_.in_frame()) return kStages + PairMatchJob::kPhases;  // a frame's load and start
+      return kStages + PairMatchJob::kPhases + 1 + tracker_.phase_index();
+    case Stage::match:
+    case Stage::loop:
+      if (match_job_) return kStages + match_job_->phase_index();
+      return static_cast<int>(stage_);
+    case Stage::sfm:
+    case Stage::refine: return -1;
+    case Stage::dense:
+      // Gathering a pair and triangulating its features are units; filling it, segmenting and
+      // refining take the budget.
+      if (refiner_ || (!dense_in_ && todo_next_ >= todo_.size()) || (dense_in_ && dense_pair_)) return -1;
+      return static_cast<int>(Stage::dense);
+    default: return static_cast<int>(stage_);
+  }
 }
 
 void ModelJob::unit(const Budget& budget) {

@@ -16,6 +16,7 @@
 // arena); OpenCV's internal temporaries (pyramids, matcher buffers) and the two frames of the
 // pair in hand are outside it. Exhaustion -> Err::pool_exhausted naming the arena.
 #pragma once
+#include <array>
 #include <memory_resource>
 #include <optional>
 #include <span>
@@ -104,6 +105,12 @@ struct ModelConfig {
   // goes on past tracking only after end_capture(). max_frames bounds the source's growth.
   bool streaming = false;
   int max_frames = 0;
+  // step() begins no unit (after the slice's first) that the time left cannot hold by what
+  // units of its kind cost lately. 134 rendered views, 3 ms slices, thread CPU, the ten
+  // objects of bench_model_rendered: slices more than 0.45 ms late (the tick's room beyond the
+  // task table) while frames come 941 -> 23 (mustard 125 -> 4), 987 -> 63 in all; the same
+  // models point for point; 15-30 % more slices.
+  bool slice_guard = true;
 };
 
 enum class Stage { track, match, tracks, sfm, loop, refine, dense, done, failed };
@@ -133,6 +140,9 @@ struct ModelSummary {
   int max_unit_points = 0;
   long max_unit_pixels = 0;
   long max_unit_compares = 0;
+  // Units the slice guard left for the next slice (step()): their kind's recent cost would have
+  // run the slice past its deadline.
+  long deferred_units = 0;
   std::size_t arena_high_water = 0, arena_capacity = 0;
   DeskSegmentStats segment;  // when cfg.crop
   PointRefineStats refine;
@@ -167,6 +177,10 @@ class ModelJob {
 
  private:
   void unit(const Budget& budget);  // one unit of the current stage; may change stage_ or fail
+  // The kind of the unit unit() would run next, for the slice guard; -1 for a unit handed the
+  // budget (SfM, dense filling, refinement, segmentation), which keeps its own deadline.
+  int unit_kind() const;
+  static constexpr int kUnitKinds = kStages + PairMatchJob::kPhases + 1 + Tracker::kPhases;
   void track_unit();
   bool match_unit();                // one unit of the pair in hand or of the next queued pair; false: none left
   void finish_tracking();
@@ -190,6 +204,9 @@ class ModelJob {
   Error error_;
   ModelSummary sum_;
   Tracker tracker_;
+  // What a unit of each kind has cost lately (the budget's clock, us): the largest recent
+  // cost, decaying an eighth of the way to each cheaper one; negative before its first unit.
+  std::array<double, kUnitKinds> unit_cost_us_{};
   std::vector<FrameFeatures> features_;
   std::vector<std::pair<int, int>> todo_;  // pairs for match / loop / dense
   std::vector<int> keyframes_;             // tracked frames with descriptors, in order

@@ -67,6 +67,10 @@ class PairMatchJob {
   Result<bool> step_unit();  // true when done; then take()
   PairMatches take() { return std::move(out_); }
   long last_work() const { return work_; }  // descriptor comparisons (or RANSAC points) of the last unit
+  // Which kind of unit comes next (0..kPhases-1): units of one kind cost about the same, which
+  // the modeling job's slice guard relies on.
+  static constexpr int kPhases = 5;
+  int phase_index() const { return static_cast<int>(phase_); }
 
  private:
   enum class Phase { index, rows, ransac, guided, done };

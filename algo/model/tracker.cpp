@@ -407,7 +407,10 @@ bool Tracker::pyramid_level_unit() {
   cv::Mat& der = pyr_[static_cast<std::size_t>(2 * level_ + 1)];
   // pyr_ holds the pyramid of the frame before the previous one (finish() swaps them): its
   // buffers are reused when the frame size is the same, so no frame allocates (and faults in)
-  // its pyramid afresh. A derivative border is never written, so it stays zero.
+  // its pyramid afresh. A new buffer is not cleared here: the first two frames would each
+  // fault in and zero 1.3 MB of level-0 derivatives in one unit (5 ms of thread CPU measured);
+  // the image strips and the derivative strips (which zero their part of the border) touch it
+  // a strip at a time instead.
   auto fits = [&](const cv::Mat& m, int type) {
     if (m.empty() || m.type() != type || m.size() != sz) return false;
     cv::Size whole;
@@ -420,7 +423,7 @@ bool Tracker::pyramid_level_unit() {
     img = buf(cv::Rect(bw, bh, sz.width, sz.height));
   }
   if (level_row_ == 0 && !fits(der, CV_16SC2)) {
-    cv::Mat dbuf(sz.height + 2 * bh, sz.width + 2 * bw, CV_16SC2, cv::Scalar::all(0));
+    cv::Mat dbuf(sz.height + 2 * bh, sz.width + 2 * bw, CV_16SC2);
     der = dbuf(cv::Rect(bw, bh, sz.width, sz.height));
   }
   if (level_ == 0) {
@@ -458,10 +461,26 @@ bool Tracker::derivative_strip_unit() {
   cv::Mat out = der.rowRange(level_row_, r1);
   const cv::Mat parts[2] = {dx, dy};
   cv::merge(parts, 2, out);
+  zero_derivative_border(der, level_row_, r1);
   work_.pixels = static_cast<long>(r1 - level_row_) * img.cols;
   level_row_ = r1;
   if (level_row_ >= img.rows) ++level_, level_row_ = 0;
   return level_ <= levels;
+}
+
+// LK reads a window's half beyond the image; there the derivatives are zero (as
+// buildOpticalFlowPyramid leaves them). The border beside rows [r0, r1), and above or below
+// them at the first or last strip.
+void Tracker::zero_derivative_border(const cv::Mat& der, int r0, int r1) {
+  cv::Size whole;
+  cv::Point ofs;
+  der.locateROI(whole, ofs);
+  cv::Mat buf(whole, der.type(), const_cast<std::uint8_t*>(der.datastart), der.step[0]);
+  const int top = r0 == 0 ? 0 : ofs.y + r0, bottom = r1 == der.rows ? whole.height : ofs.y + r1;
+  buf(cv::Rect(0, top, ofs.x, bottom - top)).setTo(cv::Scalar::all(0));
+  buf(cv::Rect(ofs.x + der.cols, top, whole.width - ofs.x - der.cols, bottom - top)).setTo(cv::Scalar::all(0));
+  if (r0 == 0) buf(cv::Rect(0, 0, whole.width, ofs.y)).setTo(cv::Scalar::all(0));
+  if (r1 == der.rows) buf(cv::Rect(0, ofs.y + der.rows, whole.width, whole.height - ofs.y - der.rows)).setTo(cv::Scalar::all(0));
 }
 
 bool Tracker::in_roi(int x, int y) const {

@@ -144,6 +144,10 @@ class Tracker {
   // adjusts only its keyframes, and KLT carries the corners through the frames between them.
   // `roi` (x, y, radius in pixels; radius <= 0: none) is where the object is (roi_quality).
   Status begin_frame(const cv::Mat& gray, FrameFeatures& out, bool keyframe = true, cv::Vec3f roi = {});
+  // Which kind of unit comes next (0..kPhases-1): units of one kind cost about the same, which
+  // the modeling job's slice guard relies on.
+  static constexpr int kPhases = 12;
+  int phase_index() const { return static_cast<int>(phase_); }
   // One bounded unit; true when the frame is complete (features in `out`).
   Result<bool> step_unit();
   bool in_frame() const { return phase_ != Phase::idle; }
@@ -165,6 +169,7 @@ class Tracker {
   void start_tracking();
   bool pyramid_level_unit();  // false when every level is built
   bool derivative_strip_unit();
+  static void zero_derivative_border(const cv::Mat& der, int r0, int r1);
   void finish();
 
   TrackerParams p_;

@@ -56,6 +56,7 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_MATCH_RANSAC_ITERATIONS")) c.match.ransac_iterations = std::atoi(e);
   if (const char* e = std::getenv("BENCH_MATCH_RANSAC_SAMPLE")) c.match.ransac_sample = std::atoi(e);
   if (const char* e = std::getenv("BENCH_MATCH_MIN_PUTATIVE")) c.match.min_putative = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_SLICE_GUARD")) c.slice_guard = std::atoi(e) != 0;
   if (const char* e = std::getenv("BENCH_KEYFRAMES_ONLY")) c.keyframes_only = std::atoi(e) != 0;
   if (const char* e = std::getenv("BENCH_BA_TOL")) c.sfm.ba_rel_tolerance = std::atof(e);
   if (const char* e = std::getenv("BENCH_FINAL_BA_ITERATIONS")) c.sfm.final_ba_iterations = std::atoi(e);
@@ -204,8 +205,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, wall ? "  [%s/%d] stages wall s:" : "  [%s/%d] stages cpu s:", name.c_str(), views);
       for (int k = 0; k < model::kStages - 2; ++k)
         std::fprintf(stderr, " %s %.2f", model::stage_name(static_cast<model::Stage>(k)), m.stage_us[k] * 1e-6);
-      std::fprintf(stderr, " | late %.1f ms in %s | dense pairs %d tri %d used %d px %ld acc %ld rej tex %ld ncc %ld edge %ld plane %ld | seg %s (inliers %ld, normal z %.3f) kept %ld removed %ld (floating parts %d of %d, %ld points)\n",
-                   r.worst_late_ms, model::stage_name(r.worst_late_stage), m.dense_pairs, m.dense.triangles, m.dense.triangles_used, m.dense.pixels, m.dense.accepted,
+      std::fprintf(stderr, " | late %.1f ms in %s, %ld of %ld slices over %.2f ms late (%ld during the capture), %ld units deferred | dense pairs %d tri %d used %d px %ld acc %ld rej tex %ld ncc %ld edge %ld plane %ld | seg %s (inliers %ld, normal z %.3f) kept %ld removed %ld (floating parts %d of %d, %ld points)\n",
+                   r.worst_late_ms, model::stage_name(r.worst_late_stage), r.late_slices, r.slices,
+                   static_cast<double>(rendered::RunSpec{}.late_slack_us) * 1e-3, r.late_capture_slices, r.deferred_units, m.dense_pairs, m.dense.triangles, m.dense.triangles_used, m.dense.pixels, m.dense.accepted,
                    m.dense.rej_texture, m.dense.rej_ncc, m.dense.rej_edge, m.dense.rej_plane,
                    m.segment.plane_found ? "plane" : "no-plane", m.segment.plane_inliers, m.segment.normal.z(), m.segment.kept, m.segment.removed,
                    m.segment.parts.parts - m.segment.parts.kept_parts, m.segment.parts.parts, m.segment.parts.removed);

@@ -315,6 +315,12 @@ struct RunResult {
   double cpu_s = 0, wall_s = 0;                 // the job's own work, frames fed as they come
   double after_last_cpu_s = 0, after_last_wall_s = 0;  // from finish_capture() to done
   double worst_late_ms = 0;
+  // Slices, and those that ended more than RunSpec::late_slack_us past their deadline (in all,
+  // and while frames still came: the arm moving). With every control task due, the emulator
+  // board's tick (5 ms at 200 Hz) holds the task table's budgets (1.55 ms) and the 3 ms slice
+  // with 0.45 ms to spare; a slice later than that delays the next tick's control tasks.
+  long slices = 0, late_slices = 0, late_capture_slices = 0;
+  long deferred_units = 0;  // units the job's slice guard left for the next slice
   model::Stage worst_late_stage = model::Stage::track;
   double high_water_mib = 0, capacity_mib = 0;
   model::ModelSummary summary;
@@ -351,6 +357,11 @@ struct RunSpec {
   // measures the job's own work, the same on an idle or a shared machine; wall adds whatever
   // the host's other processes take (preemption inside a unit counts as lateness).
   bool cpu_clock = true;
+  // Tests: a clock of their own instead (every reading may advance it), and the lateness a
+  // slice may have before it counts as late (RunResult::late_slices).
+  Budget::NowFn clock = nullptr;
+  const void* clock_ctx = nullptr;
+  std::uint64_t late_slack_us = 450;
   void (*tune)(model::ModelConfig&) = nullptr;  // bench experiments: changes to the firmware's configuration
   // Diagnostic: true-surface samples whose visibility from the capture is recorded.
   const std::vector<pc::OrientedPoint>* visibility = nullptr;
@@ -610,7 +621,8 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
   emu::Renderer renderer(cam);
   std::vector<std::uint8_t> rgb(static_cast<std::size_t>(cam.width) * cam.height * 3);
   const auto slice = static_cast<std::uint64_t>(spec.slice_ms * 1000);
-  const auto clock = spec.cpu_clock ? thread_cpu_us : wall_us;
+  const Budget::NowFn clock = spec.clock ? spec.clock : spec.cpu_clock ? thread_cpu_us : wall_us;
+  const void* const clock_ctx = spec.clock ? spec.clock_ctx : nullptr;
   StepState st = StepState::running;
   std::int32_t max_chain = -1;  // diagnostic: the last KLT chain seen (record_features)
   cv::Mat prev_gray;            // diagnostic: the previous view in grey (record_features)
@@ -618,7 +630,12 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
     const double c0 = thread_cpu_s();
     const auto w0 = wall_us(nullptr);
     do {
-      st = job.step(Budget{clock, nullptr, clock(nullptr) + slice});
+      const std::uint64_t deadline = clock(clock_ctx) + slice;
+      st = job.step(Budget{clock, clock_ctx, deadline});
+      ++out.slices;
+      const bool late = clock(clock_ctx) > deadline + spec.late_slack_us;
+      out.late_slices += late;
+      out.late_capture_slices += late && job.capture_open();
     } while (st == StepState::running && !(until_waiting && job.waiting()));
     out.cpu_s += thread_cpu_s() - c0;
     out.wall_s += static_cast<double>(wall_us(nullptr) - w0) * 1e-6;
@@ -661,6 +678,7 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
   out.registered = out.summary.registered;
   out.worst_late_ms = out.summary.max_late_us * 1e-3;
   out.worst_late_stage = out.summary.max_late_stage;
+  out.deferred_units = out.summary.deferred_units;
   out.high_water_mib = static_cast<double>(arena.high_water()) / (1 << 20);
   out.capacity_mib = static_cast<double>(arena.capacity()) / (1 << 20);
   if (st == StepState::failed) {
