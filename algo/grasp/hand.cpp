@@ -2,7 +2,9 @@
 
 #include <ccd/ccd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 namespace magpie::grasp {
@@ -71,6 +73,88 @@ bool axis_hits_solid(const Box& b, const VoxelModel& m, int max_samples) {
   return false;
 }
 
+// Whether box b meets a voxel cube of the model. The C cells' bounding spheres cull whole
+// groups of voxels, then the B cells'; a centre test decides the clear voxel cases and the rest
+// go to libccd's GJK.
+bool box_hits_voxels(const Box& b, const VoxelModel& m, const Hierarchy& h) {
+  const double hc = 0.5 * m.h;
+  const double inflate = hc * std::sqrt(3.0);
+  // Broad phase: the box's world AABB against the model's bounds.
+  Vec3 ext = Vec3::Zero();
+  for (int i = 0; i < 3; ++i) ext += (b.axes.col(i) * b.half[i]).cwiseAbs();
+  if (((b.centre - ext).array() > (m.hi.array() + hc)).any() || ((b.centre + ext).array() < (m.lo.array() - hc)).any())
+    return false;
+  ccd_t ccd;
+  CCD_INIT(&ccd);
+  ccd.support1 = support_box;
+  ccd.support2 = support_cube;
+  ccd.max_iterations = 64;
+  ccd.epa_tolerance = 1e-5;
+  // Separating-axis early outs before GJK: the box's own axes (the cube's support along a
+  // box axis a is hc * |a|_1) and the world axes (the box's support there is ext). Either
+  // separating proves the two apart; what neither separates goes to libccd.
+  Vec3 reach_box;
+  for (int i = 0; i < 3; ++i) reach_box[i] = b.half[i] + hc * b.axes.col(i).cwiseAbs().sum();
+  const Vec3 reach_world = ext.array() + hc;
+  CcdBox box_obj{&b, Vec3::Zero(), 0};
+  CcdBox cube_obj{nullptr, Vec3::Zero(), hc};
+  // A cell's sphere (plus a voxel's reach) against the box: its distance from the box.
+  auto sphere_clear = [&](const Cell& c) {
+    const Vec3 q = b.axes.transpose() * (c.centre.cast<double>() - b.centre);
+    return (q.cwiseAbs() - b.half).cwiseMax(0.0).norm() > c.radius + inflate;
+  };
+  auto voxel_hits = [&](const Voxel& v) {
+    const Vec3 q = b.axes.transpose() * (v.p.cast<double>() - b.centre);
+    const Vec3 a = q.cwiseAbs();
+    if ((a.array() > b.half.array() + inflate).any()) return false;  // clear of the box
+    if ((a.array() <= b.half.array()).all()) return true;            // centre inside the box
+    if ((a.array() > reach_box.array()).any()) return false;
+    if (((v.p.cast<double>() - b.centre).cwiseAbs().array() > reach_world.array()).any()) return false;
+    cube_obj.cube_centre = v.p.cast<double>();
+    return ccdGJKIntersect(&box_obj, &cube_obj, &ccd) != 0;
+  };
+  // The C spheres first in floats over the packed arrays, a chunk of cells at a time (no
+  // branches, so it vectorises: every C cell is tested for every box of every candidate
+  // verified); the 10 um margin only ever keeps more cells, and the double test after it
+  // lets the same cells through to their B children as before.
+  constexpr std::size_t kChunk = 64;
+  const Eigen::Matrix3f rt = b.axes.transpose().cast<float>();
+  const Eigen::Vector3f centre = b.centre.cast<float>(), half = b.half.cast<float>();
+  const float reach_f = static_cast<float>(inflate) + 1e-5f;
+  const std::size_t n_c = h.c.size();
+  for (std::size_t c0 = 0; c0 < n_c; c0 += kChunk) {
+    const std::size_t nk = std::min(kChunk, n_c - c0);
+    std::uint8_t near[kChunk];
+    const float* cx = h.c_x.data() + c0;
+    const float* cy = h.c_y.data() + c0;
+    const float* cz = h.c_z.data() + c0;
+    const float* cr = h.c_r.data() + c0;
+    for (std::size_t k = 0; k < nk; ++k) {
+      const float dx = cx[k] - centre.x(), dy = cy[k] - centre.y(), dz = cz[k] - centre.z();
+      float out2 = 0;
+      for (int i = 0; i < 3; ++i) {
+        const float o = std::max(std::abs(rt(i, 0) * dx + rt(i, 1) * dy + rt(i, 2) * dz) - half[i], 0.0f);
+        out2 += o * o;
+      }
+      const float reach = cr[k] + reach_f;
+      near[k] = out2 <= reach * reach;
+    }
+    for (std::size_t k = 0; k < nk; ++k) {
+      if (!near[k] || sphere_clear(h.c[c0 + k])) continue;
+      const Cell& c = h.c[c0 + k];
+      // The same sphere test on the B children: a voxel cube farther than its half diagonal
+      // from the box cannot touch it, so skipping those B cells changes no answer.
+      for (std::int32_t bi = c.first; bi < c.first + c.count; ++bi) {
+        const Cell& bcell = h.b[bi];
+        if (sphere_clear(bcell)) continue;
+        for (std::int32_t i = bcell.a_first; i < bcell.a_first + bcell.a_count; ++i)
+          if (voxel_hits(m.voxels[h.order[i]])) return true;
+      }
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 bool hand_collides_quick(const std::array<Box, 3>& boxes, const VoxelModel& m, int palm_samples) {
@@ -89,54 +173,8 @@ bool hand_collides(const std::array<Box, 3>& boxes, const VoxelModel& m, const H
   // the fingertips, so the first solid cell is usually met within a few lookups.
   for (int k : {2, 0, 1})
     if (axis_hits_solid(boxes[k], m, std::numeric_limits<int>::max())) return true;
-  const double hc = 0.5 * m.h;
-  const double inflate = hc * std::sqrt(3.0);
-  ccd_t ccd;
-  CCD_INIT(&ccd);
-  ccd.support1 = support_box;
-  ccd.support2 = support_cube;
-  ccd.max_iterations = 64;
-  ccd.epa_tolerance = 1e-5;
-  for (const Box& b : boxes) {
-    // Broad phase: the box's world AABB against the model's bounds.
-    Vec3 ext = Vec3::Zero();
-    for (int i = 0; i < 3; ++i) ext += (b.axes.col(i) * b.half[i]).cwiseAbs();
-    if (((b.centre - ext).array() > (m.hi.array() + hc)).any() ||
-        ((b.centre + ext).array() < (m.lo.array() - hc)).any())
-      continue;
-    // Separating-axis early outs before GJK: the box's own axes (the cube's support along a
-    // box axis a is hc * |a|_1) and the world axes (the box's support there is ext). Either
-    // separating proves the two apart; what neither separates goes to libccd.
-    Vec3 reach_box;
-    for (int i = 0; i < 3; ++i) reach_box[i] = b.half[i] + hc * b.axes.col(i).cwiseAbs().sum();
-    const Vec3 reach_world = ext.array() + hc;
-    CcdBox box_obj{&b, Vec3::Zero(), 0};
-    CcdBox cube_obj{nullptr, Vec3::Zero(), hc};
-    for (const Cell& c : h.c) {
-      // Sphere of the cell (plus a voxel's reach) against the box: distance from the box.
-      const Vec3 qc = b.axes.transpose() * (c.centre.cast<double>() - b.centre);
-      const Vec3 out = (qc.cwiseAbs() - b.half).cwiseMax(0.0);
-      if (out.norm() > c.radius + inflate) continue;
-      // The same sphere test on the B children: a voxel cube farther than its half diagonal
-      // from the box cannot touch it, so skipping those B cells changes no answer.
-      for (std::int32_t bi = c.first; bi < c.first + c.count; ++bi) {
-        const Cell& bc = h.b[bi];
-        const Vec3 qb = b.axes.transpose() * (bc.centre.cast<double>() - b.centre);
-        if ((qb.cwiseAbs() - b.half).cwiseMax(0.0).norm() > bc.radius + inflate) continue;
-        for (std::int32_t i = bc.a_first; i < bc.a_first + bc.a_count; ++i) {
-          const Voxel& v = m.voxels[h.order[i]];
-          const Vec3 q = b.axes.transpose() * (v.p.cast<double>() - b.centre);
-          const Vec3 a = q.cwiseAbs();
-          if ((a.array() > b.half.array() + inflate).any()) continue;  // clear of the box
-          if ((a.array() <= b.half.array()).all()) return true;        // centre inside the box
-          if ((a.array() > reach_box.array()).any()) continue;
-          if (((v.p.cast<double>() - b.centre).cwiseAbs().array() > reach_world.array()).any()) continue;
-          cube_obj.cube_centre = v.p.cast<double>();
-          if (ccdGJKIntersect(&box_obj, &cube_obj, &ccd)) return true;
-        }
-      }
-    }
-  }
+  for (const Box& b : boxes)
+    if (box_hits_voxels(b, m, h)) return true;
   return false;
 }
 

@@ -119,6 +119,15 @@ Result<Hierarchy> build_hierarchy(const VoxelModel& m, const HierarchyParams& p,
     h.kept_c += cell.kept;
     bi = bj;
   }
+  for (std::span<float>* dst : {&h.c_x, &h.c_y, &h.c_z, &h.c_r}) {
+    auto a = arena.alloc_array<float>(nc);
+    if (!a) return a.error();
+    *dst = *a;
+  }
+  for (std::size_t i = 0; i < nc; ++i) {
+    h.c_x[i] = h.c[i].centre.x(), h.c_y[i] = h.c[i].centre.y(), h.c_z[i] = h.c[i].centre.z();
+    h.c_r[i] = h.c[i].radius;
+  }
   // The sort keys stay allocated below the cells (24 B per voxel): rewinding would free the cells.
   return h;
 }

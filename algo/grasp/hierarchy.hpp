@@ -33,6 +33,9 @@ struct Hierarchy {
   std::span<std::int32_t> order;  // A voxel indices, grouped by C then B cell
   std::span<Cell> b;              // grouped by C cell
   std::span<Cell> c;
+  // The C cells' bounding spheres again, one array per coordinate: the culls that test every C
+  // cell (the planner's gather, hand_collides) run over them four cells at a time.
+  std::span<float> c_x, c_y, c_z, c_r;
   int kept_b = 0, kept_c = 0;
 };
 

@@ -19,6 +19,11 @@ void line_terms(const Vec3& com, const Vec3& p, const Vec3& x, double& d_axis, d
   d_line = c.norm();
 }
 
+// Eigen's Vector3f::dot term for term: a0 b0 + (a1 b1 + a2 b2) (its unrolled reduction
+// splits the three terms 1 + 2), so dots over the split coordinate arrays give exactly the floats
+// the vectors gave.
+inline float dot3(float a0, float a1, float a2, float b0, float b1, float b2) { return a0 * b0 + (a1 * b1 + a2 * b2); }
+
 }  // namespace
 
 Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot& robot, const Scene& scene,
@@ -57,33 +62,38 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   ncand_ = nheap_ = 0;
   overflow_ = false;
   const std::size_t n = m.voxels.size();
-  auto local = arena.alloc_array<Local>(n);
-  if (!local) return local.error();
-  local_ = *local;
-  auto footprint = arena.alloc_array<Contact>(n);
-  if (!footprint) return footprint.error();
-  footprint_ = *footprint;
-  auto ring_in = arena.alloc_array<std::int32_t>(n * kSweep);
-  if (!ring_in) return ring_in.error();
-  ring_in_ = *ring_in;
-  // The C cells' bounding spheres packed for generate()'s first cull.
-  const std::size_t n_c = h.c.size();
-  for (std::span<float>* dst : {&c_x_, &c_y_, &c_z_, &c_r_}) {
-    auto a = arena.alloc_array<float>(n_c);
+  for (std::span<Local>* dst : {&core_, &ring_}) {
+    auto a = arena.alloc_array<Local>(n);
     if (!a) return a.error();
     *dst = *a;
   }
+  auto footprint = arena.alloc_array<Contact>(n);
+  if (!footprint) return footprint.error();
+  footprint_ = *footprint;
+  for (std::span<std::int32_t>* dst : {&ring_in_, &ring_mask_}) {
+    auto a = arena.alloc_array<std::int32_t>(n);
+    if (!a) return a.error();
+    *dst = *a;
+  }
+  for (std::span<float>* dst : {&ring_x_, &ring_u_, &ring_v_, &ring_off_}) {
+    auto a = arena.alloc_array<float>(n);
+    if (!a) return a.error();
+    *dst = *a;
+  }
+  const std::size_t n_c = h.c.size();
   auto hit = arena.alloc_array<std::uint8_t>(n_c);
   if (!hit) return hit.error();
   c_hit_ = *hit;
-  for (std::size_t i = 0; i < n_c; ++i) {
-    c_x_[i] = h.c[i].centre.x(), c_y_[i] = h.c[i].centre.y(), c_z_[i] = h.c[i].centre.z();
-    c_r_[i] = h.c[i].radius;
+  for (std::span<float>* dst : {&a_px_, &a_py_, &a_pz_, &a_nx_, &a_ny_, &a_nz_}) {
+    auto a = arena.alloc_array<float>(h.order.size());
+    if (!a) return a.error();
+    *dst = *a;
   }
-  auto packed = arena.alloc_array<Packed>(h.order.size());
-  if (!packed) return packed.error();
-  packed_ = *packed;
-  for (std::size_t i = 0; i < h.order.size(); ++i) packed_[i] = {m.voxels[h.order[i]].p, m.voxels[h.order[i]].n};
+  for (std::size_t i = 0; i < h.order.size(); ++i) {
+    const Voxel& vx = m.voxels[h.order[i]];
+    a_px_[i] = vx.p.x(), a_py_[i] = vx.p.y(), a_pz_[i] = vx.p.z();
+    a_nx_[i] = vx.n.x(), a_ny_[i] = vx.n.y(), a_nz_[i] = vx.n.z();
+  }
   if (p.check_bounds) {
     for (std::span<std::int32_t>* dst : {&b_of_, &c_of_}) {
       auto a = arena.alloc_array<std::int32_t>(n);
@@ -261,6 +271,142 @@ bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, cons
   return true;
 }
 
+// Which C cells' bounding spheres meet the cylinder of `line` (c_hit_), all at once from their
+// packed spheres: a loop the compiler vectorises. A float test with a 10 um margin only ever
+// keeps more cells; the voxel test in gather() decides.
+void GraspPlanner::cull_cells(const Line& line) {
+  const std::size_t n_c = c_hit_.size();
+  const float xa = line.x.x(), xb = line.x.y(), xc = line.x.z(), ua = line.u.x(), ub = line.u.y(), uc = line.u.z(),
+              va = line.v.x(), vb = line.v.y(), vc = line.v.z(), px = line.p.x(), py = line.p.y(), pz = line.p.z(),
+              x_lo = line.x_lo, x_hi = line.x_hi;
+  const float reach0 = static_cast<float>(line.rho_cell) + 1e-5f;
+  const float* cx = h_->c_x.data();
+  const float* cy = h_->c_y.data();
+  const float* cz = h_->c_z.data();
+  const float* cr = h_->c_r.data();
+  std::uint8_t* hit = c_hit_.data();
+  for (std::size_t i = 0; i < n_c; ++i) {
+    const float qx = cx[i] - px, qy = cy[i] - py, qz = cz[i] - pz, r = cr[i] + 1e-5f;
+    const float along = qx * xa + qy * xb + qz * xc;
+    const float across_u = qx * ua + qy * ub + qz * uc, across_v = qx * va + qy * vb + qz * vc;
+    const float reach = reach0 + r;
+    hit[i] = (along >= x_lo - r) & (along <= x_hi + r) & (across_u * across_u + across_v * across_v <= reach * reach);
+  }
+}
+
+// The voxels within reach of some footprint of `line`, in Hierarchy::order (the order matters:
+// the contact sums below are floating point). The C cells are culled by their bounding
+// spheres; the A voxels of the cells kept are all tested, four at a time, rather than culled
+// again by B cell: a B test saves fewer voxel tests than it costs once those run branch-free.
+GraspPlanner::Gathered GraspPlanner::gather(const Line& line) {
+  const Hierarchy& h = *h_;
+  Gathered gv;
+  gv.ring_first = ring_.size();
+  // The C cells first: a cell whose bounding sphere misses the cylinder holds nothing to
+  // gather (walking the C cells rather than the dense grid: a diagonal line's grid box is ~20k
+  // cells; the C cells are a few hundred).
+  cull_cells(line);
+  const std::size_t n_c = h.c.size();
+  const float xa = line.x.x(), xb = line.x.y(), xc = line.x.z(), ua = line.u.x(), ub = line.u.y(), uc = line.u.z(),
+              va = line.v.x(), vb = line.v.y(), vc = line.v.z(), px = line.p.x(), py = line.p.y(), pz = line.p.z(),
+              x_lo = line.x_lo, x_hi = line.x_hi;
+  const float rp2 = line.rho_pad * line.rho_pad, rc2 = line.rho_core * line.rho_core;
+  // One stretch of Hierarchy::order at a time: the voxels of a run of consecutive hit C cells
+  // (their ranges follow each other), in chunks of kChunk.
+  auto gather_range = [&](std::int32_t first, std::int32_t end) {
+    constexpr std::int32_t kChunk = 64;
+    // Local arrays: the compiler sees they alias nothing, so the test loop vectorises.
+    float tx[kChunk], tu[kChunk], tv[kChunk], tnx[kChunk], tnu[kChunk], tnv[kChunk], off[kChunk];
+    std::int32_t keep[kChunk], core[kChunk], kept[kChunk];
+    for (std::int32_t a0 = first; a0 < end; a0 += kChunk) {
+      const std::int32_t na = std::min(kChunk, end - a0);
+      const float* ax = a_px_.data() + a0;
+      const float* ay = a_py_.data() + a0;
+      const float* az = a_pz_.data() + a0;
+      const float* nx = a_nx_.data() + a0;
+      const float* ny = a_ny_.data() + a0;
+      const float* nz = a_nz_.data() + a0;
+      // The cylinder test and the line-frame coordinates for every voxel, kept or not: no
+      // branches, four voxels at a time.
+      for (std::int32_t k = 0; k < na; ++k) {
+        const float qx = ax[k] - px, qy = ay[k] - py, qz = az[k] - pz;
+        const float xl = dot3(qx, qy, qz, xa, xb, xc), qu = dot3(qx, qy, qz, ua, ub, uc),
+                    qv = dot3(qx, qy, qz, va, vb, vc);
+        const float r2 = qu * qu + qv * qv;
+        tx[k] = xl, tu[k] = qu, tv[k] = qv;
+        tnx[k] = dot3(nx[k], ny[k], nz[k], xa, xb, xc);
+        tnu[k] = dot3(nx[k], ny[k], nz[k], ua, ub, uc);
+        tnv[k] = dot3(nx[k], ny[k], nz[k], va, vb, vc);
+        keep[k] = !(xl < x_lo) & !(xl > x_hi) & !(r2 > rp2);
+        core[k] = r2 <= rc2;
+        off[k] = r2 <= rc2 ? 0.0f : 1e30f;  // for the core's extent, as in ring_footprint
+      }
+      std::int32_t nk = 0;
+      for (std::int32_t k = 0; k < na; ++k) {
+        kept[nk] = k;
+        nk += keep[k];
+      }
+      // Each kept voxel is written both as the next core and the next ring voxel (separate
+      // arrays, both slots free: at most n voxels are gathered) and counted as the one it is.
+      for (std::int32_t j = 0; j < nk; ++j) {
+        const std::int32_t k = kept[j];
+        const Local l{tx[k], tu[k], tv[k], tnx[k], tnu[k], tnv[k]};
+        core_[gv.ncore] = l;
+        const std::size_t r = gv.ring_first - 1;
+        ring_[r] = l, ring_x_[r] = l.x, ring_u_[r] = l.u, ring_v_[r] = l.v;
+        gv.ncore += core[k];
+        gv.ring_first -= 1 - core[k];
+        gv.core_min = std::min(gv.core_min, l.x + off[k]);
+        gv.core_max = std::max(gv.core_max, l.x - off[k]);
+      }
+    }
+  };
+  for (std::size_t ci = 0; ci < n_c;) {
+    if (!c_hit_[ci]) {
+      ++ci;
+      continue;
+    }
+    const std::int32_t first = h.c[ci].a_first;
+    std::int32_t end = first + h.c[ci].a_count;
+    for (++ci; ci < n_c && c_hit_[ci] && h.c[ci].a_first == end; ++ci) end += h.c[ci].a_count;
+    gather_range(first, end);
+  }
+  return gv;
+}
+
+std::size_t GraspPlanner::ring_footprint(const Gathered& gv, float c, float s, float hl, float hw, float& xmin,
+                                         float& xmax) {
+  const std::size_t first = gv.ring_first, end = ring_.size();
+  const float* u = ring_u_.data();
+  const float* v = ring_v_.data();
+  std::int32_t* in = ring_mask_.data();
+  // The pad rectangle |z| <= l/2, |y| <= w/2 in the approach's frame, for every ring voxel:
+  // no branches, so it vectorises. A voxel outside is pushed 1e30 off the line for the extent
+  // (x + 0 is x; the sign of a zero extent changes nothing below).
+  float* off = ring_off_.data();
+  for (std::size_t i = first; i < end; ++i) {
+    const float zl = c * u[i] + s * v[i];
+    const float yl = s * u[i] - c * v[i];
+    const bool inside = (std::abs(zl) <= hl) & (std::abs(yl) <= hw);
+    in[i] = inside;
+    off[i] = inside ? 0.0f : 1e30f;
+  }
+  // The members in order (indices stored unconditionally, the count advanced by the test),
+  // and the extent with min and max rather than a branch on membership.
+  float lo = gv.core_min, hi = gv.core_max;
+  std::size_t n = 0;
+  std::int32_t* out = ring_in_.data();
+  const float* x = ring_x_.data();
+  for (std::size_t i = first; i < end; ++i) {
+    out[n] = static_cast<std::int32_t>(i);
+    n += in[i];
+    lo = std::min(lo, x[i] + off[i]);
+    hi = std::max(hi, x[i] - off[i]);
+  }
+  xmin = lo, xmax = hi;
+  return n;
+}
+
 void GraspPlanner::generate(std::int32_t a) {
   const VoxelModel& m = *m_;
   const GripperModel& g = *robot_.gripper;
@@ -282,95 +428,40 @@ void GraspPlanner::generate(std::int32_t a) {
 
   // Gather the voxels in the cylinder around the line that some pad rotation could touch: a
   // voxel centre farther than the pad's half diagonal from the line is in no footprint.
-  // Those within the pad's half width are in every footprint (the "core", kept at the front
-  // of local_); only the "ring" between (kept at the back) needs a per-approach test.
+  // Those within the pad's half width are in every footprint (the "core"); only the "ring"
+  // between needs a per-approach test.
   const Vec3 u = x.unitOrthogonal(), v = x.cross(u);
   const float hl = static_cast<float>(g.pad_length / 2), hw = static_cast<float>(g.pad_width / 2);
-  const float rho_pad = std::sqrt(hl * hl + hw * hw) * 1.0001f, rho_core = std::min(hl, hw) * 0.999f;
-  const double rho_cell = rho_pad + 0.5 * m.h;
-  const double x_lo = t_last - max_w - m.h, x_hi = max_w + m.h;
-  const Eigen::Vector3f pf = seed.p, xf = x.cast<float>(), uf = u.cast<float>(), vf = v.cast<float>();
-  const float xlo_f = static_cast<float>(x_lo), xhi_f = static_cast<float>(x_hi);
-  // Walk the C cells rather than the dense grid: a cell whose bounding sphere misses the
-  // cylinder holds nothing to gather (a diagonal line's grid box is ~20k cells; the C cells
-  // are a few hundred). Nothing below depends on the gathering order except the order of
-  // equal-key candidates.
-  std::size_t ncore = 0, back = local_.size();
-  float core_min = 1e9f, core_max = -1e9f;
+  Line line;
+  line.p = seed.p, line.x = x.cast<float>(), line.u = u.cast<float>(), line.v = v.cast<float>();
+  line.rho_pad = std::sqrt(hl * hl + hw * hw) * 1.0001f, line.rho_core = std::min(hl, hw) * 0.999f;
+  line.rho_cell = line.rho_pad + 0.5 * m.h;
+  line.x_lo = static_cast<float>(t_last - max_w - m.h), line.x_hi = static_cast<float>(max_w + m.h);
   const Hierarchy& h = *h_;
-  auto sphere_meets = [&](const Cell& c) {
-    const Eigen::Vector3f q = c.centre - pf;
-    const double xc = q.dot(xf), r = c.radius + 1e-6;
-    if (xc < x_lo - r || xc > x_hi + r) return false;
-    const double uc = q.dot(uf), vc = q.dot(vf), reach = rho_cell + r;
-    return uc * uc + vc * vc <= reach * reach;
-  };
-  // The C cells first, all at once from their packed spheres (a loop the compiler
-  // vectorises; a float test with a 10 um margin only ever keeps more cells, and the voxel
-  // test below decides).
-  const std::size_t n_c = h.c.size();
-  {
-    const float xa = xf.x(), xb = xf.y(), xc = xf.z(), ua = uf.x(), ub = uf.y(), uc = uf.z(), va = vf.x(), vb = vf.y(),
-                vc = vf.z(), px = pf.x(), py = pf.y(), pz = pf.z(), reach0 = static_cast<float>(rho_cell) + 1e-5f;
-    const float* cx = c_x_.data();
-    const float* cy = c_y_.data();
-    const float* cz = c_z_.data();
-    const float* cr = c_r_.data();
-    std::uint8_t* hit = c_hit_.data();
-    for (std::size_t i = 0; i < n_c; ++i) {
-      const float qx = cx[i] - px, qy = cy[i] - py, qz = cz[i] - pz, r = cr[i] + 1e-5f;
-      const float along = qx * xa + qy * xb + qz * xc;
-      const float across_u = qx * ua + qy * ub + qz * uc, across_v = qx * va + qy * vb + qz * vc;
-      const float reach = reach0 + r;
-      hit[i] = (along >= xlo_f - r) & (along <= xhi_f + r) & (across_u * across_u + across_v * across_v <= reach * reach);
-    }
-  }
-  for (std::size_t ci = 0; ci < n_c; ++ci) {
-    if (!c_hit_[ci]) continue;
-    const Cell& c = h.c[ci];
-    // Same test on the C cell's B children (their A ranges tile the C range in order, so
-    // the gathered set is the same, just with fewer voxels tested).
-    for (std::int32_t bi = c.first; bi < c.first + c.count; ++bi) {
-      const Cell& b = h.b[bi];
-      if (!sphere_meets(b)) continue;
-      for (std::int32_t i = b.a_first; i < b.a_first + b.a_count; ++i) {
-        const Packed& vx = packed_[i];
-        const Eigen::Vector3f q = vx.p - pf;
-        const float xl = q.dot(xf);
-        if (xl < xlo_f || xl > xhi_f) continue;
-        const float qu = q.dot(uf), qv = q.dot(vf), r2 = qu * qu + qv * qv;
-        if (r2 > rho_pad * rho_pad) continue;
-        const Local l{xl, qu, qv, vx.n.dot(xf), vx.n.dot(uf), vx.n.dot(vf)};
-        if (r2 <= rho_core * rho_core) {
-          local_[ncore++] = l;
-          core_min = std::min(core_min, xl);
-          core_max = std::max(core_max, xl);
-        } else {
-          local_[--back] = l;
-        }
-      }
-    }
-  }
-  const std::size_t ring_first = back, ring_end = local_.size();
+  const Gathered gv = gather(line);
+  const std::size_t ncore = gv.ncore, ring_first = gv.ring_first, ring_end = ring_.size();
   // Every footprint holds the core, so a core wider than the opening rules out every approach
   // of this seed at once (each pass below would find its footprint too wide; 17 % of the drill's
   // seeds): no turn bound, certificates or footprints for it.
-  if (double(core_max) - double(core_min) > max_w) return;
+  if (double(gv.core_max) - double(gv.core_min) > max_w) return;
   // How far the seat can turn the closing axis from x: it is the normalised sum of contact
   // normals (minus side negated), each within the contact cone of x, so it is no farther from
   // x than the farthest of them; every contact is among the gathered voxels.
   float cos_beta = 1;
-  for (std::size_t i = 0; i < ncore; ++i)
-    if (std::abs(local_[i].nx) >= static_cast<float>(cos_cone_)) cos_beta = std::min(cos_beta, std::abs(local_[i].nx));
-  for (std::size_t i = ring_first; i < ring_end; ++i)
-    if (std::abs(local_[i].nx) >= static_cast<float>(cos_cone_)) cos_beta = std::min(cos_beta, std::abs(local_[i].nx));
+  const float cos_cone = static_cast<float>(cos_cone_);
+  auto steepest = [&](const Local& l) {
+    const float c = std::abs(l.nx);
+    cos_beta = c >= cos_cone ? std::min(cos_beta, c) : cos_beta;
+  };
+  for (std::size_t i = 0; i < ncore; ++i) steepest(core_[i]);
+  for (std::size_t i = ring_first; i < ring_end; ++i) steepest(ring_[i]);
   // Nor farther than the largest turn a candidate may have (max_seat_turn_deg).
   const double turn = std::min(std::sqrt(std::max(0.0, 2 * (1 - double(cos_beta)))) * 1.001 + 1e-6,  // 2 sin(beta / 2)
                                seat_slack() * 1.001 + 1e-6);
 
   const double pad_area = g.pad_length * g.pad_width;
   const double voxel_area = m.h * m.h;
-  const float band = static_cast<float>(m.h), cos_cone = static_cast<float>(cos_cone_);
+  const float band = static_cast<float>(m.h);
   // Approaches k and k + n/2 are opposite (z -> -z, exactly: see start()). The pad footprint
   // |y| <= w/2, |z| <= l/2 is symmetric under that flip (y and z both change sign), so both
   // have the same footprint, width, contacts, F1, F2 and friction verdict (the contacts'
@@ -379,20 +470,13 @@ void GraspPlanner::generate(std::int32_t a) {
   const int n_approach = p_.approach_samples;
   const bool paired = n_approach % 2 == 0;
   const int n_pass = paired ? n_approach / 2 : n_approach;
-  const Local* loc = local_.data();
-  std::int32_t* ring_in_all = ring_in_.data();
+  const Local* core = core_.data();
+  const Local* ring = ring_.data();
+  const std::int32_t* ring_in = ring_in_.data();
   Contact* foot = footprint_.data();
-  // Every pass's wanted approach sides and certificates first; then the ring's voxels are swept
-  // once for up to kSweep passes at a time (each voxel loaded once, not once per pass; the
-  // same arithmetic per pass, so the same footprints in the same order).
-  struct Pass {
-    int k;
-    bool want[2], certain[2];
-  };
-  Pass passes[kMaxApproach];
-  int n_run = 0;
   for (int k = 0; k < n_pass; ++k) {
-    const Vec3 z = approach_cos_[k] * u + approach_sin_[k] * v;  // approach
+    const double cp = approach_cos_[k], sp = approach_sin_[k];
+    const Vec3 z = cp * u + sp * v;  // approach
     // From under the object is out (the desk is there); the opposite approach may still do.
     // With seen_only, an approach from the side nobody saw is out too.
     bool want[2] = {z.z() <= p_.max_approach_up && !(p_.seen_only && unseen_side(z)),
@@ -406,168 +490,145 @@ void GraspPlanner::generate(std::int32_t a) {
         ++stats_.certified;
         want[s] = p_.check_certificates;  // checking: built all the same, see below
       }
-    if (want[0] || want[1]) passes[n_run++] = {k, {want[0], want[1]}, {certain[0], certain[1]}};
-  }
-  const std::size_t lane_stride = local_.size();
-  for (int first = 0; first < n_run; first += kSweep) {
-    // The ring's voxels inside each footprint (branch-free: indices stored unconditionally,
-    // the count advanced by the test) and each footprint's extent along x. Lanes past the
-    // last pass sweep a dummy footprint nobody reads.
-    float lane_c[kSweep], lane_s[kSweep], lane_xmin[kSweep], lane_xmax[kSweep];
-    std::size_t lane_n[kSweep];
-    for (int j = 0; j < kSweep; ++j) {
-      const int k = first + j < n_run ? passes[first + j].k : 0;
-      lane_c[j] = static_cast<float>(approach_cos_[k]);
-      lane_s[j] = static_cast<float>(approach_sin_[k]);
-      lane_xmin[j] = core_min, lane_xmax[j] = core_max, lane_n[j] = 0;
+    if (!want[0] && !want[1]) continue;
+    const float cpf = static_cast<float>(cp), spf = static_cast<float>(sp);
+    float xmin, xmax;
+    const std::size_t nr = ring_footprint(gv, cpf, spf, hl, hw, xmin, xmax);
+    if (!(xmax >= xmin) || double(xmax) - double(xmin) > max_w) continue;
+    // Contact voxels per pad (within a voxel of the pad's extreme, normal facing the pad),
+    // with their pad-plane (y, z) for the torsion estimate, for holds_against_gravity.
+    // Branch-free (which pad a voxel touches follows the surface, not a pattern the branch
+    // predictor learns): every voxel is written to the footprint and counted only if it is a
+    // contact; the sums add each voxel's terms times 1 or 0, and adding a zero (of either sign)
+    // leaves a sum as it was, so they are the sums over the contacts alone.
+    int minus = 0, plus = 0;
+    // Pad-plane (y, z) sums and patch normal sums in the (x, u, v) frame, per pad, as plain
+    // doubles (small Eigen vectors built per voxel went through memory here).
+    double sy[2] = {0, 0}, sz[2] = {0, 0}, snx[2] = {0, 0}, snu[2] = {0, 0}, snv[2] = {0, 0};
+    std::size_t nc = 0;
+    const float lo_band = xmin + band, hi_band = xmax - band;
+    auto contact = [&](const Local& l) {
+      const bool at_minus = (l.x <= lo_band) & (l.nx <= -cos_cone);
+      const bool at_plus = !at_minus & (l.x >= hi_band) & (l.nx >= cos_cone);
+      const Contact f{spf * l.u - cpf * l.v, cpf * l.u + spf * l.v, at_minus ? 0 : 1};
+      foot[nc] = f;
+      nc += at_minus | at_plus;
+      minus += at_minus, plus += at_plus;
+      const double w[2] = {double(at_minus), double(at_plus)};
+      const double fy = f.y, fz = f.z, nx = l.nx, nu = l.nu, nv = l.nv;
+      for (int side = 0; side < 2; ++side) {
+        sy[side] += w[side] * fy, sz[side] += w[side] * fz;
+        snx[side] += w[side] * nx, snu[side] += w[side] * nu, snv[side] += w[side] * nv;
+      }
+    };
+    for (std::size_t i = 0; i < ncore; ++i) contact(core[i]);
+    for (std::size_t j = 0; j < nr; ++j) contact(ring[ring_in[j]]);
+    if (minus == 0 || plus == 0) continue;  // not antipodal: a pad would touch nothing it can hold
+    const int n_want = int(want[0]) + int(want[1]);
+    // Flat pads seat on a surface only when they are parallel to it: closing along one seed
+    // voxel's normal (a few degrees of noise) touches the patch along an edge (3 degrees across
+    // a 20 mm pad leave 1 mm of air, the pad's whole compliance). The closing axis is turned to
+    // the two patches' mean normals; patches leaning further apart than max_patch_lean_deg
+    // (not parallel faces) are no seat for parallel jaws.
+    const Vec3 normal_m(snx[0], snu[0], snv[0]), normal_p(snx[1], snu[1], snv[1]);
+    const Vec3 seat_l = (normal_p - normal_m).normalized();
+    if (-normal_m.normalized().dot(seat_l) < cos_seat_ || normal_p.normalized().dot(seat_l) < cos_seat_) {
+      stats_.weak += n_want;
+      continue;
     }
-    for (std::size_t i = ring_first; i < ring_end; ++i) {
-      const float ui = loc[i].u, vi = loc[i].v, xi = loc[i].x;
-      for (int j = 0; j < kSweep; ++j) {
-        const float zl = lane_c[j] * ui + lane_s[j] * vi;
-        const float yl = lane_s[j] * ui - lane_c[j] * vi;
-        const bool in = std::abs(zl) <= hl && std::abs(yl) <= hw;
-        ring_in_all[j * lane_stride + lane_n[j]] = static_cast<std::int32_t>(i);
-        lane_n[j] += in;
-        lane_xmin[j] = in ? std::min(lane_xmin[j], xi) : lane_xmin[j];
-        lane_xmax[j] = in ? std::max(lane_xmax[j], xi) : lane_xmax[j];
-      }
+    // A seat turned further than max_seat_turn_deg from the seed's line is not this seed's
+    // candidate (the seed bounds allow only that much turn); a seed on those patches whose
+    // normal is nearer the seat makes it.
+    if (seat_l.x() < cos_turn_) {
+      stats_.weak += n_want;
+      continue;
     }
-    for (int j = 0; j < kSweep && first + j < n_run; ++j) {
-      const Pass& pass = passes[first + j];
-      const int k = pass.k;
-      const double cp = approach_cos_[k], sp = approach_sin_[k];
-      const Vec3 z = cp * u + sp * v;  // approach
-      const bool* want = pass.want;
-      const bool* certain = pass.certain;
-      const float cpf = lane_c[j], spf = lane_s[j];
-      const float xmin = lane_xmin[j], xmax = lane_xmax[j];
-      const std::size_t nr = lane_n[j];
-      const std::int32_t* ring_in = ring_in_all + j * lane_stride;
-      if (!(xmax >= xmin) || double(xmax) - double(xmin) > max_w) continue;
-      // Contact voxels per pad (within a voxel of the pad's extreme, normal facing the pad),
-      // with their pad-plane (y, z) for the torsion estimate, for holds_against_gravity.
-      int minus = 0, plus = 0;
-      Vec2 sum_m = Vec2::Zero(), sum_p = Vec2::Zero();
-      Vec3 normal_m = Vec3::Zero(), normal_p = Vec3::Zero();  // patch normal sums, (x, u, v) frame
-      std::size_t nc = 0;
-      auto contact = [&](std::size_t i) {
-        const Local& l = loc[i];
-        const bool at_minus = l.x <= xmin + band && l.nx <= -cos_cone;
-        const bool at_plus = !at_minus && l.x >= xmax - band && l.nx >= cos_cone;
-        if (!at_minus && !at_plus) return;
-        const Contact f{spf * l.u - cpf * l.v, cpf * l.u + spf * l.v, at_minus ? 0 : 1};
-        (at_minus ? (++minus, sum_m) : (++plus, sum_p)) += Vec2(f.y, f.z);
-        (at_minus ? normal_m : normal_p) += Vec3(l.nx, l.nu, l.nv);
-        foot[nc++] = f;
-      };
-      for (std::size_t i = 0; i < ncore; ++i) contact(i);
-      for (std::size_t j = 0; j < nr; ++j) contact(static_cast<std::size_t>(ring_in[j]));
-      if (minus == 0 || plus == 0) continue;  // not antipodal: a pad would touch nothing it can hold
-      const int n_want = int(want[0]) + int(want[1]);
-      // Flat pads seat on a surface only when they are parallel to it: closing along one seed
-      // voxel's normal (a few degrees of noise) touches the patch along an edge (3 degrees across
-      // a 20 mm pad leave 1 mm of air, the pad's whole compliance). The closing axis is turned to
-      // the two patches' mean normals; patches leaning further apart than max_patch_lean_deg
-      // (not parallel faces) are no seat for parallel jaws.
-      const Vec3 seat_l = (normal_p - normal_m).normalized();
-      if (-normal_m.normalized().dot(seat_l) < cos_seat_ || normal_p.normalized().dot(seat_l) < cos_seat_) {
-        stats_.weak += n_want;
+    const Vec3 seat = seat_l.x() * x + seat_l.y() * u + seat_l.z() * v;
+    // The jaws close along `seat` now: the opening they need is the footprint's extent along
+    // it (the footprint itself barely moves for a few degrees of turn).
+    double smin = 1e9, smax = -1e9;
+    auto extent = [&](const Local& l) {
+      const double s_i = seat_l.x() * l.x + seat_l.y() * l.u + seat_l.z() * l.v;
+      smin = std::min(smin, s_i);
+      smax = std::max(smax, s_i);
+    };
+    for (std::size_t i = 0; i < ncore; ++i) extent(core[i]);
+    for (std::size_t j = 0; j < nr; ++j) extent(ring[ring_in[j]]);
+    const double width = smax - smin;
+    if (width > max_w) continue;
+    stats_.candidates += n_want;
+    const double area = std::min(minus, plus) * voxel_area;
+    const double f1 = 1 - clamp01(area / pad_area);
+    const Vec3 centre = p + 0.5 * (smin + smax) * seat;
+    double d_axis, d_line;
+    line_terms(m.mass.com, centre, seat, d_axis, d_line);
+    const double f2 = 0.5 * clamp01(d_axis / L_) + 0.5 * clamp01((m.mass.com - centre).norm() / L_);
+    (void)d_line;
+    const double key = p_.w1 * f1 + p_.w2 * f2;
+    if (p_.check_bounds) {
+      const double bs = seed_bound(seed), bb = cell_bound(h.b[b_of_[a]]), bc = cell_bound(h.c[c_of_[a]]);
+      const float kf = static_cast<float>(key);  // the heap compares float keys
+      stats_.bounds_checked += n_want;  // counted like stats_.candidates: once per approach kept
+      stats_.seed_bound_broken += n_want * (kf < static_cast<float>(bs));
+      stats_.cell_bound_broken += n_want * ((kf < static_cast<float>(bb)) + (kf < static_cast<float>(bc)));
+      double d_axis0, d_line0;
+      line_terms(m.mass.com, p, x, d_axis0, d_line0);
+      stats_.line_bound_broken += n_want * (key < p_.w2 * (0.5 * clamp01(d_axis0 / L_) + 0.5 * clamp01(d_line0 / L_)));
+      stats_.bound_margin = std::min(stats_.bound_margin, key - std::max({bs, bb, bc}));
+    }
+    // Hierarchical: F3 >= 0, so a candidate whose F1 + F2 already reaches the best grasp can
+    // never be verified; skip the friction check and the heap (the bound only falls).
+    if (!p_.exhaustive && key >= threshold()) continue;
+    const Vec3 z_seat = (z - z.dot(seat) * seat).normalized();
+    // Cheapest first: a side whose hand certainly collides (a box below the desk top, or the
+    // palm's front in the object: 84-94 % of the sides that get this far on the cracker box,
+    // the drill and the built-in bottle) is dropped before the friction check, F3's bound and
+    // the heap. Exact: the same pose and boxes verify() builds, and hand_collides would say so.
+    Candidate cand[2];
+    bool alive[2] = {false, false};
+    for (int s = 0; s < 2; ++s) {
+      if (!want[s]) continue;
+      const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
+      cand[s] = Candidate{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
+                          static_cast<float>(f1), static_cast<float>(f2), 0.0f};
+      alive[s] = certain[s] || !hand_collides_quick(hand_boxes(g, pose_of(cand[s]), cand[s].width + 2 * clearance,
+                                                                p_.pregrasp_back),
+                                                     m, kQuickPalmSamples);
+      if (!alive[s]) ++stats_.collisions, ++stats_.quick_collisions;
+    }
+    const int n_alive = int(alive[0]) + int(alive[1]);
+    if (n_alive == 0) continue;
+    if (!holds_against_gravity(seat, centre, z_seat, footprint_.first(nc), Vec2(sy[0], sz[0]) / minus,
+                               Vec2(sy[1], sz[1]) / plus)) {
+      stats_.weak += n_alive;
+      continue;
+    }
+    for (int s = 0; s < 2; ++s) {
+      if (!alive[s]) continue;
+      const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
+      Candidate c = cand[s];
+      if (certain[s]) {  // only when checking certificates: it must collide
+        stats_.certificate_broken +=
+            !hand_collides(hand_boxes(g, pose_of(c), c.width + 2 * clearance, p_.pregrasp_back), m, h);
+        ++stats_.certificate_checked;
         continue;
       }
-      // A seat turned further than max_seat_turn_deg from the seed's line is not this seed's
-      // candidate (the seed bounds allow only that much turn); a seed on those patches whose
-      // normal is nearer the seat makes it.
-      if (seat_l.x() < cos_turn_) {
-        stats_.weak += n_want;
+      if (p_.exhaustive) {
+        verify(c);
         continue;
       }
-      const Vec3 seat = seat_l.x() * x + seat_l.y() * u + seat_l.z() * v;
-      // The jaws close along `seat` now: the opening they need is the footprint's extent along
-      // it (the footprint itself barely moves for a few degrees of turn).
-      double smin = 1e9, smax = -1e9;
-      auto extent = [&](std::size_t i) {
-        const double s_i = seat_l.x() * loc[i].x + seat_l.y() * loc[i].u + seat_l.z() * loc[i].v;
-        smin = std::min(smin, s_i);
-        smax = std::max(smax, s_i);
-      };
-      for (std::size_t i = 0; i < ncore; ++i) extent(i);
-      for (std::size_t j = 0; j < nr; ++j) extent(static_cast<std::size_t>(ring_in[j]));
-      const double width = smax - smin;
-      if (width > max_w) continue;
-      stats_.candidates += n_want;
-      const double area = std::min(minus, plus) * voxel_area;
-      const double f1 = 1 - clamp01(area / pad_area);
-      const Vec3 centre = p + 0.5 * (smin + smax) * seat;
-      double d_axis, d_line;
-      line_terms(m.mass.com, centre, seat, d_axis, d_line);
-      const double f2 = 0.5 * clamp01(d_axis / L_) + 0.5 * clamp01((m.mass.com - centre).norm() / L_);
-      (void)d_line;
-      const double key = p_.w1 * f1 + p_.w2 * f2;
-      if (p_.check_bounds) {
-        const double bs = seed_bound(seed), bb = cell_bound(h.b[b_of_[a]]), bc = cell_bound(h.c[c_of_[a]]);
-        const float kf = static_cast<float>(key);  // the heap compares float keys
-        stats_.bounds_checked += n_want;  // counted like stats_.candidates: once per approach kept
-        stats_.seed_bound_broken += n_want * (kf < static_cast<float>(bs));
-        stats_.cell_bound_broken += n_want * ((kf < static_cast<float>(bb)) + (kf < static_cast<float>(bc)));
-        double d_axis0, d_line0;
-        line_terms(m.mass.com, p, x, d_axis0, d_line0);
-        stats_.line_bound_broken += n_want * (key < p_.w2 * (0.5 * clamp01(d_axis0 / L_) + 0.5 * clamp01(d_line0 / L_)));
-        stats_.bound_margin = std::min(stats_.bound_margin, key - std::max({bs, bb, bc}));
-      }
-      // Hierarchical: F3 >= 0, so a candidate whose F1 + F2 already reaches the best grasp can
-      // never be verified; skip the friction check and the heap (the bound only falls).
-      if (!p_.exhaustive && key >= threshold()) continue;
-      const Vec3 z_seat = (z - z.dot(seat) * seat).normalized();
-      // Cheapest first: a side whose hand certainly collides (a box below the desk top, or the
-      // palm's front in the object: 84-94 % of the sides that get this far on the cracker box,
-      // the drill and the built-in bottle) is dropped before the friction check, F3's bound and
-      // the heap. Exact: the same pose and boxes verify() builds, and hand_collides would say so.
-      Candidate cand[2];
-      bool alive[2] = {false, false};
-      for (int s = 0; s < 2; ++s) {
-        if (!want[s]) continue;
-        const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
-        cand[s] = Candidate{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
-                            static_cast<float>(f1), static_cast<float>(f2), 0.0f};
-        alive[s] = certain[s] || !hand_collides_quick(hand_boxes(g, pose_of(cand[s]), cand[s].width + 2 * clearance,
-                                                                  p_.pregrasp_back),
-                                                       m, kQuickPalmSamples);
-        if (!alive[s]) ++stats_.collisions, ++stats_.quick_collisions;
-      }
-      const int n_alive = int(alive[0]) + int(alive[1]);
-      if (n_alive == 0) continue;
-      if (!holds_against_gravity(seat, centre, z_seat, footprint_.first(nc), sum_m / minus, sum_p / plus)) {
-        stats_.weak += n_alive;
+      // The F3 bound of this approach joins the key: a candidate that cannot win even with
+      // F3 at its bound never reaches the heap.
+      c.F3_lb = static_cast<float>(f3_lower({centre, seat, zs}));
+      const double key_s = key + p_.w3 * c.F3_lb;
+      if (key_s >= threshold()) {
+        ++stats_.bounded;
         continue;
       }
-      for (int s = 0; s < 2; ++s) {
-        if (!alive[s]) continue;
-        const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
-        Candidate c = cand[s];
-        if (certain[s]) {  // only when checking certificates: it must collide
-          stats_.certificate_broken +=
-              !hand_collides(hand_boxes(g, pose_of(c), c.width + 2 * clearance, p_.pregrasp_back), m, h);
-          ++stats_.certificate_checked;
-          continue;
-        }
-        if (p_.exhaustive) {
-          verify(c);
-          continue;
-        }
-        // The F3 bound of this approach joins the key: a candidate that cannot win even with
-        // F3 at its bound never reaches the heap.
-        c.F3_lb = static_cast<float>(f3_lower({centre, seat, zs}));
-        const double key_s = key + p_.w3 * c.F3_lb;
-        if (key_s >= threshold()) {
-          ++stats_.bounded;
-          continue;
-        }
-        if (ncand_ < cands_.size()) {
-          cands_[ncand_] = c;
-          push({static_cast<float>(key_s), 2, static_cast<std::int32_t>(ncand_)});
-          ++ncand_;
-        }
+      if (ncand_ < cands_.size()) {
+        cands_[ncand_] = c;
+        push({static_cast<float>(key_s), 2, static_cast<std::int32_t>(ncand_)});
+        ++ncand_;
       }
     }
   }

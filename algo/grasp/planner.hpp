@@ -169,8 +169,7 @@ class GraspPlanner {
     float x, u, v;
     float nx, nu, nv;  // the voxel normal in the line's (x, u, v) frame
   };
-  // A voxel in a pad's footprint: pad-plane coordinates and which pad (0 = -x, 1 = +x; while
-  // the footprint is gathered, the index into local_).
+  // A voxel in a pad's footprint: pad-plane coordinates and which pad (0 = -x, 1 = +x).
   struct Contact {
     float y, z;
     std::int32_t side;
@@ -192,6 +191,24 @@ class GraspPlanner {
   double f3_lower(const HandPose& pose) const;
   bool palm_certain(const Vec3& p, const Vec3& x, const Vec3& z, double turn, double max_w) const;
   bool unseen_side(const Vec3& approach) const { return approaches_from_unseen_side(approach, p_.seen_dir); }
+  // The voxels one seed's line could touch (see gather()): the core, in every footprint, in
+  // core_[0, ncore); the ring, in some footprints, in ring_[ring_first, n) with its (u, v) also
+  // in ring_u_, ring_v_ for the per-approach test.
+  struct Gathered {
+    std::size_t ncore = 0, ring_first = 0;
+    float core_min = 1e9f, core_max = -1e9f;  // the core's extent along the line
+  };
+  struct Line {
+    Eigen::Vector3f p, x, u, v;  // seed, closing axis and two axes across it
+    float x_lo, x_hi;            // the stretch along x a footprint can reach
+    float rho_pad, rho_core;     // the cylinder of every footprint, and of the core
+    double rho_cell;             // rho_pad plus half a voxel: cells farther hold nothing
+  };
+  void cull_cells(const Line& line);
+  Gathered gather(const Line& line);
+  // The ring voxels inside the pad footprint for approach (c, s) into ring_in_, and the
+  // footprint's extent along x (core included); returns how many.
+  std::size_t ring_footprint(const Gathered& gv, float c, float s, float hl, float hw, float& xmin, float& xmax);
   void generate(std::int32_t a);  // candidates of one A seed -> pushed (or verified if exhaustive)
   void verify(const Candidate& c);
   double threshold() const;
@@ -206,23 +223,21 @@ class GraspPlanner {
   PlannerParams p_;
   double cos_cone_ = 0, cos_seat_ = 0, cos_turn_ = 0, turn_angle_ = 0, L_ = 0;
   static constexpr int kMaxApproach = 64;
-  static constexpr int kSweep = 4;  // passes whose footprints one sweep of the ring computes
   double approach_cos_[kMaxApproach] = {}, approach_sin_[kMaxApproach] = {};
   std::span<Candidate> cands_;
   std::size_t ncand_ = 0;
   std::span<Entry> heap_;
   std::size_t nheap_ = 0;
-  std::span<Local> local_;
+  std::span<Local> core_, ring_;
+  std::span<float> ring_x_, ring_u_, ring_v_;  // the ring's (x, u, v) again, contiguous for ring_footprint
+  std::span<std::int32_t> ring_mask_;  // per ring voxel: inside the current footprint (0 / 1) ...
+  std::span<float> ring_off_;          // ... and 0 or 1e30 for its extent
   std::span<Contact> footprint_;
   std::span<std::int32_t> ring_in_;  // the ring voxels inside the current footprint
-  std::span<float> c_x_, c_y_, c_z_, c_r_;  // C cell spheres, packed
-  // The A voxels' positions and normals in Hierarchy::order (the order generate() gathers them
-  // in): contiguous reads instead of an index into the 40-byte voxels.
-  struct Packed {
-    Eigen::Vector3f p, n;
-  };
-  std::span<Packed> packed_;
-  std::span<std::uint8_t> c_hit_;
+  // The A voxels' positions and normals in Hierarchy::order (the order gather() visits them
+  // in), one array per coordinate: the cylinder test runs over them four at a time.
+  std::span<float> a_px_, a_py_, a_pz_, a_nx_, a_ny_, a_nz_;
+  std::span<std::uint8_t> c_hit_;  // cull_cells(): the C cells whose sphere meets the line's cylinder
   std::span<std::int32_t> b_of_, c_of_;  // check_bounds: each A voxel's B and C cell
   std::size_t cursor_ = 0;  // exhaustive: next A voxel
   bool overflow_ = false;

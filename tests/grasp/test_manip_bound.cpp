@@ -143,7 +143,9 @@ TEST_CASE("the F3 bound and the palm certificate hold on every YCB candidate; th
     checked += se.certificate_checked;
     REQUIRE_FALSE(e0->job.planner().grasps().empty());
     CHECK(e0->job.planner().grasps()[0].F == e->job.planner().grasps()[0].F);
-    CHECK(se.verified - se.collisions - se.unreachable > 0);  // some candidates reached IK and were checked
+    // Some candidates reached IK and were checked (the quick collisions are counted among the
+    // collisions but were never verified).
+    CHECK(se.verified - (se.collisions - se.quick_collisions) - se.unreachable > 0);
     REQUIRE_FALSE(e->job.planner().grasps().empty());
     REQUIRE_FALSE(h->job.planner().grasps().empty());
     const double fe = e->job.planner().grasps()[0].F, fh = h->job.planner().grasps()[0].F;
