@@ -87,13 +87,14 @@ StepState ModelJob::step(const Budget& budget) {
     bool expired = false, ran = false;
     do {
       // The slice guard: after the slice's first unit (which always runs, so every slice makes
-      // progress), a unit whose kind lately cost more than the time left, or whose kind has not
-      // run yet, waits for the next slice. The deadline is then kept to within a unit's
-      // variation, not a whole unit: the control tasks get their share of the tick back on time.
+      // progress), a unit whose kind lately cost more than the time left waits for the next
+      // slice; a kind that has not run yet is taken to cost as much as the dearest kind so far.
+      // The deadline is then kept to within a unit's variation, not a whole unit: the control
+      // tasks get their share of the tick back on time.
       const int kind = unit_kind();
-      const double cost = kind >= 0 ? unit_cost_us_[static_cast<std::size_t>(kind)] : 0;
+      const double cost = kind < 0 ? 0 : unit_cost_us_[static_cast<std::size_t>(kind)] >= 0 ? unit_cost_us_[static_cast<std::size_t>(kind)] : dearest_unit_us_;
       if (cfg_.slice_guard && ran && kind >= 0 && budget.now &&
-          (cost < 0 || static_cast<double>(t0) + cost > static_cast<double>(budget.deadline_us))) {
+          static_cast<double>(t0) + cost > static_cast<double>(budget.deadline_us)) {
         ++sum_.deferred_units;
         break;
       }
@@ -106,6 +107,7 @@ StepState ModelJob::step(const Budget& budget) {
           const double took = static_cast<double>(t1 - t0);
           double& c = unit_cost_us_[static_cast<std::size_t>(kind)];
           c = took >= c ? took : c + (took - c) / 8;
+          dearest_unit_us_ = std::max(dearest_unit_us_, c);
 
         }
         sum_.stage_us[static_cast<int>(s)] += static_cast<double>(t1 - t0);

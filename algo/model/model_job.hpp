@@ -207,6 +207,7 @@ class ModelJob {
   // What a unit of each kind has cost lately (the budget's clock, us): the largest recent
   // cost, decaying an eighth of the way to each cheaper one; negative before its first unit.
   std::array<double, kUnitKinds> unit_cost_us_{};
+  double dearest_unit_us_ = 0;  // the largest of them so far
   std::vector<FrameFeatures> features_;
   std::vector<std::pair<int, int>> todo_;  // pairs for match / loop / dense
   std::vector<int> keyframes_;             // tracked frames with descriptors, in order

@@ -26,7 +26,7 @@ struct SteppingClock {
 
 void guard_off(model::ModelConfig& c) { c.slice_guard = false; }
 
-rendered::RunResult run(bool guard) {
+rendered::RunResult run(bool guard, double slice_ms = 3) {
   cv::setNumThreads(1);
   cv::setRNGSeed(1);
   auto scene = rendered::load_scene("builtin:box", 1);
@@ -34,6 +34,7 @@ rendered::RunResult run(bool guard) {
   SteppingClock clock;
   rendered::RunSpec spec;
   spec.capture.views = 24;
+  spec.slice_ms = slice_ms;
   spec.clock = &SteppingClock::now;
   spec.clock_ctx = &clock;
   // The slice's end is read once more after step() returns: one reading of slack.
@@ -65,4 +66,16 @@ TEST_CASE("modeling job: the slice guard keeps the capture's slices inside their
     differ += on.model[i].x != off.model[i].x || on.model[i].y != off.model[i].y || on.model[i].z != off.model[i].z ||
               on.model[i].nx != off.model[i].nx;
   CHECK(differ == 0);
+}
+
+TEST_CASE("modeling job: with the slice guard, a budget that does not run out still runs to the end in one step",
+          "[model][rendered]") {
+  // One step() per frame while they come (it returns when it waits for the next one), one more
+  // for the rest: the guard may only end a slice that its deadline would end.
+  const rendered::RunResult r = run(true, 1e9);
+  INFO((r.status ? "modelled" : r.status.error().text));
+  REQUIRE(r.status.ok());
+  CHECK(r.slices == 24 + 1);
+  CHECK(r.deferred_units == 0);
+  CHECK(r.model.size() > 2000);
 }
