@@ -39,7 +39,19 @@ struct ModelingConfig {
   // Frames whose pixels are kept for the dense stage (FrameStore); a longer stream keeps every
   // k-th. 60 keeps all of a 60-view capture (21 MiB) and every 3rd of 134 (45 + 4 pass-through
   // slots, 17 MiB): 72 kept every 2nd of 134 (71 slots, 25 MiB), and refine / dense then
-  // exhausted the 64 MiB arena on the cracker box, banana and apple.
+  // exhausted the 64 MiB arena on the cracker box, banana and apple. With frames as the store
+  // keeps them now (grey + colour at a quarter), 67 (every 2nd of 134) fits (high-water 35-46
+  // MiB) and covers more, but is not taken: 134 views, side by side with 60, one run each
+  // (bench_model_rendered, BENCH_KEEP_FRAMES=67): apple 76.7 -> 79.2 %, drill 73.3 -> 80.1,
+  // banana 88.0 -> 93.5, built-in can 89.2 -> 95.9, built-in box 89.8 -> 92.3, mustard 85.8 ->
+  // 88.0, cracker box 92.7 -> 90.9, the rest within 1 point; but median distance cracker box 0.60 -> 1.15 mm and built-in box 0.62 -> 1.06 (over
+  // 1 mm), soup can 0.66 -> 0.96, banana normals 12.9 -> 16.7 deg, and job CPU over 5 s on six
+  // objects (mustard 6.8 s: more keyframes to describe, match and refill). With max_features
+  // 1000 as well: apple 81.6, drill 80.3, but cracker box 1.17 mm, banana normals 15.2,
+  // mustard 5.5 s. The
+  // medians are not the dense pairs' shorter baselines (partners at 14 or 20 degrees at least:
+  // cracker box 1.19 / 1.20 mm), the vouched or projected corners, the 200k cap, the matching
+  // or the prior weights; with exact priors the cracker box is 0.16 mm either way.
   int keep_frames = 60;
 };
 

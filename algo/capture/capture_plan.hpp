@@ -20,6 +20,12 @@ struct CaptureParams {
   // the drill 68.7 -> 73.7, but the median distance grows on the boxes, cans and bottle (cracker
   // box 0.62 -> 0.90 mm, built-in can 0.58 -> 0.73) and the apple and the can lose coverage;
   // 25/40/60 and 25/45/65 lose accuracy the same way (soup can median 0.60 -> 0.69-0.79 mm).
+  // Re-measured with keyframe-only births (134 views): 17.7 % of the power drill's surface
+  // (lying on its side, 5.7 cm high) is seen by no frame of 25/40/55 at all, 14.7 points of it
+  // facing down within 2.3 cm of the desk; a 10 degree ring (the lowest whose camera stays 8 cm
+  // above the desk at the drill) halves that (9.8 %): 10/25/45 covers the drill 73.3 -> 76.6 %
+  // (0.41 -> 0.60 mm median) but the apple 76.7 -> 64.3 (fewer triangles on it, though more
+  // points on its lower half); 15/30/50: drill 76.6, apple 68.8; 20/35/55: apple 64.0.
   std::array<double, 3> elevations_deg{25, 40, 55};
   double half_arc_deg = 130;                       // azimuths within this of the base direction
   int per_ring = 11;                               // azimuth samples per elevation

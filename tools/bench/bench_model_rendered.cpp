@@ -10,7 +10,8 @@
 //          --seed S, --no-segment, --prior-mm MM --prior-deg DEG (prior noise, 1 sigma),
 //          --known (take the priors as the poses: no refinement), --wall (slices, stage times and
 //          lateness by the wall clock instead of the thread's CPU clock),
-//          --diagnose (where coverage is lost: by height, normal, views that see it),
+//          --diagnose (where coverage is lost: by height, normal, kept views and all views that
+//          see it, best viewing angle; where the surface no kept view sees lies),
 //          --elevations A,B,C (the three rings' elevations, degrees; default the capture plan's).
 #include <opencv2/core.hpp>
 
@@ -58,6 +59,9 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_MATCH_MIN_PUTATIVE")) c.match.min_putative = std::atoi(e);
   if (const char* e = std::getenv("BENCH_SLICE_GUARD")) c.slice_guard = std::atoi(e) != 0;
   if (const char* e = std::getenv("BENCH_KEYFRAMES_ONLY")) c.keyframes_only = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_PRIOR_CENTRE_SIGMA_M")) c.sfm.prior_centre_sigma_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_PRIOR_ROT_SIGMA_DEG")) c.sfm.prior_rot_sigma_deg = std::atof(e);
+  if (const char* e = std::getenv("BENCH_HUBER_PX")) c.sfm.huber_px = std::atof(e);
   if (const char* e = std::getenv("BENCH_BA_TOL")) c.sfm.ba_rel_tolerance = std::atof(e);
   if (const char* e = std::getenv("BENCH_FINAL_BA_ITERATIONS")) c.sfm.final_ba_iterations = std::atoi(e);
   if (const char* e = std::getenv("BENCH_MAX_POINTS")) c.max_points = static_cast<std::size_t>(std::atol(e));
@@ -78,6 +82,8 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_VOUCH_MIN")) c.dense.vouch_min = std::atoi(e);
   if (const char* e = std::getenv("BENCH_VOUCH_EVERY")) c.dense.vouch_every = std::atoi(e);
   if (const char* e = std::getenv("BENCH_DENSE_PARTNERS")) c.dense_partners = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_DENSE_MIN_DEG")) c.dense_min_deg = std::atof(e);
+  if (const char* e = std::getenv("BENCH_DENSE_MAX_DEG")) c.dense_max_deg = std::atof(e);
   if (const char* e = std::getenv("BENCH_REFINE_RADIUS")) c.refine.radius = std::atof(e);
   if (const char* e = std::getenv("BENCH_REFINE_PLANE_DIST")) c.refine.max_plane_dist = std::atof(e);
 }
@@ -176,6 +182,7 @@ int main(int argc, char** argv) {
       spec.segment = segment;
       spec.cpu_clock = !wall;
       spec.tune = tune_from_env;
+      if (const char* e = std::getenv("BENCH_KEEP_FRAMES")) spec.keep_frames = std::atoi(e);
       if (known) spec.poses = model::PoseMode::known;
       if (diagnose) spec.visibility = &samples;
       const rendered::RunResult r = rendered::run_capture(**scene, spec);
@@ -189,6 +196,8 @@ int main(int argc, char** argv) {
           rendered::print_coverage_diagnosis(stderr, **scene, samples, r.visibility, r.model);
           rendered::print_feature_diagnosis(stderr, **scene, samples, r.feature_truth, r.model);
         }
+        std::fprintf(stderr, "  [%s/%d] kept frames' poses: median centre %.2f mm, rotation %.3f deg (priors %.2f mm, %.3f deg)\n",
+                     name.c_str(), views, r.pose_mm, r.pose_deg, r.prior_pose_mm, r.prior_pose_deg);
         long low = 0, far = 0;
         long zh[8] = {};
         for (const auto& p : r.model) {

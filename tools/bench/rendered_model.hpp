@@ -326,6 +326,9 @@ struct RunResult {
   model::ModelSummary summary;
   std::vector<pc::OrientedPoint> model;
   std::vector<Visibility> visibility;  // per RunSpec::visibility sample (diagnostic)
+  // The kept frames' poses against the truth: medians of the camera-centre error [mm] and the
+  // rotation error [deg], after the job and as the priors gave them.
+  double pose_mm = 0, pose_deg = 0, prior_pose_mm = 0, prior_pose_deg = 0;
   // Per frame (with RunSpec::visibility): where each of its features truly lies, from the
   // renderer's z-buffer (diagnostic: which parts of the object the tracker reaches at all).
   struct FeatureTruth {
@@ -363,6 +366,7 @@ struct RunSpec {
   const void* clock_ctx = nullptr;
   std::uint64_t late_slack_us = 450;
   void (*tune)(model::ModelConfig&) = nullptr;  // bench experiments: changes to the firmware's configuration
+  int keep_frames = 0;             // frames the store keeps for the dense stage (0: the firmware's)
   // Diagnostic: true-surface samples whose visibility from the capture is recorded.
   const std::vector<pc::OrientedPoint>* visibility = nullptr;
 };
@@ -563,6 +567,10 @@ inline void print_coverage_diagnosis(std::FILE* f, const emu::StudioScene& S, co
   Bin height[5] = {{"0-20%"}, {"20-40%"}, {"40-60%"}, {"60-80%"}, {"80-100%"}};
   Bin normal[3] = {{"up"}, {"side"}, {"down"}};
   Bin kept[4] = {{"0"}, {"1"}, {"2-3"}, {"4+"}};
+  Bin any[4] = {{"0"}, {"1"}, {"2-3"}, {"4+"}};
+  // The surface no kept view sees, by height and normal ("covered" there: seen by some frame).
+  Bin unseen_height[5] = {{"0-20%"}, {"20-40%"}, {"40-60%"}, {"60-80%"}, {"80-100%"}};
+  Bin unseen_normal[3] = {{"up"}, {"side"}, {"down"}};
   Bin angle[4] = {{"<45"}, {"45-65"}, {"65-78"}, {">78"}};
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const auto& q = samples[i];
@@ -571,9 +579,13 @@ inline void print_coverage_diagnosis(std::FILE* f, const emu::StudioScene& S, co
     const int nb = q.nz > 0.7f ? 0 : q.nz < -0.7f ? 2 : 1;
     const int k = vis.empty() ? 0 : vis[i].kept;
     const int kb = k == 0 ? 0 : k == 1 ? 1 : k <= 3 ? 2 : 3;
+    const int v = vis.empty() ? 0 : vis[i].views;
+    const int vb = v == 0 ? 0 : v == 1 ? 1 : v <= 3 ? 2 : 3;
     const float a = vis.empty() ? 90 : vis[i].best_deg;
     const int ab = a < 45 ? 0 : a < 65 ? 1 : a < 78 ? 2 : 3;
-    for (Bin* b : {&height[hb], &normal[nb], &kept[kb], &angle[ab]}) ++b->n, b->covered += c;
+    for (Bin* b : {&height[hb], &normal[nb], &kept[kb], &any[vb], &angle[ab]}) ++b->n, b->covered += c;
+    if (k == 0)
+      for (Bin* b : {&unseen_height[hb], &unseen_normal[nb]}) ++b->n, b->covered += v > 0;
   }
   const double N = static_cast<double>(std::max<std::size_t>(1, samples.size()));
   auto line = [&](const char* what, const Bin* b, int count) {
@@ -587,7 +599,11 @@ inline void print_coverage_diagnosis(std::FILE* f, const emu::StudioScene& S, co
   line("normal", normal, 3);
   if (vis.empty()) return;
   line("kept views", kept, 4);
+  line("any views", any, 4);
   line("best angle", angle, 4);
+  std::fprintf(f, "  of the surface no kept view sees (\"covered\": some frame sees it):\n");
+  line("height", unseen_height, 5);
+  line("normal", unseen_normal, 3);
 }
 
 // Renders the capture and feeds the firmware's streaming job frame by frame (the job tracks
@@ -608,6 +624,7 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
   fc.height = cam.height;
   fc.max_frames = out.views;
   fc.segment = spec.segment;
+  if (spec.keep_frames > 0) fc.keep_frames = spec.keep_frames;
   fc.poses = spec.poses;
   fc.object = S.object_centre();
   if (Status st = store.reset(arena, cam.width, cam.height, out.views, fc.keep_frames); !st) {
@@ -686,6 +703,21 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
     return out;
   }
   if (spec.visibility && job.structure()) mark_points(*job.structure(), out.feature_truth);
+  if (const model::Sfm* sfm = job.structure()) {
+    std::vector<double> mm, deg, pmm, pdeg;
+    auto errs = [&](const Mat3& R, const Vec3& t, const Pose3& truth, std::vector<double>& m, std::vector<double>& d) {
+      m.push_back((-R.transpose() * t - truth.translation()).norm() * 1e3);
+      d.push_back(rad2deg(Eigen::AngleAxisd(R * truth.linear()).angle()));
+    };
+    for (int f = 0; f < out.views; ++f) {
+      if (!store.keeps(f) || !sfm->registered(f)) continue;
+      const Pose3& truth = poses[static_cast<std::size_t>(f)];
+      errs(sfm->camera(f).R, sfm->camera(f).t, truth, mm, deg);
+      errs(priors[static_cast<std::size_t>(f)].R, priors[static_cast<std::size_t>(f)].t, truth, pmm, pdeg);
+    }
+    out.pose_mm = quantile(mm, 0.5), out.pose_deg = quantile(deg, 0.5);
+    out.prior_pose_mm = quantile(pmm, 0.5), out.prior_pose_deg = quantile(pdeg, 0.5);
+  }
   out.model.assign(job.points().begin(), job.points().end());
   out.points = static_cast<long>(out.model.size());
   return out;
