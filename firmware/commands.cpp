@@ -56,9 +56,9 @@ Status cmd_tasks(void* ctx, const Args& a, Reply& out, Pending&) {
     out.line("task %s %u %u %u %u %u %u %u %u", t.name, t.rate_hz, t.budget_us, t.priority, st.runs, st.overruns,
              st.slips, st.max_us, st.mean_us());
   }
-  out.summary("tasks %zu ticks=%llu tick_us=%u loop_max_us=%u job_us=%llu", s.tasks().size(),
+  out.summary("tasks %zu ticks=%llu tick_us=%u loop_max_us=%u long_ticks=%llu job_us=%llu", s.tasks().size(),
               static_cast<unsigned long long>(s.ticks()), s.tick_us(), s.loop_max_us(),
-              static_cast<unsigned long long>(s.job_us()));
+              static_cast<unsigned long long>(s.long_ticks()), static_cast<unsigned long long>(s.job_us()));
   return {};
 }
 

@@ -11,7 +11,7 @@ namespace magpie::cli {
 const char* run_usage() {
   return "usage: magpie run [--board emulator] [--console stdio|pty] [--script FILE] [--fast|--realtime]\n"
          "                  [--seed N] [--out DIR] [--scene FILE] [--duration SECONDS]\n"
-         "                  [--stopwatch counted|wall]\n";
+         "                  [--stopwatch counted|wall|thread]\n";
 }
 
 Result<RunOptions> parse_run_options(int argc, char** argv) {
@@ -53,8 +53,8 @@ Result<RunOptions> parse_run_options(int argc, char** argv) {
   }
   if (o.console != "stdio" && o.console != "pty")
     return Error::make(Err::bad_argument, "--console must be stdio or pty, not '%s'", o.console.c_str());
-  if (o.stopwatch != "counted" && o.stopwatch != "wall")
-    return Error::make(Err::bad_argument, "--stopwatch must be counted or wall, not '%s'", o.stopwatch.c_str());
+  if (o.stopwatch != "counted" && o.stopwatch != "wall" && o.stopwatch != "thread")
+    return Error::make(Err::bad_argument, "--stopwatch must be counted, wall or thread, not '%s'", o.stopwatch.c_str());
   return o;
 }
 

@@ -15,7 +15,8 @@ struct RunOptions {
   std::string scene;               // scene file for the emulator (empty: built-in default)
   bool realtime = false;           // pace simulated time to the wall clock
   // Emulator: what task times and job slices are measured with. "counted" (each reading a
-  // fixed step) makes a run reproducible on any host; "wall" measures the host's real time.
+  // fixed step) makes a run reproducible on any host; "wall" measures the host's real time;
+  // "thread" the firmware thread's CPU time (its own compute on a shared host).
   std::string stopwatch = "counted";
   std::uint64_t seed = 1;
   double duration_s = 0;           // stop after this much board time (0: no limit)

@@ -53,6 +53,7 @@ void Scheduler::reset_stats() {
   ticks_ = 0;
   job_us_ = 0;
   loop_max_us_ = 0;
+  long_ticks_ = 0;
 }
 
 void Scheduler::tick() {
@@ -92,6 +93,7 @@ void Scheduler::tick() {
   }
   const std::uint32_t loop_us = static_cast<std::uint32_t>(clock_->stopwatch_us() - sw_start);
   if (loop_us > loop_max_us_) loop_max_us_ = loop_us;
+  long_ticks_ += loop_us > tick_us_;
   ++ticks_;
   next_tick_us_ += tick_us_;
   if (next_tick_us_ < now) next_tick_us_ = now + tick_us_;

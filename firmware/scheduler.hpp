@@ -64,6 +64,9 @@ class Scheduler {
   std::uint32_t tick_us() const { return tick_us_; }
   std::uint64_t job_us() const { return job_us_; }
   std::uint32_t loop_max_us() const { return loop_max_us_; }
+  // Ticks whose tasks and job slice together took longer than the tick: the next tick's tasks
+  // then start late (a background job that overruns its slice does this).
+  std::uint64_t long_ticks() const { return long_ticks_; }
   void reset_stats();
 
  private:
@@ -80,6 +83,7 @@ class Scheduler {
   std::uint64_t ticks_ = 0;
   std::uint64_t job_us_ = 0;
   std::uint32_t loop_max_us_ = 0;
+  std::uint64_t long_ticks_ = 0;
 };
 
 // Checks a task table: names unique and non-empty, rates dividing the tick rate, budgets

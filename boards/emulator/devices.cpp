@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <ctime>
 #include <thread>
 
 #include "algo/kinematics/forward.hpp"
@@ -13,6 +14,11 @@ namespace {
 std::uint64_t wall_us() {
   using namespace std::chrono;
   return static_cast<std::uint64_t>(duration_cast<microseconds>(steady_clock::now().time_since_epoch()).count());
+}
+std::uint64_t thread_cpu_us() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<std::uint64_t>(ts.tv_sec) * 1000000u + static_cast<std::uint64_t>(ts.tv_nsec) / 1000u;
 }
 }  // namespace
 
@@ -36,6 +42,7 @@ void SimClock::sleep_until_us(std::uint64_t t_us) {
 
 std::uint64_t SimClock::stopwatch_us() const {
   if (stopwatch_ == Stopwatch::wall) return wall_us();
+  if (stopwatch_ == Stopwatch::thread) return thread_cpu_us();
   counted_us_ += kCountedReadUs;
   return counted_us_;
 }

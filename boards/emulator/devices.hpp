@@ -17,7 +17,9 @@ namespace magpie::emu {
 // whatever the host's speed, and with it everything that follows on the simulated timeline
 // (when the model is done, the odometry noise drawn meanwhile, the grasp chosen). `wall` measures
 // the host's real compute time (benchmarks, lateness figures) at the price of run-to-run drift.
-enum class Stopwatch : std::uint8_t { counted, wall };
+// `thread` reads the calling thread's CPU time: the firmware's own compute, without the time a
+// shared host's other processes take from it (benchmarks on a loaded machine).
+enum class Stopwatch : std::uint8_t { counted, wall, thread };
 inline constexpr std::uint64_t kCountedReadUs = 1;  // below every task budget: no false overruns
 
 class SimClock : public hal::Clock {

@@ -43,7 +43,9 @@ int run(int argc, char** argv) {
   eo.seed = opt->seed;
   eo.realtime = opt->realtime;
   eo.storage_root = opt->out;
-  eo.stopwatch = opt->stopwatch == "wall" ? magpie::emu::Stopwatch::wall : magpie::emu::Stopwatch::counted;
+  eo.stopwatch = opt->stopwatch == "wall"     ? magpie::emu::Stopwatch::wall
+                 : opt->stopwatch == "thread" ? magpie::emu::Stopwatch::thread
+                                              : magpie::emu::Stopwatch::counted;
   magpie::emu::EmulatorBoard board(eo);
   magpie::emu::EmulatorConsole emu_console(board);
   if (auto s = emu_console.init(*opt); !s) {

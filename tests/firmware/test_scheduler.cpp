@@ -129,3 +129,37 @@ TEST_CASE("the background job gets the rest of the tick, capped by the slice, un
   REQUIRE(job.budgets.size() == 3);
   CHECK(job.budgets[0] == 3000);
 }
+
+namespace {
+// A job that burns its slice plus `over_us` on its second step only.
+class OverrunningJob : public BackgroundJob {
+ public:
+  explicit OverrunningJob(ScriptedClock& c) : clock_(c) {}
+  const char* name() const override { return "overrun"; }
+  bool step(std::uint32_t budget_us, const hal::Clock&) override {
+    clock_.burn(budget_us + (++steps == 2 ? over_us : 0));
+    return steps == 4;
+  }
+  ScriptedClock& clock_;
+  std::uint64_t over_us = 2500;
+  int steps = 0;
+};
+}  // namespace
+
+TEST_CASE("a tick that a job's overrun makes longer than the tick is counted, and only that one") {
+  ScriptedClock clock;
+  Ctx ctx{&clock};
+  const TaskSpec table[] = {{"fast", 200, 20, 0, &fast}};
+  Scheduler s;
+  REQUIRE(s.init(table, 200, 3000, clock, &ctx).ok());
+  OverrunningJob job(clock);
+  s.set_job(&job);
+  for (int i = 0; i < 6; ++i) s.tick();
+  CHECK(job.steps == 4);
+  // 5 us of task + 3000 us of slice fit the 5000 us tick; with 2500 us more they do not.
+  CHECK(s.long_ticks() == 1);
+  CHECK(s.loop_max_us() == 5 + 3000 + 2500);
+  CHECK(s.stats(0).overruns == 0);  // the task itself kept its budget
+  s.reset_stats();
+  CHECK(s.long_ticks() == 0);
+}

@@ -27,11 +27,6 @@ using namespace magpie;
 
 namespace {
 
-std::string data_dir() {
-  if (const char* e = std::getenv("MAGPIE_DATA"); e && *e) return e;
-  return std::string(MAGPIE_SOURCE_DIR) + "/../shared/data";
-}
-
 // Experiments on the firmware's configuration without rebuilding (unset: as the firmware runs).
 void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_KLT_WINDOW")) c.tracker.klt_window = std::atoi(e);
@@ -140,18 +135,7 @@ int main(int argc, char** argv) {
     }
   }
 
-  std::vector<std::string> objects;
-  const std::string ycb = data_dir() + "/ycb";
-  std::error_code ec;
-  if (std::filesystem::is_directory(ycb, ec)) {
-    std::vector<std::string> found;
-    for (const auto& e : std::filesystem::directory_iterator(ycb, ec))
-      if (std::filesystem::exists(e.path() / "textured.obj")) found.push_back(e.path().string());
-    std::sort(found.begin(), found.end());
-    objects.insert(objects.end(), found.begin(), found.end());
-  }
-  if (objects.empty()) std::printf("SKIPPED: YCB objects not found at %s (built-in objects only)\n", ycb.c_str());
-  for (const char* b : {"builtin:box", "builtin:can", "builtin:bottle"}) objects.emplace_back(b);
+  const std::vector<std::string> objects = rendered::bench_objects();
 
   std::printf("Targets: median <= 1 mm and p90 <= 3 mm to the true surface; coverage >= 80%% within 5 mm; median normal\n"
               "error <= 15 deg; 134 frames in <= 5 s thread CPU (one core); <= 1 s after the last frame; arena <= 64 MiB.\n"

@@ -13,6 +13,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <memory>
 #include <random>
 #include <string>
@@ -721,6 +724,28 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
   out.model.assign(job.points().begin(), job.points().end());
   out.points = static_cast<long>(out.model.size());
   return out;
+}
+
+// The shared data folder (MAGPIE_DATA overrides it).
+inline std::string data_dir() {
+  if (const char* e = std::getenv("MAGPIE_DATA"); e && *e) return e;
+  return std::string(MAGPIE_SOURCE_DIR) + "/../shared/data";
+}
+
+// The objects the modeling benches run: every YCB scan in the data folder (a folder holding
+// textured.obj), in name order, then the built-in box, can and bottle. Says SKIPPED when it
+// finds no scan.
+inline std::vector<std::string> bench_objects() {
+  std::vector<std::string> objects;
+  const std::string ycb = data_dir() + "/ycb";
+  std::error_code ec;
+  if (std::filesystem::is_directory(ycb, ec))
+    for (const auto& e : std::filesystem::directory_iterator(ycb, ec))
+      if (std::filesystem::exists(e.path() / "textured.obj")) objects.push_back(e.path().string());
+  std::sort(objects.begin(), objects.end());
+  if (objects.empty()) std::printf("SKIPPED: YCB objects not found at %s (built-in objects only)\n", ycb.c_str());
+  for (const char* b : {"builtin:box", "builtin:can", "builtin:bottle"}) objects.emplace_back(b);
+  return objects;
 }
 
 // A YCB folder (textured.obj inside) or "builtin:NAME", standing on the emulator's desk.
