@@ -295,9 +295,10 @@ void GraspPlanner::cull_cells(const Line& line) {
 }
 
 // The voxels within reach of some footprint of `line`, in Hierarchy::order (the order matters:
-// the contact sums below are floating point). The C cells are culled by their bounding
+// the contact sums in generate() are floating point). The C cells are culled by their bounding
 // spheres; the A voxels of the cells kept are all tested, four at a time, rather than culled
-// again by B cell: a B test saves fewer voxel tests than it costs once those run branch-free.
+// again by B cell: measured on the cracker box, the B cull (vectorised the same way) tested 40 %
+// fewer voxels but its runs of hit cells mispredicted more branches than that saved.
 GraspPlanner::Gathered GraspPlanner::gather(const Line& line) {
   const Hierarchy& h = *h_;
   Gathered gv;
@@ -311,13 +312,17 @@ GraspPlanner::Gathered GraspPlanner::gather(const Line& line) {
               va = line.v.x(), vb = line.v.y(), vc = line.v.z(), px = line.p.x(), py = line.p.y(), pz = line.p.z(),
               x_lo = line.x_lo, x_hi = line.x_hi;
   const float rp2 = line.rho_pad * line.rho_pad, rc2 = line.rho_core * line.rho_core;
+  // Counts and extents in locals, not in gv (the return slot, in memory: the extents' min and
+  // max would wait on a store and a load every voxel).
+  std::size_t ncore = 0, ring_first = ring_.size();
+  float core_min = gv.core_min, core_max = gv.core_max;
   // One stretch of Hierarchy::order at a time: the voxels of a run of consecutive hit C cells
   // (their ranges follow each other), in chunks of kChunk.
   auto gather_range = [&](std::int32_t first, std::int32_t end) {
     constexpr std::int32_t kChunk = 64;
     // Local arrays: the compiler sees they alias nothing, so the test loop vectorises.
-    float tx[kChunk], tu[kChunk], tv[kChunk], tnx[kChunk], tnu[kChunk], tnv[kChunk], off[kChunk];
-    std::int32_t keep[kChunk], core[kChunk], kept[kChunk];
+    float tx[kChunk], tu[kChunk], tv[kChunk], tnx[kChunk], tnu[kChunk], tnv[kChunk];
+    std::int32_t to_core[kChunk], to_ring[kChunk], core_list[kChunk], ring_list[kChunk];
     for (std::int32_t a0 = first; a0 < end; a0 += kChunk) {
       const std::int32_t na = std::min(kChunk, end - a0);
       const float* ax = a_px_.data() + a0;
@@ -337,28 +342,33 @@ GraspPlanner::Gathered GraspPlanner::gather(const Line& line) {
         tnx[k] = dot3(nx[k], ny[k], nz[k], xa, xb, xc);
         tnu[k] = dot3(nx[k], ny[k], nz[k], ua, ub, uc);
         tnv[k] = dot3(nx[k], ny[k], nz[k], va, vb, vc);
-        keep[k] = !(xl < x_lo) & !(xl > x_hi) & !(r2 > rp2);
-        core[k] = r2 <= rc2;
-        off[k] = r2 <= rc2 ? 0.0f : 1e30f;  // for the core's extent, as in ring_footprint
+        const bool kept = !(xl < x_lo) & !(xl > x_hi) & !(r2 > rp2);
+        to_core[k] = kept & (r2 <= rc2);
+        to_ring[k] = kept & !(r2 <= rc2);
       }
-      std::int32_t nk = 0;
+      // Which of them are core and which ring, in order (indices stored unconditionally, the
+      // counts advanced by the test), then each list copied out: the core in order from the
+      // front of core_, the ring from the back of ring_ down (ring_first..end is then the
+      // reverse of the order met, as ring_footprint() and the contact sums have it).
+      std::int32_t nc = 0, nr = 0;
       for (std::int32_t k = 0; k < na; ++k) {
-        kept[nk] = k;
-        nk += keep[k];
+        core_list[nc] = k, ring_list[nr] = k;
+        nc += to_core[k], nr += to_ring[k];
       }
-      // Each kept voxel is written both as the next core and the next ring voxel (separate
-      // arrays, both slots free: at most n voxels are gathered) and counted as the one it is.
-      for (std::int32_t j = 0; j < nk; ++j) {
-        const std::int32_t k = kept[j];
-        const Local l{tx[k], tu[k], tv[k], tnx[k], tnu[k], tnv[k]};
-        core_[gv.ncore] = l;
-        const std::size_t r = gv.ring_first - 1;
-        ring_[r] = l, ring_x_[r] = l.x, ring_u_[r] = l.u, ring_v_[r] = l.v;
-        gv.ncore += core[k];
-        gv.ring_first -= 1 - core[k];
-        gv.core_min = std::min(gv.core_min, l.x + off[k]);
-        gv.core_max = std::max(gv.core_max, l.x - off[k]);
+      for (std::int32_t j = 0; j < nc; ++j) {
+        const std::int32_t k = core_list[j];
+        core_[ncore + j] = Local{tx[k], tu[k], tv[k], tnx[k], tnu[k], tnv[k]};
+        core_min = std::min(core_min, tx[k]);
+        core_max = std::max(core_max, tx[k]);
       }
+      ncore += nc;
+      for (std::int32_t j = 0; j < nr; ++j) {
+        const std::int32_t k = ring_list[j];
+        const std::size_t r = ring_first - 1 - j;
+        ring_[r] = Local{tx[k], tu[k], tv[k], tnx[k], tnu[k], tnv[k]};
+        ring_x_[r] = tx[k], ring_u_[r] = tu[k], ring_v_[r] = tv[k];
+      }
+      ring_first -= nr;
     }
   };
   for (std::size_t ci = 0; ci < n_c;) {
@@ -371,6 +381,7 @@ GraspPlanner::Gathered GraspPlanner::gather(const Line& line) {
     for (++ci; ci < n_c && c_hit_[ci] && h.c[ci].a_first == end; ++ci) end += h.c[ci].a_count;
     gather_range(first, end);
   }
+  gv.ncore = ncore, gv.ring_first = ring_first, gv.core_min = core_min, gv.core_max = core_max;
   return gv;
 }
 
@@ -546,14 +557,20 @@ void GraspPlanner::generate(std::int32_t a) {
     const Vec3 seat = seat_l.x() * x + seat_l.y() * u + seat_l.z() * v;
     // The jaws close along `seat` now: the opening they need is the footprint's extent along
     // it (the footprint itself barely moves for a few degrees of turn).
-    double smin = 1e9, smax = -1e9;
-    auto extent = [&](const Local& l) {
-      const double s_i = seat_l.x() * l.x + seat_l.y() * l.u + seat_l.z() * l.v;
-      smin = std::min(smin, s_i);
-      smax = std::max(smax, s_i);
-    };
-    for (std::size_t i = 0; i < ncore; ++i) extent(core[i]);
-    for (std::size_t j = 0; j < nr; ++j) extent(ring[ring_in[j]]);
+    // (Core and ring each with their own min and max: two dependency chains, not one; the
+    // min and max of a set do not depend on the order.)
+    double smin_c = 1e9, smax_c = -1e9, smin_r = 1e9, smax_r = -1e9;
+    const double sx = seat_l.x(), su = seat_l.y(), sv = seat_l.z();
+    for (std::size_t i = 0; i < ncore; ++i) {
+      const double s_i = sx * core[i].x + su * core[i].u + sv * core[i].v;
+      smin_c = std::min(smin_c, s_i), smax_c = std::max(smax_c, s_i);
+    }
+    for (std::size_t j = 0; j < nr; ++j) {
+      const Local& l = ring[ring_in[j]];
+      const double s_i = sx * l.x + su * l.u + sv * l.v;
+      smin_r = std::min(smin_r, s_i), smax_r = std::max(smax_r, s_i);
+    }
+    const double smin = std::min(smin_c, smin_r), smax = std::max(smax_c, smax_r);
     const double width = smax - smin;
     if (width > max_w) continue;
     stats_.candidates += n_want;

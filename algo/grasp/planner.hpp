@@ -192,8 +192,8 @@ class GraspPlanner {
   bool palm_certain(const Vec3& p, const Vec3& x, const Vec3& z, double turn, double max_w) const;
   bool unseen_side(const Vec3& approach) const { return approaches_from_unseen_side(approach, p_.seen_dir); }
   // The voxels one seed's line could touch (see gather()): the core, in every footprint, in
-  // core_[0, ncore); the ring, in some footprints, in ring_[ring_first, n) with its (u, v) also
-  // in ring_u_, ring_v_ for the per-approach test.
+  // core_[0, ncore); the ring, in some footprints, in ring_[ring_first, n) with its (x, u, v)
+  // also in ring_x_, ring_u_, ring_v_ for the per-approach test.
   struct Gathered {
     std::size_t ncore = 0, ring_first = 0;
     float core_min = 1e9f, core_max = -1e9f;  // the core's extent along the line

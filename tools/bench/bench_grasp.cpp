@@ -8,6 +8,27 @@
 // --only and --mode exist for profiling one object under callgrind or perf; --grasps prints
 // every grasp each search returned (F, centre, approach, closing: to compare two builds).
 //
+// Measured 2026-12-15 05:50 with the gather and the footprints branch-free and vectorised and the C
+// spheres culled in floats in hand_collides (shared 2-core machine, load 5-6 with other jobs
+// compiling, thread CPU, medians of 3 invocations of --runs 3, each interleaved with main's build
+// of 0fe70a6 in the same minutes; main in brackets): hier total cracker box 24.6 (38.9), soup 9.5
+// (14.5), mustard 9.9 (15.5), meat 7.2 (10.8), banana 4.3 (6.9), apple 4.8 (7.6), drill 12.8
+// (22.9), built-in box 9.2 (14.3), can 7.8 (12.1), bottle 9.5 (15.1) ms, median 9.4 (14.4): the
+// drill now meets 20 ms, the cracker box still MISSES it; exhaustive total drops the same way
+// (cracker box 43.3 -> 27.7, drill 22.6 -> 11.7); every grasp of both searches bit-identical on all
+// 11 objects (F, F1-F3, centre, axes, width, base pose and joints printed as hex floats) and every
+// count the same, gap 0.00 %, 7/7 hold, arena 4.4 MiB. Instructions barely moved (callgrind,
+// cracker box planning: 265M -> 268M); mispredicted branches 1.82M -> 0.66M (the core/ring and
+// contact-side tests followed the surface, not a pattern), and the contact sums no longer build a
+// Vec2 per voxel through memory (a store-forwarding stall per voxel). Measured and not kept: a
+// B-sphere cull inside the gather (vectorised like the C cull: 40 % fewer voxel tests, more
+// mispredicted branches, no faster) and packed B spheres in hand_collides (no faster). Not tried,
+// from the profile: SAT instead of GJK (libccd is under 0.5 % of the cracker box's planning: the
+// centre and face-axis tests settle nearly every voxel), IK seeds cached between neighbouring
+// candidates (F3 would depend on the order candidates are verified in; best_reach gets no warm
+// start for that reason). Left on the cracker box (perf): generate's own loops 27 % (the walk along
+// the line to the far side 6 %, contacts 8 %), the gather 23 %, hand_collides 9 %, the voxel model
+// 6 %, ring footprints 5 %, palm certificates 5 %, the C cull 4 %.
 // Measured 2026-12-15 02:40 with the early collision test (hand_collides_quick before the friction
 // check, F3 and the heap), the packed gather and the shared ring sweep (shared 2-core machine, load
 // 5, thread CPU, medians of 3; main just before in brackets, same run conditions): hier total
