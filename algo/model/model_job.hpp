@@ -109,7 +109,7 @@ struct ModelConfig {
   // units of its kind cost lately. 134 rendered views, 3 ms slices, thread CPU, the ten
   // objects of bench_model_rendered: slices more than 0.45 ms late (the tick's room beyond the
   // task table) while frames come 941 -> 23 (mustard 125 -> 4), 987 -> 63 in all; the same
-  // models point for point; 15-30 % more slices.
+  // models point for point; 13-32 % more slices (the waste at the end of a slice the guard closes early).
   bool slice_guard = true;
 };
 
