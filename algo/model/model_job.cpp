@@ -92,9 +92,8 @@ StepState ModelJob::step(const Budget& budget) {
       // The deadline is then kept to within a unit's variation, not a whole unit: the control
       // tasks get their share of the tick back on time.
       const int kind = unit_kind();
-      const double cost = kind < 0 ? 0 : unit_cost_us_[static_cast<std::size_t>(kind)] >= 0 ? unit_cost_us_[static_cast<std::size_t>(kind)] : dearest_unit_us_;
       if (cfg_.slice_guard && ran && kind >= 0 && budget.now &&
-          static_cast<double>(t0) + cost > static_cast<double>(budget.deadline_us)) {
+          static_cast<double>(t0) + expected_cost_us(kind) > static_cast<double>(budget.deadline_us)) {
         ++sum_.deferred_units;
         break;
       }
@@ -125,6 +124,11 @@ StepState ModelJob::step(const Budget& budget) {
   sum_.arena_high_water = arena_.high_water();
   if (stage_ == Stage::failed) return StepState::failed;
   return stage_ == Stage::done ? StepState::done : StepState::running;
+}
+
+double ModelJob::expected_cost_us(int kind) const {
+  const double c = unit_cost_us_[static_cast<std::size_t>(kind)];
+  return c >= 0 ? c : dearest_unit_us_;
 }
 
 int ModelJob::unit_kind() const {

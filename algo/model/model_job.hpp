@@ -181,6 +181,7 @@ class ModelJob {
   // budget (SfM, dense filling, refinement, segmentation), which keeps its own deadline.
   int unit_kind() const;
   static constexpr int kUnitKinds = kStages + PairMatchJob::kPhases + 1 + Tracker::kPhases;
+  double expected_cost_us(int kind) const;  // a kind not seen yet: the dearest so far
   void track_unit();
   bool match_unit();                // one unit of the pair in hand or of the next queued pair; false: none left
   void finish_tracking();
