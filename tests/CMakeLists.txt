@@ -5,13 +5,14 @@ add_library(magpie_catch_main STATIC support/catch_main.cpp support/test_data.cp
 target_link_libraries(magpie_catch_main PUBLIC magpie_all)
 target_compile_definitions(magpie_catch_main PUBLIC MAGPIE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
-set(MAGPIE_TEST_AREAS core nav firmware emulator grasp model scenario)
+set(MAGPIE_TEST_AREAS core hal nav firmware emulator grasp model scenario)
 foreach(area ${MAGPIE_TEST_AREAS})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*.cpp)
   if(sources)
     add_executable(test_${area} ${sources})
     target_link_libraries(test_${area} PRIVATE magpie_catch_main)
     catch_discover_tests(test_${area} TEST_PREFIX "${area}:" WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
+                         EXTRA_ARGS --warn NoTests
                          PROPERTIES TIMEOUT 300)
   endif()
 endforeach()

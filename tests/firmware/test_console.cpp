@@ -155,7 +155,7 @@ std::string random_line(std::mt19937& rng) {
 
 }  // namespace
 
-TEST_CASE("console: 100000 random and malformed lines each get exactly one final reply; rejects change nothing") {
+TEST_CASE("console: 100000 random and malformed lines each get exactly one final reply, rejects change nothing") {
   Booted b;
   std::string why;
   REQUIRE(b.boot(why));

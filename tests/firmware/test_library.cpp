@@ -127,7 +127,7 @@ TEST_CASE("library: a cut-off write keeps every earlier entry", "[library]") {
   CHECK(after.load_grasps(st, after.at(1)).ok());
 }
 
-TEST_CASE("library: a corrupt index falls back to the backup; both corrupt is a named error", "[library]") {
+TEST_CASE("library: a corrupt index falls back to the backup, both corrupt is a named error", "[library]") {
   hal::PosixStorage st(fresh_dir("lib-corrupt"));
   ObjectLibrary lib;
   REQUIRE(lib.load(st).ok());

@@ -120,7 +120,7 @@ TEST_CASE("the manipulability bound is above w at joint configurations off its g
   CHECK(below_half > inside / 10);
 }
 
-TEST_CASE("the F3 bound and the palm certificate hold on every YCB candidate; the hierarchy keeps the optimum",
+TEST_CASE("the F3 bound and the palm certificate hold on every YCB candidate, the hierarchy keeps the optimum",
           "[grasp][bound][true_mesh]") {
   const grasp::ManipBound* bound = &table().bound;
   int tested = 0, pruned = 0, checked = 0;
@@ -166,7 +166,7 @@ TEST_CASE("the F3 bound and the palm certificate hold on every YCB candidate; th
   }
 }
 
-TEST_CASE("no YCB candidate is below its seed's or its cells' bound; the hierarchy finds the exhaustive optimum",
+TEST_CASE("no YCB candidate is below its seed's or its cells' bound, the hierarchy finds the exhaustive optimum",
           "[grasp][bound][true_mesh]") {
   int tested = 0, line_broken = 0, seeds_h = 0, seeds_e = 0;
   for (const auto& o : test::kYcbObjects) {

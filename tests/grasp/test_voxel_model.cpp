@@ -89,7 +89,7 @@ TEST_CASE("bad point input gives error values, a small arena names itself", "[gr
   CHECK(std::string(r.error().text).find("planning") != std::string::npos);
 }
 
-TEST_CASE("hierarchy: every A voxel in exactly one B and C cell; flat faces are kept", "[grasp][hierarchy]") {
+TEST_CASE("hierarchy: every A voxel in exactly one B and C cell, flat faces are kept", "[grasp][hierarchy]") {
   grasp::SampleParams sp;
   const auto pts = grasp::sample_box(0.06, 0.08, 0.12, sp);
   ArenaBuf a(16u << 20);

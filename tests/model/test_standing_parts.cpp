@@ -103,7 +103,7 @@ TEST_CASE("standing parts: a sheet floating above a can goes, the can and what s
   CHECK(st.kept_parts == 2);
 }
 
-TEST_CASE("standing parts: a part further off than the link distance and above the desk goes; cell 0 keeps all",
+TEST_CASE("standing parts: a part further off than the link distance and above the desk goes, cell 0 keeps all",
           "[model][segment]") {
   Cloud c = scene(false);
   // The flake moved to 4 cm off the can's side (beyond 2 cells of 1 cm), still in mid air.

@@ -256,7 +256,7 @@ TEST_CASE("mission: a slipping grasp is detected as a drop", "[mission]") {
   CHECK(b.board.world().object_state() != magpie::emu::ObjectState::with_person);
 }
 
-TEST_CASE("mission: estop pauses it and ~ resumes; abort ends it", "[mission]") {
+TEST_CASE("mission: estop pauses it and ~ resumes, abort ends it", "[mission]") {
   Booted b(1, fresh_storage("mission-estop"));
   std::string why;
   REQUIRE(b.boot(why));
