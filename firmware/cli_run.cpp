@@ -5,13 +5,17 @@
 
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "firmware/can_console.hpp"
 #include "firmware/cli.hpp"
 #include "firmware/firmware.hpp"
 #include "hal/drivers/fd_serial.hpp"
 #include "hal/drivers/memory_serial.hpp"
+#include "hal/drivers/slcan.hpp"
+#include "hal/drivers/socketcan.hpp"
 
 namespace magpie::cli {
 namespace {
@@ -37,6 +41,20 @@ class StopSignals {
  private:
   int fd_ = -1;
 };
+
+int report_error(const Error& e) {
+  std::fprintf(stderr, "error:%d %s\n", static_cast<int>(e.code), e.text);
+  return 1;
+}
+
+// The console over CAN on `bus`: the firmware runs the bus, the console reads the port.
+Result<fw::Console*> attach_can_console(fw::Firmware& fw, hal::CanBus& bus, const char* transport,
+                                        std::optional<fw::CanConsolePort>& port) {
+  MAGPIE_TRY(fw.attach_can(bus, transport));
+  port.emplace(bus, fw::CanConsoleIds{});
+  MAGPIE_TRY(port->start());
+  return fw.attach_console(*port);
+}
 
 void flush_to_stdout(hal::MemorySerial& port) {
   const std::string out = port.take_output();
@@ -106,6 +124,9 @@ int run_main(hal::Board& board, const RunOptions& opt, std::span<const fw::Comma
   hal::MemorySerial script_port;
   hal::FdSerial stdio_port(STDIN_FILENO, STDOUT_FILENO);
   hal::PtySerial pty;
+  std::optional<hal::SlcanBus> slcan;
+  std::optional<hal::SocketCanBus> socketcan;
+  std::optional<fw::CanConsolePort> can_port;
   fw::Console* console = nullptr;
   if (!opt.script.empty()) {
     auto c = fw->attach_console(script_port);
@@ -113,15 +134,30 @@ int run_main(hal::Board& board, const RunOptions& opt, std::span<const fw::Comma
     console = *c;
   } else if (opt.console == "pty") {
     auto p = hal::PtySerial::open_new(&pty);
-    if (!p) {
-      std::fprintf(stderr, "error:%d %s\n", static_cast<int>(p.error().code), p.error().text);
-      return 1;
-    }
+    if (!p) return report_error(p.error());
     std::printf("# console pty %s\n", pty.slave_path());
     std::fflush(stdout);
     auto c = fw->attach_console(pty);
     if (!c) return 1;
     console = *c;
+  } else if (opt.console == "slcan") {
+    // The robot plays a USB-CAN adapter on a pty: a host's SLCAN tool joins its bus there.
+    auto p = hal::PtySerial::open_new(&pty);
+    if (!p) return report_error(p.error());
+    slcan.emplace(pty, hal::SlcanRole::adapter);
+    auto c = attach_can_console(*fw, *slcan, "slcan", can_port);
+    if (!c) return report_error(c.error());
+    console = *c;
+    std::printf("# console slcan %s\n", pty.slave_path());
+    std::fflush(stdout);
+  } else if (opt.console.rfind("socketcan:", 0) == 0) {
+    socketcan.emplace();
+    if (Status s = socketcan->open(opt.console.c_str() + 10); !s) return report_error(s.error());
+    auto c = attach_can_console(*fw, *socketcan, "socketcan", can_port);
+    if (!c) return report_error(c.error());
+    console = *c;
+    std::printf("# console socketcan %s\n", opt.console.c_str() + 10);
+    std::fflush(stdout);
   } else {
     auto c = fw->attach_console(stdio_port);
     if (!c) return 1;

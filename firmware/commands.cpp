@@ -74,6 +74,17 @@ Status cmd_mem(void* ctx, const Args& a, Reply& out, Pending&) {
   return {};
 }
 
+Status cmd_can(void* ctx, const Args& a, Reply& out, Pending&) {
+  MAGPIE_TRY(need_args(a, 0, 0, "can"));
+  Firmware& fw = fw_of(ctx);
+  if (fw.can_bus() == nullptr)
+    return Error::make(Err::not_found, "no CAN bus attached (magpie run --console slcan | socketcan:IFACE)");
+  const hal::CanCounters c = fw.can_bus()->counters();
+  out.summary("can transport=%s tx=%u rx=%u tx_dropped=%u rx_dropped=%u errors=%u", fw.can_transport(), c.tx, c.rx,
+              c.tx_dropped, c.rx_dropped, c.errors);
+  return {};
+}
+
 Status cmd_time(void* ctx, const Args& a, Reply& out, Pending&) {
   MAGPIE_TRY(need_args(a, 0, 0, "time"));
   Firmware& fw = fw_of(ctx);
@@ -324,6 +335,7 @@ constexpr Command kCore[] = {
     {"tasks", "tasks [reset]", "scheduler: per task runs, overruns, slips, max/mean us", &cmd_tasks},
     {"mem", "mem", "arenas: used / high-water / capacity bytes", &cmd_mem},
     {"time", "time", "board time and tick count", &cmd_time},
+    {"can", "can", "CAN bus: transport and frame counters", &cmd_can},
     {"estop", "estop", "emergency stop: arm and base halt, motion refused", &cmd_estop},
     {"resume", "resume", "clear an emergency stop", &cmd_resume},
     {"arm", "arm [home | J1 .. J6]", "show joints, or move to a target (rad)", &cmd_arm},

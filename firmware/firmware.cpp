@@ -35,6 +35,13 @@ Result<Console*> Firmware::attach_console(hal::SerialPort& port) {
   return &c;
 }
 
+Status Firmware::attach_can(hal::CanBus& bus, const char* transport) {
+  if (can_ != nullptr) return Error::make(Err::busy, "a CAN bus (%s) is already attached", can_transport_);
+  can_ = &bus;
+  can_transport_ = transport;
+  return {};
+}
+
 void Firmware::emit(const char* fmt, ...) {
   char buf[256];
   va_list ap;
@@ -161,6 +168,9 @@ void Firmware::task_odometry() {
 }
 
 void Firmware::task_console() {
+  // 10 frames each way per 10 ms: a long reply loads a 500 kbit/s bus to about a quarter.
+  constexpr int kCanFramesPerTick = 10;
+  if (can_ != nullptr) can_->run(kCanFramesPerTick, kCanFramesPerTick);
   for (int i = 0; i < console_count_; ++i) consoles_[i]->poll();
 }
 

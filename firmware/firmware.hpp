@@ -14,6 +14,7 @@
 #include "firmware/plan_job.hpp"
 #include "firmware/scheduler.hpp"
 #include "hal/board.hpp"
+#include "hal/can.hpp"
 
 namespace magpie::fw {
 
@@ -34,6 +35,9 @@ class Firmware {
   Status init();
   Status add_commands(const CommandGroup& group);
   Result<Console*> attach_console(hal::SerialPort& port);
+  // The robot's CAN bus (one): the console task runs it, a bounded number of frames each way
+  // per tick, before it polls the consoles (so a console over CAN sees its bytes at once).
+  Status attach_can(hal::CanBus& bus, const char* transport);
   void freeze() { memory_.freeze(); }
 
   // The loop: one scheduler tick (tasks, job slice, wait for the next tick).
@@ -60,6 +64,8 @@ class Firmware {
   ModelingJob& modeling() { return modeling_; }
   PlanningJob& planning() { return planning_; }
   WaitState& wait_state() { return wait_; }
+  hal::CanBus* can_bus() const { return can_; }
+  const char* can_transport() const { return can_transport_; }
   bool job_running() const { return scheduler_.job() != nullptr; }
   void set_telemetry(std::uint32_t hz) { telem_hz_ = hz; }
 
@@ -84,6 +90,8 @@ class Firmware {
   Dispatcher dispatcher_;
   std::optional<Console> consoles_[kMaxConsoles];
   int console_count_ = 0;
+  hal::CanBus* can_ = nullptr;
+  const char* can_transport_ = "";
   ChecksumJob checksum_;
   ModelingJob modeling_{memory_};
   PlanningJob planning_{board_, memory_};

@@ -9,7 +9,7 @@
 namespace magpie::cli {
 
 const char* run_usage() {
-  return "usage: magpie run [--board emulator] [--console stdio|pty] [--script FILE] [--fast|--realtime]\n"
+  return "usage: magpie run [--board emulator] [--console stdio|pty|slcan|socketcan:IFACE] [--script FILE] [--fast|--realtime]\n"
          "                  [--seed N] [--out DIR] [--scene FILE] [--duration SECONDS]\n"
          "                  [--stopwatch counted|wall|thread]\n";
 }
@@ -51,8 +51,10 @@ Result<RunOptions> parse_run_options(int argc, char** argv) {
       return Error::make(Err::bad_argument, "unknown option '%s'", argv[i]);
     }
   }
-  if (o.console != "stdio" && o.console != "pty")
-    return Error::make(Err::bad_argument, "--console must be stdio or pty, not '%s'", o.console.c_str());
+  const bool socketcan = o.console.rfind("socketcan:", 0) == 0 && o.console.size() > 10;
+  if (o.console != "stdio" && o.console != "pty" && o.console != "slcan" && !socketcan)
+    return Error::make(Err::bad_argument, "--console must be stdio, pty, slcan or socketcan:IFACE, not '%s'",
+                       o.console.c_str());
   if (o.stopwatch != "counted" && o.stopwatch != "wall" && o.stopwatch != "thread")
     return Error::make(Err::bad_argument, "--stopwatch must be counted, wall or thread, not '%s'", o.stopwatch.c_str());
   return o;

@@ -34,3 +34,9 @@ set_tests_properties(cli:pty_pyserial_client PROPERTIES WORKING_DIRECTORY ${CMAK
 # `magpie render --scene`: the emulator's own world seen from a ring, with its cameras and truth.
 add_test(NAME cli:render_scene COMMAND sh -c "rm -rf render-scene && $<TARGET_FILE:magpie> render --scene ${CMAKE_CURRENT_SOURCE_DIR}/scenario/default_scene.json --views 3 --radius 0.3 --elevation 35 --out render-scene && test -s render-scene/view_002.png && head -1 render-scene/cameras_par.txt | grep -qx 3 && grep -q table_z render-scene/scene.json")
 set_tests_properties(cli:render_scene PROPERTIES WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/test-tmp)
+# The console over CAN through the robot's SLCAN adapter role on a pty, driven by python-can.
+add_test(NAME cli:slcan_python_can_client COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/console/magpie_console.py
+         --spawn $<TARGET_FILE:magpie> --via slcan -c version -c status -c can -c "arm home" -c "wait arm")
+set_tests_properties(cli:slcan_python_can_client PROPERTIES WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/test-tmp)
+add_test(NAME cli:socketcan_missing_interface COMMAND sh -c "$<TARGET_FILE:magpie> run --console socketcan:nosuchcan0 --out socketcan-out 2>&1 | grep -Eq 'error:(11 socketcan: this kernel has no AF_CAN|10 socketcan: no CAN interface .nosuchcan0.)'")
+set_tests_properties(cli:socketcan_missing_interface PROPERTIES WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/test-tmp)
