@@ -195,3 +195,40 @@ TEST_CASE("slcan host: opens the adapter at start, sends frames, takes received 
   CHECK(bus.counters().rx == 1);
   CHECK(bus.counters().tx == 1);
 }
+
+TEST_CASE("slcan adapter: 200000 random bytes between real frames: every real frame arrives once, the adapter still answers") {
+  hal::MemorySerial port(8 << 20);
+  hal::SlcanBus bus(port, hal::SlcanRole::adapter);
+  Collected got;
+  REQUIRE(bus.subscribe(0x7E0, 0x7FF, &Collected::on, &got).ok());
+  std::uint64_t state = 0x9E3779B97F4A7C15ull;  // fixed seed: the same bytes every run
+  auto next = [&state] {
+    state ^= state << 13;
+    state ^= state >> 7;
+    state ^= state << 17;
+    return state;
+  };
+  const char alphabet[] = "tTrRSOCLVNFZ0123456789ABCDEFabcdef\r\a\n xyz";
+  int sent = 0;
+  for (int chunk = 0; chunk < 2000; ++chunk) {
+    std::string noise;
+    for (int i = 0; i < 100; ++i) noise += alphabet[next() % (sizeof alphabet - 1)];
+    // Noise may leave a partial line or close the channel: a CR ends the line, O reopens the
+    // channel, then a marker frame carrying its sequence number (noise can form frames too).
+    char marker[32];
+    std::snprintf(marker, sizeof marker, "\rO\rt7E02%04X\r", chunk);
+    port.push(noise + marker);
+    ++sent;
+    bus.run(8, 64);
+  }
+  for (int i = 0; i < 100; ++i) bus.run(8, 64);
+  // Every marker arrived, in order, once; anything else on 0x7E0 came from the noise itself.
+  int next_marker = 0;
+  for (const hal::CanFrame& f : got.frames)
+    if (f.dlc == 2 && ((f.data[0] << 8) | f.data[1]) == next_marker) ++next_marker;
+  CHECK(next_marker == sent);
+  (void)port.take_output();
+  port.push("\rV\r");
+  bus.run(8, 8);
+  CHECK(port.take_output() == "\rV1013\r");
+}
