@@ -51,7 +51,14 @@ struct ModelingConfig {
   // mustard 5.5 s. The
   // medians are not the dense pairs' shorter baselines (partners at 14 or 20 degrees at least:
   // cracker box 1.19 / 1.20 mm), the vouched or projected corners, the 200k cap, the matching
-  // or the prior weights; with exact priors the cracker box is 0.16 mm either way.
+  // or the prior weights; with exact priors the cracker box is 0.16 mm either way. It is the
+  // keyframes: every 2nd frame a keyframe with every 3rd kept (ModelConfig::keyframe_every)
+  // gives the cracker box 1.17 mm; the same 45 keyframes with every 2nd frame kept, 0.61 (87.0 %
+  // covered, was 92.7).
+  // Not the bundle adjustment's stop (1e-5: 1.15 mm), its Huber knee (1.0 px: 1.16) or a
+  // stricter forward-backward check (0.25 px: 1.22). Not seed 1's luck alone: every 2nd kept at
+  // seeds 2 and 3, 0.43 -> 0.57 and 0.56 -> 0.86 mm. Two dense partners a view instead (ModelConfig::
+  // dense_partners; 84-89 pairs, dense stage about twice the CPU): apple 79.2 %, drill 75.5.
   int keep_frames = 60;
 };
 

@@ -66,6 +66,16 @@ struct ModelConfig {
   // among them) and only they are bundle-adjusted; the rest are linked by KLT and placed on
   // the points at the end (Sfm::set_adjusted).
   bool keyframes_only = true;
+  // With keyframes_only: the keyframes are every keyframe_every-th frame instead of the frames
+  // the source keeps (0), so the frames kept for the dense stage need not be the keyframes.
+  // Not taken (firmware stream, 134 views, seed 1, bench_model_rendered, BENCH_KEYFRAME_EVERY):
+  // every 3rd frame kept for the dense stage is a keyframe now, and 3 gives the same models. Dense
+  // frames every 2nd with keyframes every 3rd: apple 76.7 -> 69.0 % covered, drill 73.3 -> 73.5
+  // (the dense pairs of frames that are no keyframes have few corners with points). Keyframes
+  // every 2nd, dense frames every 3rd: cracker box 0.60 -> 1.17 mm median, the same kept frames'
+  // median centre error 1.06 -> 1.51 mm against the same priors, apple 66.9 %, drill 74.4;
+  // every 6th: cracker box 1.60 mm (centre 1.88 mm), 86.2 %.
+  int keyframe_every = 0;
   double dense_min_deg = 4;     // parallax range of a dense pair
   double dense_max_deg = 25;
   int dense_partners = 1;       // dense pairs per view: its best partners by shared points
@@ -191,7 +201,10 @@ class ModelJob {
   void start_match();
   void start_loop();
   void start_dense();
-  bool keyframe(int f) const { return !cfg_.keyframes_only || !cfg_.tracker.sequential || src_.keeps(f); }
+  bool keyframe(int f) const {
+    if (!cfg_.keyframes_only || !cfg_.tracker.sequential) return true;
+    return cfg_.keyframe_every > 0 ? f % cfg_.keyframe_every == 0 : src_.keeps(f);
+  }
   bool loop_from_given() const { return cfg_.poses == PoseMode::prior && cfg_.tracker.sequential; }
   void queue_pairs_of(int f);
   cv::Vec3f birth_roi(int f) const;

@@ -53,6 +53,7 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_MATCH_RANSAC_SAMPLE")) c.match.ransac_sample = std::atoi(e);
   if (const char* e = std::getenv("BENCH_MATCH_MIN_PUTATIVE")) c.match.min_putative = std::atoi(e);
   if (const char* e = std::getenv("BENCH_SLICE_GUARD")) c.slice_guard = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_KEYFRAME_EVERY")) c.keyframe_every = std::atoi(e);
   if (const char* e = std::getenv("BENCH_KEYFRAMES_ONLY")) c.keyframes_only = std::atoi(e) != 0;
   if (const char* e = std::getenv("BENCH_PRIOR_CENTRE_SIGMA_M")) c.sfm.prior_centre_sigma_m = std::atof(e);
   if (const char* e = std::getenv("BENCH_PRIOR_ROT_SIGMA_DEG")) c.sfm.prior_rot_sigma_deg = std::atof(e);

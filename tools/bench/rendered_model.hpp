@@ -332,6 +332,8 @@ struct RunResult {
   // The kept frames' poses against the truth: medians of the camera-centre error [mm] and the
   // rotation error [deg], after the job and as the priors gave them.
   double pose_mm = 0, pose_deg = 0, prior_pose_mm = 0, prior_pose_deg = 0;
+  // Per frame: whether the job gave it descriptors (a keyframe: ModelConfig::keyframes_only).
+  std::vector<std::uint8_t> described;
   // Per frame (with RunSpec::visibility): where each of its features truly lies, from the
   // renderer's z-buffer (diagnostic: which parts of the object the tracker reaches at all).
   struct FeatureTruth {
@@ -720,6 +722,10 @@ inline RunResult run_capture(const emu::StudioScene& S, const RunSpec& spec) {
     }
     out.pose_mm = quantile(mm, 0.5), out.pose_deg = quantile(deg, 0.5);
     out.prior_pose_mm = quantile(pmm, 0.5), out.prior_pose_deg = quantile(pdeg, 0.5);
+  }
+  for (int f = 0; f < out.views; ++f) {
+    const model::FrameFeatures* ff = job.frame_features(f);
+    out.described.push_back(ff && std::find(ff->has_desc.begin(), ff->has_desc.end(), 1) != ff->has_desc.end());
   }
   out.model.assign(job.points().begin(), job.points().end());
   out.points = static_cast<long>(out.model.size());
