@@ -77,11 +77,31 @@ Status cmd_mem(void* ctx, const Args& a, Reply& out, Pending&) {
 Status cmd_can(void* ctx, const Args& a, Reply& out, Pending&) {
   MAGPIE_TRY(need_args(a, 0, 0, "can"));
   Firmware& fw = fw_of(ctx);
-  if (fw.can_bus() == nullptr)
-    return Error::make(Err::not_found, "no CAN bus attached (magpie run --console slcan | socketcan:IFACE)");
-  const hal::CanCounters c = fw.can_bus()->counters();
-  out.summary("can transport=%s tx=%u rx=%u tx_dropped=%u rx_dropped=%u errors=%u", fw.can_transport(), c.tx, c.rx,
-              c.tx_dropped, c.rx_dropped, c.errors);
+  if (fw.can_bus() == nullptr && fw.drive_bus() == nullptr)
+    return Error::make(Err::not_found, "no CAN bus: the board has no CAN drives and no console bus is attached");
+  const std::uint64_t now = fw.board().clock().now_us();
+  int silent = 0;
+  if (fw.drive_bus() != nullptr) {
+    const hal::CanCounters c = fw.drive_bus()->counters();
+    const auto& m = fw.drive_nodes();
+    out.line("bus drives tx=%u rx=%u tx_dropped=%u rx_dropped=%u errors=%u unknown_heartbeats=%u", c.tx, c.rx,
+             c.tx_dropped, c.rx_dropped, c.errors, m.unknown_heartbeats());
+    for (int i = 0; i < m.count(); ++i) {
+      const auto& n = m.node(i);
+      silent += n.silent ? 1 : 0;
+      const double ago_ms = n.heard ? static_cast<double>(now - n.last_us) * 1e-3 : -1.0;
+      out.line("node %d %s state=%s heard=%d silent=%d beats=%u last_ms=%.0f silences=%u", n.desc.id, n.desc.name,
+               n.heard ? hal::canopen::nmt_state_name(n.state) : "never", n.heard ? 1 : 0, n.silent ? 1 : 0, n.beats,
+               ago_ms, n.silences);
+    }
+  }
+  if (fw.can_bus() != nullptr) {
+    const hal::CanCounters c = fw.can_bus()->counters();
+    out.line("bus console transport=%s tx=%u rx=%u tx_dropped=%u rx_dropped=%u errors=%u", fw.can_transport(), c.tx,
+             c.rx, c.tx_dropped, c.rx_dropped, c.errors);
+  }
+  out.summary("can nodes=%d silent=%d console=%s", fw.drive_bus() ? fw.drive_nodes().count() : 0, silent,
+              fw.can_bus() ? fw.can_transport() : "none");
   return {};
 }
 
@@ -102,7 +122,7 @@ Status cmd_estop(void* ctx, const Args& a, Reply& out, Pending&) {
 
 Status cmd_resume(void* ctx, const Args& a, Reply& out, Pending&) {
   MAGPIE_TRY(need_args(a, 0, 0, "resume"));
-  fw_of(ctx).resume();
+  MAGPIE_TRY(fw_of(ctx).resume());
   out.summary("resume");
   return {};
 }
@@ -211,7 +231,7 @@ Status cmd_reset(void* ctx, const Args& a, Reply& out, Pending&) {
   fw.board().arm().stop();
   (void)fw.board().wheels().set_velocity(0, 0);
   fw.scheduler().reset_stats();
-  fw.resume();
+  MAGPIE_TRY(fw.resume());
   out.summary("reset");
   return {};
 }
@@ -335,7 +355,7 @@ constexpr Command kCore[] = {
     {"tasks", "tasks [reset]", "scheduler: per task runs, overruns, slips, max/mean us", &cmd_tasks},
     {"mem", "mem", "arenas: used / high-water / capacity bytes", &cmd_mem},
     {"time", "time", "board time and tick count", &cmd_time},
-    {"can", "can", "CAN bus: transport and frame counters", &cmd_can},
+    {"can", "can", "CAN: the drives' heartbeats and both buses' frame counters", &cmd_can},
     {"estop", "estop", "emergency stop: arm and base halt, motion refused", &cmd_estop},
     {"resume", "resume", "clear an emergency stop", &cmd_resume},
     {"arm", "arm [home | J1 .. J6]", "show joints, or move to a target (rad)", &cmd_arm},

@@ -17,6 +17,12 @@ Status Firmware::init() {
   MAGPIE_TRY(dispatcher_.add_group(mission_.commands()));
   MAGPIE_TRY(scheduler_.init(firmware_task_table(), d.time.control_rate_hz, d.time.job_slice_us, board_.clock(), this));
   scheduler_.set_overrun_handler(&Firmware::on_overrun, this);
+  if (hal::CanBus* bus = board_.drive_bus(); bus != nullptr && d.can_nodes.count > 0) {
+    MAGPIE_TRY(drive_nodes_.attach(*bus, d.can_nodes, board_.clock().now_us()));
+    drive_bus_ = bus;
+    // Every drive to operational (CiA 301 NMT start, all nodes).
+    MAGPIE_TRY(bus->send(hal::canopen::nmt_frame(hal::canopen::NmtCommand::start, 0)));
+  }
   return {};
 }
 
@@ -72,9 +78,16 @@ void Firmware::emergency_stop(const char* why) {
   estop_ = true;
 }
 
-void Firmware::resume() {
+Status Firmware::resume() {
+  if (drive_bus_ != nullptr)
+    for (int i = 0; i < drive_nodes_.count(); ++i) {
+      const auto& n = drive_nodes_.node(i);
+      if (n.silent)
+        return Error::make(Err::hardware, "CAN node %d (%s) silent: resume refused", n.desc.id, n.desc.name);
+    }
   if (estop_) emit("event resume");
   estop_ = false;
+  return {};
 }
 
 Status Firmware::command_base(double v, double w, double seconds) {
@@ -109,7 +122,7 @@ void Firmware::on_realtime(void* ctx, char c, Console& origin) {
   if (c == '!') {
     fw->emergency_stop("console");
   } else if (c == '~') {
-    fw->resume();
+    if (Status s = fw->resume(); !s) origin.emit(s.message());
   } else if (c == '?') {
     char line[256] = "status ";
     fw->status_line(line + 7, sizeof line - 7);
@@ -132,10 +145,34 @@ void Firmware::on_overrun(void* ctx, const OverrunReport& r) {
 
 // ---- tasks ---------------------------------------------------------------------------------
 void Firmware::task_watchdog() {
+  if (drive_bus_ != nullptr) watch_drive_nodes();
   const hal::ArmState a = board_.arm().state();
   if (a.fault && !last_arm_fault_) emergency_stop("arm drive fault");
   if (a.collision && !estop_) emergency_stop("arm collision");
   last_arm_fault_ = a.fault;
+}
+
+// A drive the firmware cannot hear is one it cannot trust: a silent node stops everything.
+void Firmware::watch_drive_nodes() {
+  constexpr int kFramesPerTick = 16;  // 9 heartbeats every 100 ms need under one per tick
+  const std::uint64_t now = board_.clock().now_us();
+  drive_nodes_.set_now(now);
+  drive_bus_->run(kFramesPerTick, kFramesPerTick);
+  // A drive that (re)booted waits in pre-operational until the master starts it.
+  while (auto i = drive_nodes_.take_needs_start())
+    (void)drive_bus_->send(hal::canopen::nmt_frame(hal::canopen::NmtCommand::start, drive_nodes_.node(*i).desc.id));
+  if (auto c = drive_nodes_.check(now)) {
+    const auto& n = drive_nodes_.node(c->index);
+    if (c->silent) {
+      char why[96];
+      std::snprintf(why, sizeof why, "CAN node %d (%s) silent: no heartbeat for %u ms", n.desc.id, n.desc.name,
+                    drive_nodes_.timeout_ms());
+      emergency_stop(why);
+      if (estop_) emit("alarm %s", why);  // also when already stopped: say which drive went
+    } else {
+      emit("event can node %d (%s) heard again state=%s", n.desc.id, n.desc.name, hal::canopen::nmt_state_name(n.state));
+    }
+  }
 }
 
 void Firmware::task_servo() {

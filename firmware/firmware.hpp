@@ -15,6 +15,7 @@
 #include "firmware/scheduler.hpp"
 #include "hal/board.hpp"
 #include "hal/can.hpp"
+#include "hal/drivers/canopen_nmt.hpp"
 
 namespace magpie::fw {
 
@@ -50,7 +51,8 @@ class Firmware {
   const Dispatcher& dispatcher() const { return dispatcher_; }
   bool estopped() const { return estop_; }
   void emergency_stop(const char* why);
-  void resume();
+  // Clears an emergency stop; refused while a drive on the CAN bus is silent.
+  Status resume();
   // Broadcast an unsolicited "# ..." line to every console.
   void emit(const char* fmt, ...) __attribute__((format(printf, 2, 3)));
   void status_line(char* out, std::size_t n);
@@ -65,6 +67,9 @@ class Firmware {
   PlanningJob& planning() { return planning_; }
   WaitState& wait_state() { return wait_; }
   hal::CanBus* can_bus() const { return can_; }
+  // The board's drives on its CAN bus (nullptr: the board has none) and their heartbeats.
+  hal::CanBus* drive_bus() const { return drive_bus_; }
+  const hal::canopen::HeartbeatMonitor& drive_nodes() const { return drive_nodes_; }
   const char* can_transport() const { return can_transport_; }
   bool job_running() const { return scheduler_.job() != nullptr; }
   void set_telemetry(std::uint32_t hz) { telem_hz_ = hz; }
@@ -83,6 +88,7 @@ class Firmware {
  private:
   static void on_realtime(void* ctx, char c, Console& origin);
   static void on_overrun(void* ctx, const OverrunReport& r);
+  void watch_drive_nodes();
 
   hal::Board& board_;
   MemoryMap memory_;
@@ -91,6 +97,8 @@ class Firmware {
   std::optional<Console> consoles_[kMaxConsoles];
   int console_count_ = 0;
   hal::CanBus* can_ = nullptr;
+  hal::CanBus* drive_bus_ = nullptr;
+  hal::canopen::HeartbeatMonitor drive_nodes_;
   const char* can_transport_ = "";
   ChecksumJob checksum_;
   ModelingJob modeling_{memory_};

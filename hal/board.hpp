@@ -6,6 +6,7 @@
 #include "algo/core/robot_model.hpp"
 #include "hal/arm.hpp"
 #include "hal/camera.hpp"
+#include "hal/can.hpp"
 #include "hal/clock.hpp"
 #include "hal/gripper.hpp"
 #include "hal/storage.hpp"
@@ -28,6 +29,19 @@ struct TimeBudget {
   std::uint32_t job_slice_us;     // max slice given to a background job per tick
 };
 
+// The drives on the board's CAN bus: CANopen node ids, what each drives, and the heartbeat
+// they produce (CiA 301); the firmware consumes it and names a node that falls silent.
+struct CanNodeDesc {
+  std::uint8_t id;  // 1..127
+  const char* name;
+};
+struct CanNodesDesc {
+  CanNodeDesc nodes[12];
+  int count;                  // 0: the board has no CAN drives
+  std::uint32_t heartbeat_ms;  // each node's producer time
+  std::uint32_t timeout_ms;    // consumer time: silent longer than this is a fault
+};
+
 struct BoardDesc {
   const char* name;
   ArmModel arm;
@@ -42,6 +56,7 @@ struct BoardDesc {
   // them as given (`known`) where the arm-camera chain is calibrated better than the
   // refinement can recover from a one-sided capture.
   bool refine_camera_poses = true;
+  CanNodesDesc can_nodes = {};
 };
 
 class Board {
@@ -54,6 +69,8 @@ class Board {
   virtual Gripper& gripper() = 0;
   virtual Wheels& wheels() = 0;
   virtual Storage& storage() = 0;
+  // The bus the drives of desc().can_nodes are on (nullptr: none).
+  virtual CanBus* drive_bus() { return nullptr; }
   // One line describing board-specific state (faults, world) for `status`.
   virtual void describe(char* out, std::size_t n) const = 0;
 };

@@ -61,6 +61,19 @@ inline constexpr hal::BoardDesc kEmulatorBoard{
     // the mission's one-sided arc leaves the refinement a gauge it drifts along: measured on
     // the default scene, refined models sat 5-12 mm off the true box, given poses 0.1 mm.
     .refine_camera_poses = false,
+    // CiA 301 heartbeats every 100 ms; three missed is a silent node (the consumer time).
+    .can_nodes = {.nodes = {{1, "joint1"},
+                            {2, "joint2"},
+                            {3, "joint3"},
+                            {4, "joint4"},
+                            {5, "joint5"},
+                            {6, "joint6"},
+                            {7, "gripper"},
+                            {8, "wheel_left"},
+                            {9, "wheel_right"}},
+                  .count = 9,
+                  .heartbeat_ms = 100,
+                  .timeout_ms = 350},
 };
 
 }  // namespace magpie::emu

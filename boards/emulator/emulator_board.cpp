@@ -18,6 +18,9 @@ EmulatorBoard::EmulatorBoard(const EmulatorOptions& opt)
   arm_.reset(kEmulatorBoard.arm_home);
   camera_.set_renderer(&EmulatorBoard::on_render, this);
   clock_.set_stepper(&EmulatorBoard::on_step, this);
+  // The board's own node table: a failure is a bug in it, and the drives then stay off the bus
+  // (the firmware names every node silent).
+  (void)can_drives_.attach(can_link_.b(), kEmulatorBoard.can_nodes);
   clock_.set_realtime(opt.realtime);
   clock_.set_stopwatch(opt.stopwatch);
   // The built-in default scene needs no external data; a failure here is a bug in it, and
@@ -75,9 +78,13 @@ bool EmulatorBoard::on_render(void* ctx, std::uint8_t* rgb, std::uint32_t frame_
   return b->view_->render(b->world_, cam, rgb, seed);
 }
 
-void EmulatorBoard::on_step(void* ctx, std::uint64_t, double dt) { static_cast<EmulatorBoard*>(ctx)->step_physics(dt); }
+void EmulatorBoard::on_step(void* ctx, std::uint64_t now_us, double dt) {
+  static_cast<EmulatorBoard*>(ctx)->step_physics(now_us, dt);
+}
 
-void EmulatorBoard::step_physics(double dt) {
+void EmulatorBoard::step_physics(std::uint64_t now_us, double dt) {
+  can_drives_.set_silent(faults_.can_silent_node);
+  can_drives_.step(now_us);
   arm_.step(dt);
   world_.step(dt, arm_, gripper_, wheels_.true_pose());
   if (world_.loaded()) {

@@ -5,11 +5,13 @@
 #include <vector>
 
 #include "boards/emulator/board_desc.hpp"
+#include "boards/emulator/can_drives.hpp"
 #include "boards/emulator/devices.hpp"
 #include "boards/emulator/scene.hpp"
 #include "boards/emulator/world.hpp"
 #include "boards/emulator/world_render.hpp"
 #include "hal/board.hpp"
+#include "hal/drivers/memory_can.hpp"
 #include "hal/drivers/posix_storage.hpp"
 
 namespace magpie::emu {
@@ -37,6 +39,7 @@ class EmulatorBoard : public hal::Board {
   hal::Gripper& gripper() override { return gripper_; }
   hal::Wheels& wheels() override { return wheels_; }
   hal::Storage& storage() override { return storage_; }
+  hal::CanBus* drive_bus() override { return &can_link_.a(); }
   void describe(char* out, std::size_t n) const override;
 
   // Emulator-only access for tests, faults and the world.
@@ -44,6 +47,7 @@ class EmulatorBoard : public hal::Board {
   EmuGripper& emu_gripper() { return gripper_; }
   EmuWheels& emu_wheels() { return wheels_; }
   EmuCamera& emu_camera() { return camera_; }
+  EmuCanDrives& can_drives() { return can_drives_; }
   SimClock& sim_clock() { return clock_; }
   hal::PosixStorage& posix_storage() { return storage_; }
   std::uint64_t seed() const { return opt_.seed; }
@@ -66,7 +70,7 @@ class EmulatorBoard : public hal::Board {
  private:
   static void on_step(void* ctx, std::uint64_t now_us, double dt);
   static bool on_render(void* ctx, std::uint8_t* rgb, std::uint32_t frame_seq);
-  void step_physics(double dt);
+  void step_physics(std::uint64_t now_us, double dt);
 
   EmulatorOptions opt_;
   SimClock clock_;
@@ -80,6 +84,9 @@ class EmulatorBoard : public hal::Board {
   std::unique_ptr<WorldRender> view_;  // built once; its buffers are reused every frame
   EmulatorFaults faults_;
   Status site_write_;
+  // The drives' CAN bus: end a is the firmware's (drive_bus()), end b the drives'.
+  hal::MemoryCanLink can_link_;
+  EmuCanDrives can_drives_;
 };
 
 }  // namespace magpie::emu

@@ -102,7 +102,8 @@ TEST_CASE("can console: a host joins through SLCAN, gets the banner and one repl
     CHECK(r.host.received.find(verb) != std::string::npos);
 
   r.host.send_bytes("[9] can\n");
-  REQUIRE(r.tick_until("[9] ok can transport=slcan"));
+  REQUIRE(r.tick_until("[9] ok can nodes=9 silent=0 console=slcan"));
+  CHECK(r.host.received.find("\nbus console transport=slcan tx=") != std::string::npos);
   CHECK(r.bus.counters().errors == 0);
 }
 
@@ -125,7 +126,7 @@ TEST_CASE("can console: corrupt frames, other ids and a garbled line leave the c
   REQUIRE(r.tick_until("# status "));
 }
 
-TEST_CASE("can console: a firmware without a CAN bus says so, and a second bus is refused") {
+TEST_CASE("can console: without a console bus `can` says so, and a second bus is refused") {
   CanBooted r;
   REQUIRE(r.fw.init().ok());
   hal::MemorySerial plain;
@@ -133,7 +134,9 @@ TEST_CASE("can console: a firmware without a CAN bus says so, and a second bus i
   r.fw.freeze();
   plain.push("can\n");
   for (int i = 0; i < 10; ++i) r.fw.tick();
-  CHECK(plain.take_output().find("error:10 no CAN bus attached") != std::string::npos);
+  const std::string out = plain.take_output();
+  CHECK(out.find("ok can nodes=9 silent=0 console=none") != std::string::npos);
+  CHECK(out.find("bus console") == std::string::npos);
   REQUIRE(r.fw.attach_can(r.bus, "slcan").ok());
   CHECK(r.fw.attach_can(r.bus, "slcan").code() == Err::busy);
 }
