@@ -80,6 +80,9 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
     if (!a) return a.error();
     *dst = *a;
   }
+  auto solid = arena.alloc_array<std::int32_t>(SolidCount::size(m));
+  if (!solid) return solid.error();
+  solid_.build(m, *solid);
   const std::size_t n_c = h.c.size();
   auto hit = arena.alloc_array<std::uint8_t>(n_c);
   if (!hit) return hit.error();
@@ -506,6 +509,17 @@ void GraspPlanner::generate(std::int32_t a) {
     float xmin, xmax;
     const std::size_t nr = ring_footprint(gv, cpf, spf, hl, hw, xmin, xmax);
     if (!(xmax >= xmin) || double(xmax) - double(xmin) > max_w) continue;
+    // With the footprint known, where the palm's axis can be is known to within the seat's
+    // turn: a side whose palm axis is certainly in the solid model collides (the palm's front
+    // inside the object: most of what hand_collides_quick would find below), exact as above.
+    bool by_axis[2] = {false, false};
+    for (int s = 0; s < 2; ++s)
+      if (want[s] && !certain[s] && palm_axis_certain(p, x, s == 0 ? z : Vec3(-z), turn, xmin, xmax, line.rho_pad)) {
+        certain[s] = by_axis[s] = true;
+        ++stats_.certified, ++stats_.axis_certified;
+        want[s] = p_.check_certificates;
+      }
+    if (!want[0] && !want[1]) continue;
     // Contact voxels per pad (within a voxel of the pad's extreme, normal facing the pad),
     // with their pad-plane (y, z) for the torsion estimate, for holds_against_gravity.
     // Branch-free (which pad a voxel touches follows the surface, not a pattern the branch
@@ -628,6 +642,7 @@ void GraspPlanner::generate(std::int32_t a) {
         stats_.certificate_broken +=
             !hand_collides(hand_boxes(g, pose_of(c), c.width + 2 * clearance, p_.pregrasp_back), m, h);
         ++stats_.certificate_checked;
+        stats_.axis_certificate_checked += by_axis[s];
         continue;
       }
       if (p_.exhaustive) {
@@ -688,6 +703,40 @@ bool GraspPlanner::palm_certain(const Vec3& p, const Vec3& x, const Vec3& z, dou
       if (idx >= 0 && inside(m.voxels[idx].p.cast<double>())) return true;
     }
     empty_steps = any ? 0 : empty_steps + 1;
+  }
+  return false;
+}
+
+bool GraspPlanner::palm_axis_certain(const Vec3& p, const Vec3& x, const Vec3& z, double turn, float xmin,
+                                     float xmax, double rho) const {
+  // A candidate of this footprint closes along a seat within chord `turn` of x and is centred at
+  // c = p + s seat, s = (smin + smax) / 2, the footprint's extent along the seat. A footprint
+  // voxel l (|l.x| <= X = max(|xmin|, |xmax|), across the line within rho) has
+  // |seat . l - l.x| <= turn rho + turn^2 X / 2 (sin <= chord, 1 - cos = chord^2 / 2), so s is
+  // within that of s0 = (xmin + xmax) / 2 and c within that plus |s0| turn of c0 = p + s0 x;
+  // the approach z_seat is within `turn` of z. A point of the palm's centre line at hand depth
+  // zeta (where hand_collides samples it) is then within slack = that + |zeta| turn of
+  // c0 + zeta z: if every point so near lies in solid cells, hand_collides reports the
+  // candidate. Tolerance for the candidates' float centres and axes as in palm_certain.
+  const GripperModel& g = *robot_.gripper;
+  const VoxelModel& m = *m_;
+  constexpr double tol = 1e-4;
+  const double s0 = 0.5 * (double(xmin) + double(xmax));
+  const double reach = std::max(std::abs(double(xmin)), std::abs(double(xmax)));
+  const double base_slack = turn * rho + 0.5 * turn * turn * reach + std::abs(s0) * turn + tol;
+  const Vec3 c0 = p + s0 * x;
+  // The palm box's axis samples as hand_boxes and hand_collides place them: from the front
+  // face back every half voxel. A sample whose box of half side `slack` (it holds the ball) has
+  // only solid cells is solid for every candidate.
+  const double front = g.pad_length / 2 - g.finger_length;
+  const double back = front - g.palm[2] - p_.pregrasp_back;
+  const double half = 0.5 * (front - back), mid = 0.5 * (front + back), step = 0.5 * m.h;
+  const int n = static_cast<int>(std::floor(2 * half / step));
+  for (int i = n; i >= 0 && n - i < kAxisSamples; --i) {
+    const double zeta = mid - half + i * step;
+    const double slack = base_slack + std::abs(zeta) * turn;
+    const Vec3 q = c0 + zeta * z, r = Vec3::Constant(slack);
+    if (solid_.all_solid(m.cell_of(q - r), m.cell_of(q + r))) return true;
   }
   return false;
 }

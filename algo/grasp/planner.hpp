@@ -123,9 +123,11 @@ struct PlanStats {
   int unreachable = 0;
   int cells_visited = 0;
   int certified = 0;     // approaches not built: a voxel inside the palm of all their candidates
+  int axis_certified = 0;  // of them, found once the footprint was known: the palm's axis deep in the solid
   int bounded = 0;       // candidates the F3 bound kept from collision and IK (hierarchical)
   int bound_broken = 0;  // exhaustive with a bound: verified candidates with F3 below it
   int certificate_checked = 0, certificate_broken = 0;  // check_certificates only
+  int axis_certificate_checked = 0;  // of certificate_checked, candidates of axis-certified sides
   int bounds_checked = 0, seed_bound_broken = 0, cell_bound_broken = 0;  // check_bounds only
   // check_bounds: candidates below F2 on their seed's line with no allowance for the seat turn
   // (the check's own sensitivity: that bound is not valid, and this counts where it fails).
@@ -182,6 +184,8 @@ class GraspPlanner {
   // Palm centre-line points hand_collides_quick tests in generate(): the palm's front 7.5 mm,
   // where the object is when it collides (measured: about one point tested per collision found).
   static constexpr int kQuickPalmSamples = 4;
+  // Palm centre-line points palm_axis_certain tries, from the front back (measured, see there).
+  static constexpr int kAxisSamples = 4;
   double seat_slack() const;
   float f2_lower(const Vec3& q, const Vec3& x, double cone, double radius) const;
   float cell_bound(const Cell& c) const;
@@ -190,6 +194,8 @@ class GraspPlanner {
   float seed_bound(const Voxel& v) const;
   double f3_lower(const HandPose& pose) const;
   bool palm_certain(const Vec3& p, const Vec3& x, const Vec3& z, double turn, double max_w) const;
+  bool palm_axis_certain(const Vec3& p, const Vec3& x, const Vec3& z, double turn, float xmin, float xmax,
+                         double rho) const;
   bool unseen_side(const Vec3& approach) const { return approaches_from_unseen_side(approach, p_.seen_dir); }
   // The voxels one seed's line could touch (see gather()): the core, in every footprint, in
   // core_[0, ncore); the ring, in some footprints, in ring_[ring_first, n) with its (x, u, v)
@@ -237,6 +243,7 @@ class GraspPlanner {
   // The A voxels' positions and normals in Hierarchy::order (the order gather() visits them
   // in), one array per coordinate: the cylinder test runs over them four at a time.
   std::span<float> a_px_, a_py_, a_pz_, a_nx_, a_ny_, a_nz_;
+  SolidCount solid_;  // the model's solid cells over boxes, for palm_axis_certain
   std::span<std::uint8_t> c_hit_;  // cull_cells(): the C cells whose sphere meets the line's cylinder
   std::span<std::int32_t> b_of_, c_of_;  // check_bounds: each A voxel's B and C cell
   std::size_t cursor_ = 0;  // exhaustive: next A voxel

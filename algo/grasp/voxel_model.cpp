@@ -201,4 +201,19 @@ Result<VoxelModel> build_voxel_model(std::span<const pc::OrientedPoint> pts, con
   return m;
 }
 
+void SolidCount::build(const VoxelModel& m, std::span<std::int32_t> mem) {
+  sum = mem;
+  nx = m.nx, ny = m.ny, nz = m.nz;
+  const std::size_t sx = 1, sy = static_cast<std::size_t>(nx) + 1, sz = sy * (ny + 1);
+  std::fill(sum.begin(), sum.end(), 0);  // the planes x = 0, y = 0, z = 0 count nothing
+  for (int z = 0; z < nz; ++z)
+    for (int y = 0; y < ny; ++y) {
+      const std::int32_t* cells = m.cells.data() + (static_cast<std::size_t>(z) * ny + y) * nx;
+      std::int32_t* out = sum.data() + (z + 1) * sz + (y + 1) * sy + 1;
+      for (int x = 0; x < nx; ++x, ++out)
+        *out = (cells[x] != kOutside) + out[-sx] + out[-sy] + out[-sz] - out[-sx - sy] - out[-sx - sz] -
+               out[-sy - sz] + out[-sx - sy - sz];
+    }
+}
+
 }  // namespace magpie::grasp

@@ -65,6 +65,30 @@ struct VoxelModel {
   }
 };
 
+// Counts of solid cells (not kOutside) over boxes of the grid in constant time, a 3-D
+// summed-area table: sum[(z (ny + 1) + y) (nx + 1) + x] = the solid cells with cell indices below
+// (x, y, z). all_solid() says whether every cell of a box is solid; cells beyond the grid are
+// outside, so a box reaching past it is not.
+struct SolidCount {
+  std::span<std::int32_t> sum;
+  int nx = 0, ny = 0, nz = 0;
+
+  static std::size_t size(const VoxelModel& m) {
+    return static_cast<std::size_t>(m.nx + 1) * (m.ny + 1) * (m.nz + 1);
+  }
+  void build(const VoxelModel& m, std::span<std::int32_t> mem);  // mem: size(m) entries
+  bool all_solid(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) const {  // inclusive cell box
+    if (lo.x() < 0 || lo.y() < 0 || lo.z() < 0 || hi.x() >= nx || hi.y() >= ny || hi.z() >= nz) return false;
+    const int x0 = lo.x(), y0 = lo.y(), z0 = lo.z(), x1 = hi.x() + 1, y1 = hi.y() + 1, z1 = hi.z() + 1;
+    auto at = [&](int x, int y, int z) {
+      return static_cast<std::int64_t>(sum[(static_cast<std::size_t>(z) * (ny + 1) + y) * (nx + 1) + x]);
+    };
+    const std::int64_t n = at(x1, y1, z1) - at(x0, y1, z1) - at(x1, y0, z1) - at(x1, y1, z0) + at(x0, y0, z1) +
+                           at(x0, y1, z0) + at(x1, y0, z0) - at(x0, y0, z0);
+    return n == static_cast<std::int64_t>(x1 - x0) * (y1 - y0) * (z1 - z0);
+  }
+};
+
 // Bad input (empty, NaN, zero normals, nothing above the desk) -> bad_argument / corrupt_data;
 // a grid or point count over the arena -> pool_exhausted naming the arena.
 Result<VoxelModel> build_voxel_model(std::span<const pc::OrientedPoint> points, const VoxelParams& params,

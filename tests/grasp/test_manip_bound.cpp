@@ -123,7 +123,7 @@ TEST_CASE("the manipulability bound is above w at joint configurations off its g
 TEST_CASE("the F3 bound and the palm certificate hold on every YCB candidate, the hierarchy keeps the optimum",
           "[grasp][bound][true_mesh]") {
   const grasp::ManipBound* bound = &table().bound;
-  int tested = 0, pruned = 0, checked = 0;
+  int tested = 0, pruned = 0, checked = 0, axis_checked = 0;
   for (const auto& o : test::kYcbObjects) {
     const auto pts = ycb_points(o);
     if (pts.empty()) continue;
@@ -141,6 +141,7 @@ TEST_CASE("the F3 bound and the palm certificate hold on every YCB candidate, th
                                  << ", not colliding " << se.certificate_broken);
     CHECK(se.certificate_broken == 0);
     checked += se.certificate_checked;
+    axis_checked += se.axis_certificate_checked;
     REQUIRE_FALSE(e0->job.planner().grasps().empty());
     CHECK(e0->job.planner().grasps()[0].F == e->job.planner().grasps()[0].F);
     // Some candidates reached IK and were checked (the quick collisions are counted among the
@@ -163,6 +164,7 @@ TEST_CASE("the F3 bound and the palm certificate hold on every YCB candidate, th
   else {
     CHECK(pruned > 0);   // the bound kept some candidates from collision and IK
     CHECK(checked > 0);  // the certificate skipped some candidates, and each was checked
+    CHECK(axis_checked > 0);  // so did the palm-axis certificate (a footprint's candidates)
   }
 }
 

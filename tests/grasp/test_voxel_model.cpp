@@ -1,6 +1,9 @@
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <random>
 #include <vector>
 
 #include "algo/grasp/hierarchy.hpp"
@@ -121,4 +124,43 @@ TEST_CASE("hierarchy: every A voxel in exactly one B and C cell, flat faces are 
   CHECK(h->kept_b > static_cast<int>(h->b.size()) / 2);
   CHECK(h->kept_c > 0);
   CHECK(h->kept_c <= static_cast<int>(h->c.size()));
+}
+
+TEST_CASE("solid counts say a box of cells is all solid exactly when every cell in it is", "[grasp][voxel]") {
+  // A box and a cylinder (flat and curved faces, the desk closing the bottom): random cell boxes,
+  // some reaching past the grid (outside there), against a look at every cell.
+  grasp::SampleParams sp;
+  sp.at = Vec3(0.5, 0.1, 0.4);
+  std::mt19937 rng(5);  // fixed: the same boxes every run
+  for (const auto& pts : {grasp::sample_box(0.06, 0.10, 0.15, sp), grasp::sample_cylinder(0.033, 0.10, sp)}) {
+    ArenaBuf a(16u << 20);
+    grasp::VoxelParams vp;
+    vp.table_z = 0.4;
+    auto m = grasp::build_voxel_model(pts, vp, a.arena);
+    REQUIRE(m.ok());
+    std::vector<std::int32_t> mem(grasp::SolidCount::size(*m));
+    grasp::SolidCount count;
+    count.build(*m, mem);
+    int wrong = 0, all = 0, tested = 0;
+    for (int t = 0; t < 20000; ++t) {
+      const int r = std::uniform_int_distribution<int>(0, t % 2 ? 1 : 4)(rng);  // small boxes too, else few are solid
+      const Eigen::Vector3i lo(std::uniform_int_distribution<int>(-1, m->nx)(rng),
+                               std::uniform_int_distribution<int>(-1, m->ny)(rng),
+                               std::uniform_int_distribution<int>(-1, m->nz)(rng));
+      const Eigen::Vector3i hi = lo + Eigen::Vector3i(std::uniform_int_distribution<int>(0, r)(rng),
+                                                      std::uniform_int_distribution<int>(0, r)(rng),
+                                                      std::uniform_int_distribution<int>(0, r)(rng));
+      bool want = true;
+      for (int z = lo.z(); z <= hi.z(); ++z)
+        for (int y = lo.y(); y <= hi.y(); ++y)
+          for (int x = lo.x(); x <= hi.x(); ++x) want = want && m->at(x, y, z) != grasp::kOutside;
+      wrong += count.all_solid(lo, hi) != want;
+      all += want;
+      ++tested;
+    }
+    INFO(tested << " boxes, " << all << " all solid");
+    CHECK(wrong == 0);
+    CHECK(all > 500);  // the test sees solid boxes, not only mixed ones
+    CHECK(all < tested - 500);
+  }
 }

@@ -8,6 +8,17 @@
 // --only and --mode exist for profiling one object under callgrind or perf; --grasps prints
 // every grasp each search returned (F, centre, approach, closing: to compare two builds).
 //
+// Measured 2026-12-15 08:30 with the palm-axis certificate (a side whose palm centre line is
+// certainly in the solid model once its footprint is known is not built; SolidCount): cracker box
+// 3059 sides certified, quick collisions 7692 -> 4656, candidates 11899 -> 8841; planning
+// instructions (callgrind, hierarchical, model included) 268.2M -> 259.2M (-3.4 %); every grasp of
+// both searches the same on all 11 objects (printed to 4-6 decimals; --grasps now also prints every
+// number as a hex float); thread CPU on a machine that ran every time about twice as slow as at
+// 05:50, medians of 3 interleaved invocations of --runs 3: hier total 50.0 (main) against 49.3 ms,
+// within the noise; the cracker box still MISSES 20 ms. Round objects certify 0-1 sides (the seat's
+// turn leaves too much slack), the built-in box 247, mustard 75, potted meat 52. A chessboard depth
+// map instead of the summed-area table certified fewer (2717) and cost 7.8M instructions to build
+// (not vectorised at -O2): 266.0M in all.
 // Measured 2026-12-15 05:50 with the gather and the footprints branch-free and vectorised and the C
 // spheres culled in floats in hand_collides (shared 2-core machine, load 5-6 with other jobs
 // compiling, thread CPU, medians of 3 invocations of --runs 3, each interleaved with main's build
@@ -227,7 +238,7 @@ int main(int argc, char** argv) {
     objects.push_back({"builtin:wide_box_200mm", mesh::make_box(Eigen::Vector3f(0.2f, 0.2f, 0.1f), 1, false), 1.0, false});
 
   const bool do_h = mode != "exh", do_e = mode != "hier";
-  std::printf("| object | A | B | C | candidates | seeds hier / exh | verified hier / exh | hier: weak/coll(quick)/unreach/F3-bounded/certified | exh: weak/coll(quick)/unreach/certified | model ms | hier search ms | exh search ms | search ratio | hier total ms | exh total ms | total ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
+  std::printf("| object | A | B | C | candidates | seeds hier / exh | verified hier / exh | hier: weak/coll(quick)/unreach/F3-bounded/certified(axis) | exh: weak/coll(quick)/unreach/certified(axis) | model ms | hier search ms | exh search ms | search ratio | hier total ms | exh total ms | total ratio | F hier | F exh | gap %% | arena KiB | top grasp on true mesh |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   double worst_h = 0, worst_ratio = 1e30, worst_gap = 0, worst_search_ratio = 1e30;
   std::vector<double> all_h, all_ratio, all_search_ratio;
@@ -260,10 +271,10 @@ int main(int argc, char** argv) {
     grasp::PlanStats se = do_e ? e.job->planner().stats() : grasp::PlanStats{};
     // Candidates: every candidate of every A voxel, as exhaustive search generates them.
     const int candidates = do_e ? se.candidates : sh.candidates;
-    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d / %d | %d/%d(%d)/%d/%d/%d | %d/%d(%d)/%d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
+    std::printf("| %s | %zu | %d | %d | %d | %d / %d | %d / %d | %d/%d(%d)/%d/%d/%d(%d) | %d/%d(%d)/%d/%d(%d) | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.4f | %.4f | %.2f | %zu | %s |\n",
                 o.name.c_str(), mdl.voxels.size(), hi.kept_b, hi.kept_c, candidates, sh.seeds, se.seeds, sh.verified,
-                se.verified, sh.weak, sh.collisions, sh.quick_collisions, sh.unreachable, sh.bounded, sh.certified, se.weak,
-                se.collisions, se.quick_collisions, se.unreachable, se.certified,
+                se.verified, sh.weak, sh.collisions, sh.quick_collisions, sh.unreachable, sh.bounded, sh.certified,
+                sh.axis_certified, se.weak, se.collisions, se.quick_collisions, se.unreachable, se.certified, se.axis_certified,
                 any.model_ms, h_search, e_search, search_ratio, h.ms, e.ms, ratio, fh, fe, gap,
                 std::max(h.high_water, e.high_water) / 1024, verdict.c_str());
     if (print_grasps) {
@@ -273,6 +284,14 @@ int main(int argc, char** argv) {
           std::printf("  %s %s #%zu F %.6f centre %.5f %.5f %.5f approach %.4f %.4f %.4f closing %.4f %.4f %.4f\n",
                       o.name.c_str(), search, r + 1, g.F, g.center.x(), g.center.y(), g.center.z(), g.approach.x(),
                       g.approach.y(), g.approach.z(), g.closing.x(), g.closing.y(), g.closing.z());
+          // Every number again exactly (hex floats), to compare two builds bit for bit.
+          std::printf("  %s %s #%zu exact", o.name.c_str(), search, r + 1);
+          for (double v : {g.F, g.F1, g.F2, g.F3, g.width, g.center.x(), g.center.y(), g.center.z(), g.approach.x(),
+                           g.approach.y(), g.approach.z(), g.closing.x(), g.closing.y(), g.closing.z(), g.base.x,
+                           g.base.y, g.base.yaw})
+            std::printf(" %a", v);
+          for (double q : g.joints) std::printf(" %a", q);
+          std::printf("\n");
         }
       };
       dump("hier", gh);
@@ -304,8 +323,9 @@ int main(int argc, char** argv) {
               "targets judge). 'seeds' = A voxels whose candidates were generated; 'verified' = candidates that reached\n"
               "collision + IK; 'quick' = of the collisions, those found by the desk and palm-front test before scoring\n"
               "(not verified); 'F3-bounded' = kept from them by the F3 bound; 'certified' = approach sides not built at\n"
-              "all because a voxel lies inside the palm of every candidate they could give (both searches; so\n"
-              "'candidates' counts only the approaches built). Medians over objects: hier total %.1f ms, total ratio\n"
+              "all because a voxel lies inside the palm of every candidate they could give, or (axis) once their\n"
+              "footprint is known, the palm's centre line lies deep in the solid model for all of them (both\n"
+              "searches; so 'candidates' counts only the approaches built). Medians over objects: hier total %.1f ms, total ratio\n"
               "%.2f, search ratio %.2f\n",
               runs, std::max(1, runs / 2 + 1), median(all_h), median(all_ratio), median(all_search_ratio));
   auto met = [](bool b) { return b ? "met" : "MISSED"; };
