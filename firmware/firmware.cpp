@@ -207,7 +207,8 @@ void Firmware::task_odometry() {
 void Firmware::task_console() {
   // 10 frames each way per 10 ms: a long reply loads a 500 kbit/s bus to about a quarter.
   constexpr int kCanFramesPerTick = 10;
-  if (can_ != nullptr) can_->run(kCanFramesPerTick, kCanFramesPerTick);
+  // On a robot whose console shares the drives' bus the watchdog task already runs it.
+  if (can_ != nullptr && can_ != drive_bus_) can_->run(kCanFramesPerTick, kCanFramesPerTick);
   for (int i = 0; i < console_count_; ++i) consoles_[i]->poll();
 }
 
