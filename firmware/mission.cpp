@@ -72,7 +72,7 @@ constexpr double kWaypointReachedM = 0.08;  // a route waypoint counts as passed
 
 }  // namespace
 
-Mission::Mission(Firmware& fw) : fw_(fw), work_(fw.board(), fw.memory()) {}
+Mission::Mission(Firmware& fw) : fw_(fw), work_(fw.board(), fw.memory(), fw.modeling()) {}
 
 std::uint64_t Mission::now() const { return fw_.board().clock().now_us(); }
 double Mission::in_state_s() const { return static_cast<double>(now() - state_start_us_) * 1e-6; }
@@ -445,6 +445,13 @@ void Mission::step_state() {
   }
 }
 
+void Mission::track_frames() {
+  // The slot is free: the frame's job has just finished. Should it not be, the frame is tracked
+  // when the next one is asked for (capture_frame catches up first).
+  work_.request(MissionWork::Kind::track);
+  (void)fw_.start_job(&work_);
+}
+
 void Mission::step_capture() {
   const capture::CapturePlan& views = work_.views();
   switch (step_) {
@@ -505,10 +512,12 @@ void Mission::step_capture() {
         mark_us_ = static_cast<std::uint64_t>(v + 1);
         entered_ = false;
         step_ = 2;
+        track_frames();  // while the arm moves to the next viewpoint
         return;
       }
       fw_.emit("mission capture leg=%d frames=%d", work_.leg(), work_.frames());
       if (work_.leg() + 1 < work_.legs()) {
+        track_frames();  // while the base drives to the far standoff
         work_.set_leg(work_.leg() + 1);
         enter(MissionState::drive_standoff);  // the arm folds before the base moves
         return;

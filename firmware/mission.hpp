@@ -85,6 +85,7 @@ class Mission {
   bool holding() const;
   void step_state();
   void step_capture();
+  void track_frames();  // the mission's job tracks the frames captured so far
   void step_carry();
   void step_handover();
 

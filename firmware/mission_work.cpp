@@ -17,6 +17,9 @@ constexpr double kCropRadius = 0.14;   // points kept within this of the given p
 constexpr double kCropAbove = 0.012;   // and this far above the desk top (desk points are noisy) [m]
 constexpr double kMaxObjectHeight = 0.40;  // above the desk top: the standing-parts grid's height [m]
 constexpr int kMinObjectPoints = 200;
+// The planner's desk closes the columns under voxels of at least this many points only
+// (VoxelParams::min_closing_points): default box, seeds 1-24, no grasp on 2 without it.
+constexpr int kMinClosingPoints = 4;
 // The tug of the person taking the object before the jaws open (the robot has no wrist force
 // sensor and opens after a fixed time): planned grasps must hold the weight plus this pull
 // along the base's forward axis (the base faces the person at handover). The emulator's
@@ -31,6 +34,8 @@ constexpr double kFarSpreadDeg = 70;
 // The far leg's arm reaches over the desk from further away: lower rings swing the wrist and
 // fingers down into the desk between viewpoints.
 constexpr std::array<double, 3> kFarLegElevationsDeg{35, 50, 65};
+// The near leg's viewpoints per ring (capture_plan.hpp): 260 degrees in 8 degree steps.
+constexpr int kNearLegPerRing = 33;
 
 Pose3 camera_world_of(hal::Board& b, const JointVector& q, const Pose2& base) {
   const hal::BoardDesc& d = b.desc();
@@ -42,7 +47,6 @@ Pose3 camera_world_of(hal::Board& b, const JointVector& q, const Pose2& base) {
 // ---- requests -------------------------------------------------------------------------------
 void MissionWork::begin_mission() {
   parts_.reset();
-  model_.reset();
   plan_.reset();
   hit_ = nullptr;
   stored_ = nullptr;
@@ -50,7 +54,8 @@ void MissionWork::begin_mission() {
   ngrasps_ = 0;
   points_ = {};
   views_ = capture::CapturePlan{};
-  frames_.clear();
+  frames_ = 0;
+  frame_budget_ = 0;
   legs_ = 1;
   leg_ = 0;
   went_far_ = false;
@@ -70,7 +75,7 @@ void MissionWork::request(Kind k) {
 Result<Arena*> MissionWork::arena(const char* name) { return memory_.arena(name); }
 
 double MissionWork::progress() const {
-  if (kind_ == Kind::model && model_) return model_->progress();
+  if (kind_ == Kind::model && modeling_.model()) return modeling_.model()->progress();
   return done_ ? 1.0 : 0.0;
 }
 
@@ -82,7 +87,8 @@ bool MissionWork::step(std::uint32_t budget_us, const hal::Clock& clock) {
     case Kind::none: break;
     case Kind::prepare: st = do_prepare(); break;
     case Kind::capture_plan: st = do_capture_plan(); break;
-    case Kind::capture_frame: st = do_capture_frame(); break;
+    case Kind::capture_frame: s = do_capture_frame(b); break;
+    case Kind::track: s = do_track(b); break;
     case Kind::model: s = do_model(b); break;
     case Kind::plan: s = do_plan(b); break;
     case Kind::load_library: st = do_load_library(); break;
@@ -166,19 +172,28 @@ std::optional<Pose2> MissionWork::find_standoff(double toward, double spread_deg
   return std::nullopt;
 }
 
-Status MissionWork::do_capture_plan() {
-  const hal::BoardDesc& d = board_.desc();
-  const Pose2 base = board_.wheels().odometry().pose;
+capture::CaptureParams mission_capture_params(const hal::BoardDesc& d, int leg) {
   capture::CaptureParams cp;
   cp.tip_reach = d.gripper.flange_to_tip;
   cp.tip_half_span = 0.5 * d.gripper.max_opening + d.gripper.finger_thickness;
-  if (leg_ > 0) {
-    // The far half only, at the near leg's spacing (260 deg in 11 steps): the sides are seen.
+  if (leg > 0) {
+    // The far half only, at the near leg's spacing: the sides are seen.
     cp.half_arc_deg = 70;
-    cp.per_ring = 6;
+    cp.per_ring = kFarLegViews / 3;
     cp.elevations_deg = kFarLegElevationsDeg;
-    cp.max_views = std::min(kFarLegViews, frames_.capacity() - frames_.count());
+    cp.max_views = kFarLegViews;
+  } else {
+    cp.per_ring = kNearLegPerRing;
+    cp.max_views = capture::kMaxViewpoints;
   }
+  return cp;
+}
+
+Status MissionWork::do_capture_plan() {
+  const hal::BoardDesc& d = board_.desc();
+  const Pose2 base = board_.wheels().odometry().pose;
+  capture::CaptureParams cp = mission_capture_params(d, leg_);
+  if (leg_ > 0) cp.max_views = std::min(cp.max_views, frame_budget_ - frames_);
   auto plan = capture::plan_capture(d.arm, d.camera, base, object_, site_.desk.height, d.arm_home, cp);
   if (!plan) {
     if (leg_ == 0) return plan.error();
@@ -189,27 +204,61 @@ Status MissionWork::do_capture_plan() {
   }
   views_ = *plan;
   if (leg_ > 0) {
-    std::snprintf(detail_, sizeof detail_, "leg=%d views=%d unreachable=%d near_desk=%d", leg_, views_.count,
-                  views_.rejected_unreachable, views_.rejected_desk);
+    std::snprintf(detail_, sizeof detail_, "leg=%d views=%d unreachable=%d near_desk=%d desk_on_the_way=%d", leg_,
+                  views_.count, views_.rejected_unreachable, views_.rejected_desk, views_.rejected_path);
     return {};
   }
-  // Frames go to the head of the modeling arena (room for every leg); the model job takes
-  // the rest.
-  auto a = arena("modeling");
-  if (!a) return a.error();
+  // The firmware's streaming modeling job takes every leg's frames (it resets the modeling
+  // arena: its frame slots first, then the model).
   parts_.reset();
-  model_.reset();
-  (*a)->reset();
-  const int capacity = views_.count + (legs_ > 1 ? kFarLegViews : 0);
-  if (Status r = frames_.reset(**a, d.camera.width, d.camera.height, capacity); !r) return r;
-  std::snprintf(detail_, sizeof detail_, "leg=0 views=%d unreachable=%d near_desk=%d", views_.count,
-                views_.rejected_unreachable, views_.rejected_desk);
+  ModelingConfig mc;
+  mc.K = model::Intrinsics{d.camera.fx, d.camera.fy, d.camera.cx, d.camera.cy};
+  mc.width = d.camera.width;
+  mc.height = d.camera.height;
+  frame_budget_ = views_.count + (legs_ > 1 ? kFarLegViews : 0);
+  mc.max_frames = frame_budget_;
+  mc.poses = d.refine_camera_poses ? model::PoseMode::prior : model::PoseMode::known;
+  // The desk plane and the object on it, then the normal refit and the layer check over the
+  // merged points (crop_points below still trims).
+  mc.segment = true;
+  mc.object = object_;
+  mc.segment_radius = kCropRadius;
+  if (Status r = modeling_.start(mc); !r) return r;
+  std::snprintf(detail_, sizeof detail_, "leg=0 views=%d unreachable=%d near_desk=%d desk_on_the_way=%d", views_.count,
+                views_.rejected_unreachable, views_.rejected_desk, views_.rejected_path);
   return {};
 }
 
-Status MissionWork::do_capture_frame() {
-  if (frames_.count() >= frames_.capacity() || frames_.count() >= kMaxMissionFrames)
-    return Error::make(Err::internal, "capture: frame slots full");
+StepState MissionWork::do_capture_frame(const Budget& b) {
+  if (frames_ >= frame_budget_ || frames_ >= kMaxMissionFrames) {
+    result_ = Error::make(Err::internal, "capture: frame slots full (%d frames)", frames_);
+    return StepState::failed;
+  }
+  if (!modeling_.ready_for_frame()) {
+    // Tracking is behind (its pass-through slots all hold frames not yet tracked): catch up.
+    if (modeling_.run(b) == StepState::failed) return modeling_failed();
+    return StepState::running;
+  }
+  if (Status s = take_frame(); !s) {
+    result_ = s;
+    return StepState::failed;
+  }
+  return StepState::done;
+}
+
+StepState MissionWork::do_track(const Budget& b) {
+  const StepState s = modeling_.run(b);
+  if (s == StepState::failed) return modeling_failed();
+  const model::ModelJob* m = modeling_.model();
+  return s == StepState::done || m == nullptr || m->waiting() ? StepState::done : StepState::running;
+}
+
+StepState MissionWork::modeling_failed() {
+  result_ = Error::make(modeling_.error().code, "modeling: %s", modeling_.error().text);
+  return StepState::failed;
+}
+
+Status MissionWork::take_frame() {
   auto f = board_.camera().capture();
   if (!f) {
     ++camera_failures_;
@@ -221,11 +270,12 @@ Status MissionWork::do_capture_frame() {
   if (f->width != d.camera.width || f->height != d.camera.height)
     return Error::make(Err::corrupt_data, "camera: frame %dx%d, expected %dx%d", f->width, f->height, d.camera.width,
                        d.camera.height);
-  const int i = frames_.count();
-  if (Status r = frames_.add(f->rgb, f->width, f->height, i); !r) return r;
+  const int i = frames_;
   // The pose prior is where the arm really is (measured joints), not where it was sent.
   const Pose3 cam = camera_world_of(board_, board_.arm().state().q, board_.wheels().odometry().pose);
-  camera_world_[static_cast<std::size_t>(i)] = cam;
+  const Pose3 world_to_camera = cam.inverse(Eigen::Isometry);
+  MAGPIE_TRY(modeling_.add_frame(f->rgb, f->width, f->height, world_to_camera.linear(), world_to_camera.translation()));
+  ++frames_;
   if (i == 0) {
     // Appearance signature around the object's projection in the first view.
     const Vec3 pc = cam.inverse(Eigen::Isometry) * object_;
@@ -243,41 +293,19 @@ Status MissionWork::do_capture_frame() {
 
 // ---- model ----------------------------------------------------------------------------------
 StepState MissionWork::do_model(const Budget& b) {
-  if (!model_) {
-    auto a = arena("modeling");
-    if (!a) {
-      result_ = a.error();
-      return StepState::failed;
-    }
-    const hal::BoardDesc& d = board_.desc();
-    model::ModelConfig cfg;
-    cfg.K = model::Intrinsics{d.camera.fx, d.camera.fy, d.camera.cx, d.camera.cy};
-    cfg.poses = d.refine_camera_poses ? model::PoseMode::prior : model::PoseMode::known;
-    for (int i = 0; i < frames_.count(); ++i) {
-      const Pose3 cw = camera_world_[static_cast<std::size_t>(i)].inverse(Eigen::Isometry);  // world -> camera
-      cfg.given_R.push_back(cw.linear());
-      cfg.given_t.push_back(cw.translation());
-    }
-    cfg.max_points = 200000;
-    // The desk plane and the object on it, then the normal refit and the layer check over the
-    // merged points, as the modeling bench measures them (crop_points below still trims).
-    cfg.crop = true;
-    cfg.crop_centre = object_;
-    cfg.crop_radius = kCropRadius;
-    cfg.segment.up = Vec3::UnitZ();
-    model_.emplace(frames_, **a, std::move(cfg));
-  }
   if (parts_) return keep_standing_parts(b);
-  const StepState s = model_->step(b);
+  if (!modeling_.started()) {
+    result_ = Error::make(Err::internal, "modeling: no capture started");
+    return StepState::failed;
+  }
+  if (modeling_.capturing()) (void)modeling_.finish_capture();  // started: cannot fail
+  const StepState s = modeling_.run(b);
   if (s == StepState::running) return s;
-  const model::ModelSummary& m = model_->summary();
+  const model::ModelSummary& m = modeling_.model()->summary();
   std::snprintf(detail_, sizeof detail_, "frames=%d registered=%d sparse=%d dense=%ld rms_px=%.2f refit=%ld weak_layers=%ld",
                 m.frames, m.registered, m.sparse_points, m.dense_points, m.rms_px, m.refine.refit, m.refine.layered);
-  if (s == StepState::failed) {
-    result_ = Error::make(model_->error().code, "modeling: %s", model_->error().text);
-    return s;
-  }
-  if (Status c = crop_points(model_->points()); !c) {
+  if (s == StepState::failed) return modeling_failed();
+  if (Status c = crop_points(modeling_.points()); !c) {
     result_ = c;
     return StepState::failed;
   }
@@ -368,6 +396,7 @@ StepState MissionWork::do_plan(const Budget& b) {
     grasp::PlanRequest req;
     req.voxel.voxel = d.voxel_size;
     req.voxel.table_z = site_.desk.height;
+    req.voxel.min_closing_points = kMinClosingPoints;
     req.default_scene = false;
     // The planner's base poses stand in front of the desk's near (-x) edge, facing +x.
     const nav::Rect& desk = site_.desk.rect;

@@ -3,11 +3,14 @@
 // what is left of each tick, and the task reads the result once done() says so.
 //   prepare       site map from Storage, the library index, the standoff poses (the near one
 //                 and, where the map leaves room, one on the far side of the object)
-//   capture_plan  viewpoints around the object from where the base really stands (per leg)
-//   capture_frame one camera frame at the current viewpoint (+ its pose prior; the first one
-//                 also gives the appearance signature and the library look-up)
-//   model         ModelJob over the captured frames, arm poses as priors -> oriented points
-//                 (cropped to the object: above the desk, near the given position)
+//   capture_plan  viewpoints around the object from where the base really stands (per leg);
+//                 the first leg's also starts the firmware's streaming ModelingJob
+//   capture_frame one camera frame at the current viewpoint into that job, with the arm's
+//                 measured pose as its prior (the first one also gives the appearance
+//                 signature and the library look-up)
+//   track         the job tracks the frames so far while the arm moves to the next viewpoint
+//   model         the capture closed: the job's pose refinement and dense pairs -> oriented
+//                 points (cropped to the object: above the desk, near the given position)
 //   plan          grasp::PlanJob on those points with the site's desk edge
 //   load_library  the matched entry's model and grasps (shifted to where the object is now)
 //   motions       IK of pre-grasp, approach, lift, carry and handover for the best grasp that
@@ -45,11 +48,14 @@ constexpr int kMaxMissionGrasps = 16;
 // faces a grasp closes on across the object's depth need the far side, seen from a second
 // standoff beyond the desk. Its leg is shorter: the sides are already seen.
 constexpr int kMaxCaptureLegs = 2;
-constexpr int kFarLegViews = 18;
+constexpr int kFarLegViews = 54;
 constexpr int kMaxMissionFrames = capture::kMaxViewpoints + kFarLegViews;
 constexpr int kApproachSteps = 4;
 constexpr int kPathSteps = 6;
 constexpr double kMaxPathJointStep = 0.6;  // [rad] between neighbouring path postures
+
+// The capture plan's parameters for a leg (0 near, 1 far) on this board.
+capture::CaptureParams mission_capture_params(const hal::BoardDesc& d, int leg);
 
 // Postures along a straight line of the hand with its orientation held: the arm moves
 // joint-linearly between neighbours, so a short spacing keeps the held object from swinging
@@ -74,9 +80,11 @@ struct GraspMotion {
 
 class MissionWork : public BackgroundJob {
  public:
-  enum class Kind { none, prepare, capture_plan, capture_frame, model, plan, load_library, motions, store };
+  enum class Kind { none, prepare, capture_plan, capture_frame, track, model, plan, load_library, motions, store };
 
-  MissionWork(hal::Board& board, MemoryMap& memory) : board_(board), memory_(memory) {}
+  // `modeling`: the firmware's modeling job (its `model status` shows the mission's capture).
+  MissionWork(hal::Board& board, MemoryMap& memory, ModelingJob& modeling)
+      : board_(board), memory_(memory), modeling_(modeling) {}
   const char* name() const override { return "mission"; }
   bool step(std::uint32_t budget_us, const hal::Clock& clock) override;
 
@@ -116,7 +124,7 @@ class MissionWork : public BackgroundJob {
   // from this side or from above.
   Vec2 seen_direction() const { return (object_.head<2>() - Vec2(standoffs_[0].x, standoffs_[0].y)).normalized(); }
   const capture::CapturePlan& views() const { return views_; }
-  int frames() const { return frames_.count(); }
+  int frames() const { return frames_; }
   bool reused() const { return hit_ != nullptr; }
   const LibraryEntry* library_hit() const { return hit_; }
   double hit_similarity() const { return hit_similarity_; }
@@ -136,7 +144,10 @@ class MissionWork : public BackgroundJob {
   std::optional<Pose2> find_standoff(double toward, double spread_deg) const;
   Result<nav::Route> route_between(const Pose2& from, const Pose2& to);
   Status do_capture_plan();
-  Status do_capture_frame();
+  StepState do_capture_frame(const Budget& b);
+  StepState do_track(const Budget& b);
+  StepState modeling_failed();
+  Status take_frame();
   StepState do_model(const Budget& b);
   StepState keep_standing_parts(const Budget& b);
   StepState standing_parts_exhausted();  // the modeling arena ran out in the standing-parts pass
@@ -162,10 +173,11 @@ class MissionWork : public BackgroundJob {
   bool went_far_ = false;
   nav::Route far_route_;
   capture::CapturePlan views_;  // the current leg's viewpoints
-  // Every leg's frames in capture order, grey at full size and colour at a quarter (364 KiB a
-  // VGA frame, against 900 KiB as RGB: 45 frames take 16 MiB of the modeling arena, not 40).
-  FrameStore frames_;
-  std::array<Pose3, kMaxMissionFrames> camera_world_{};  // measured pose of each frame
+  // Every leg's frames go into this job in capture order (its FrameStore keeps every k-th for
+  // the dense stage, grey at full size and colour at a quarter, in the modeling arena).
+  ModelingJob& modeling_;
+  int frames_ = 0;        // frames captured this mission
+  int frame_budget_ = 0;  // frames the modeling job was started for (every leg's views)
   Appearance look_;
   ObjectLibrary library_;
   const LibraryEntry* hit_ = nullptr;
@@ -173,7 +185,6 @@ class MissionWork : public BackgroundJob {
   const LibraryEntry* stored_ = nullptr;
   int camera_failures_ = 0;
 
-  std::optional<model::ModelJob> model_;
   // After the crop: only the parts of the model that stand on the site's desk (the model's
   // own desk plane is often not found: its dense pairs see little of the desk).
   std::optional<model::ArenaResource> parts_memory_;

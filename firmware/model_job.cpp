@@ -41,13 +41,19 @@ int FrameStore::slot_of(int index) const {
   return index % every_ == 0 ? index / every_ : kept_slots_ + index % kPassSlots;
 }
 
+bool FrameStore::can_add(int tracked) const {
+  if (count_ >= capacity_) return false;
+  const int prev = owner_[static_cast<std::size_t>(slot_of(count_))];
+  return prev < 0 || prev < tracked;
+}
+
 Status FrameStore::add(const std::uint8_t* rgb, int width, int height, int tracked) {
   if (rgb == nullptr || width != w_ || height != h_)
     return Error::make(Err::bad_argument, "frame %dx%d, the store holds %dx%d", width, height, w_, h_);
   if (count_ >= capacity_) return Error::make(Err::pool_exhausted, "frame store full (%d frames)", capacity_);
   const int slot = slot_of(count_);
   const int prev = owner_[static_cast<std::size_t>(slot)];
-  if (prev >= tracked && prev >= 0)
+  if (!can_add(tracked))
     return Error::make(Err::busy, "frame store: frame %d not yet tracked (tracking %d frames behind)", prev, count_ - tracked);
   try {
     // Views of the arena: cvtColor and resize write into them without allocating.

@@ -81,6 +81,8 @@ class FrameStore final : public model::FrameSource {
   // `tracked`: frames the job has finished tracking (a pass-through slot holding a frame not yet
   // tracked is never overwritten: Err::busy).
   Status add(const std::uint8_t* rgb, int width, int height, int tracked);
+  // add() would take the next frame now (its slot holds no frame that is not yet tracked).
+  bool can_add(int tracked) const;
   int count() const override { return count_; }
   int capacity() const { return capacity_; }
   int kept_every() const { return every_; }
@@ -106,6 +108,8 @@ class ModelingJob final : public BackgroundJob {
 
   bool started() const { return job_.has_value(); }
   bool capturing() const { return job_ && job_->capture_open(); }
+  // add_frame() has a slot for the next frame: false while tracking lags the pass-through slots.
+  bool ready_for_frame() const { return capturing() && frames_.can_add(job_->summary().frames); }
   bool done() const { return state_ == StepState::done; }
   bool failed() const { return state_ == StepState::failed; }
   const Error& error() const { return error_; }

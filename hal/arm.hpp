@@ -18,7 +18,9 @@ class Arm {
   virtual ~Arm() = default;
   virtual const ArmModel& model() const = 0;
   virtual ArmState state() const = 0;
-  // Joints move to the target within velocity and acceleration limits.
+  // Joints move to the target within velocity and acceleration limits, together: the arm
+  // goes along the straight line in joint space from where it is (synchronous point-to-point,
+  // as arm controllers move), so a planner can check the path between two postures.
   // Err::out_of_range if outside the joint limits (state unchanged).
   virtual Status set_target(const JointVector& q) = 0;
   virtual void stop() = 0;  // hold the current position

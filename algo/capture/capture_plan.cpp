@@ -38,6 +38,10 @@ Pose3 arm_base_pose(const ArmModel& arm, const Pose2& base) {
   return t;
 }
 
+namespace {
+constexpr double kPathSampleRad = 0.05;  // largest joint step between path samples checked
+}  // namespace
+
 Result<CapturePlan> plan_capture(const ArmModel& arm, const CameraModel& cam, const Pose2& base, const Vec3& object,
                                  double desk_top_z, const JointVector& seed, const CaptureParams& p) {
   CapturePlan plan;
@@ -47,10 +51,25 @@ Result<CapturePlan> plan_capture(const ArmModel& arm, const CameraModel& cam, co
   const double toward_base = std::atan2(base.y - object.y(), base.x - object.x());
   grasp::IkParams ik;
   ik.max_iterations = 60;
+  const Pose3 arm_world = world_to_arm.inverse(Eigen::Isometry);
+  // Every link origin above the desk top when it is ahead of the arm (over the desk), and the
+  // open fingertips too.
+  auto clear_of_desk = [&](const JointVector& q) {
+    const kin::LinkFrames frames = kin::link_frames(arm, q);
+    for (int i = 2; i <= kArmJoints; ++i)
+      if ((arm_world * frames[i].translation()).z() < desk_top_z + 0.5 * p.desk_clearance) return false;
+    if (p.tip_reach > 0) {
+      const Pose3 flange = arm_world * frames[kArmJoints];
+      for (double side : {-1.0, 1.0})
+        if ((flange * Vec3(side * p.tip_half_span, 0, p.tip_reach)).z() < desk_top_z + 0.5 * p.desk_clearance) return false;
+    }
+    return true;
+  };
   JointVector last = seed;
+  const int max_views = std::min(p.max_views, kMaxViewpoints);
   for (std::size_t e = 0; e < p.elevations_deg.size(); ++e) {
     const double el = deg2rad(p.elevations_deg[e]);
-    for (int k = 0; k < p.per_ring && plan.count < p.max_views; ++k) {
+    for (int k = 0; k < p.per_ring && plan.count < max_views; ++k) {
       // Rings alternate direction so the arm sweeps back and forth instead of jumping.
       const int kk = (e % 2 == 0) ? k : p.per_ring - 1 - k;
       const double u = p.per_ring > 1 ? static_cast<double>(kk) / (p.per_ring - 1) : 0.5;
@@ -74,21 +93,21 @@ Result<CapturePlan> plan_capture(const ArmModel& arm, const CameraModel& cam, co
         ++plan.rejected_unreachable;
         continue;
       }
-      // Every link origin above the desk top when it is ahead of the arm (over the desk).
-      const kin::LinkFrames frames = kin::link_frames(arm, *q);
-      const Pose3 arm_world = world_to_arm.inverse(Eigen::Isometry);
-      bool clear = true;
-      for (int i = 2; i <= kArmJoints; ++i) {
-        const Vec3 o = arm_world * frames[i].translation();
-        if (o.z() < desk_top_z + 0.5 * p.desk_clearance) clear = false;
-      }
-      if (p.tip_reach > 0) {
-        const Pose3 flange = arm_world * frames[kArmJoints];
-        for (double side : {-1.0, 1.0})
-          if ((flange * Vec3(side * p.tip_half_span, 0, p.tip_reach)).z() < desk_top_z + 0.5 * p.desk_clearance) clear = false;
-      }
-      if (!clear) {
+      if (!clear_of_desk(*q)) {
         ++plan.rejected_desk;
+        continue;
+      }
+      // The arm moves joint-linearly from the previous viewpoint: a swing onto another IK
+      // branch sweeps the hand down through the desk on the way, though both ends are clear.
+      const int samples = static_cast<int>(std::ceil(step / kPathSampleRad));
+      bool path_clear = true;
+      for (int k = 1; k < samples && path_clear; ++k) {
+        JointVector mid;
+        for (int j = 0; j < kArmJoints; ++j) mid[j] = last[j] + ((*q)[j] - last[j]) * (static_cast<double>(k) / samples);
+        path_clear = clear_of_desk(mid);
+      }
+      if (!path_clear) {
+        ++plan.rejected_path;
         continue;
       }
       plan.views[static_cast<std::size_t>(plan.count++)] = Viewpoint{*q, camera};

@@ -28,13 +28,16 @@ struct CaptureParams {
   // points on its lower half); 15/30/50: drill 76.6, apple 68.8; 20/35/55: apple 64.0.
   std::array<double, 3> elevations_deg{25, 40, 55};
   double half_arc_deg = 130;                       // azimuths within this of the base direction
-  int per_ring = 11;                               // azimuth samples per elevation
+  // Azimuth samples per elevation. The mission takes a stream: 33 on its near leg's 260
+  // degrees, 8 degrees apart, so KLT carries the object's corners from frame to frame (11,
+  // 26 degrees apart, lost nearly every track between frames).
+  int per_ring = 11;
   double desk_clearance = 0.08;                    // camera and flange above the desk top [m]
   // The open fingers reach past the camera: their tips (flange frame: +-tip_half_span along
   // x, tip_reach along z) must stay above the desk top by half the clearance. 0: not checked.
   double tip_reach = 0;
   double tip_half_span = 0;
-  int max_views = 32;
+  int max_views = 32;  // at most kMaxViewpoints
   // A viewpoint whose joints lie further than this from the previous one's is dropped: the
   // arm would swing round (another IK branch) and sweep the hand through the desk on the way.
   // 0: not checked (the default: with it on, the ring loses half its views and the box gets
@@ -47,13 +50,14 @@ struct Viewpoint {
   Pose3 camera = Pose3::Identity();  // camera -> world (x right, y down, z forward)
 };
 
-constexpr std::size_t kMaxViewpoints = 32;
+constexpr int kMaxViewpoints = 100;
 
 struct CapturePlan {
   std::array<Viewpoint, kMaxViewpoints> views{};
   int count = 0;
   int rejected_unreachable = 0;
   int rejected_desk = 0;
+  int rejected_path = 0;  // clear themselves, but the move from the previous one is not
 };
 
 // Camera (x right, y down, z forward) at `eye` looking at `target`, image "up" towards +z.

@@ -186,12 +186,15 @@ Result<VoxelModel> build_voxel_model(std::span<const pc::OrientedPoint> pts, con
     m.hi = m.hi.cwiseMax(v.p.cast<double>());
   }
 
-  // The desk closes the unseen bottom: under the lowest surface voxel of each column is solid.
+  // The desk closes the unseen bottom: under the lowest surface voxel of each column (of those
+  // holding min_closing_points) is solid.
   for (int y = 0; y < m.ny; ++y)
     for (int x = 0; x < m.nx; ++x) {
       int lowest = -1;
-      for (int z = 0; z < m.nz && lowest < 0; ++z)
-        if (m.at(x, y, z) >= 0) lowest = z;
+      for (int z = 0; z < m.nz && lowest < 0; ++z) {
+        const std::int32_t v = m.at(x, y, z);
+        if (v >= 0 && m.voxels[static_cast<std::size_t>(v)].points >= prm.min_closing_points) lowest = z;
+      }
       for (int z = 0; z < lowest; ++z) m.cells[(static_cast<std::size_t>(z) * m.ny + y) * m.nx + x] = kClosed;
     }
   const std::size_t fill_mark = arena.mark();

@@ -24,6 +24,14 @@ struct Voxel {
 struct VoxelParams {
   double voxel = 0.005;    // edge [m]
   int min_points = 2;      // a voxel needs this many points ("several"; 2 rejects lone outliers)
+  // The desk closes a column only under a voxel of at least this many points. Under a stray
+  // pair of points standing off a face it builds a solid wall down to the desk: in the built-in
+  // box's mission (seed 10) two points 5 mm off its side, 14 mm under its top, closed the
+  // finger's way for every grasp. 0: every voxel closes its column. The mission's dense
+  // reconstructions (a median of 12-16 points a voxel) use 4; models sampled as sparsely as
+  // the tests' true-mesh samples hold 2-3 points in many surface voxels, whose columns 4 would
+  // leave open (the box's filled volume and inertia off by 24 %).
+  int min_closing_points = 0;
   double table_z = 0.0;    // desk top [m]; points more than a voxel below it are ignored
   double density = 500.0;  // [kg/m^3] when mass <= 0 (between foam and water: household goods)
   double mass = 0.0;       // [kg] given mass overrides density

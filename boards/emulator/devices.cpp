@@ -1,6 +1,7 @@
 #include "boards/emulator/devices.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -54,6 +55,9 @@ void EmuArm::reset(const JointVector& q) {
   st_ = hal::ArmState{};
   st_.q = q;
   st_.target = q;
+  from_ = q;
+  s_ = 1;
+  sd_ = 0;
 }
 
 Status EmuArm::set_target(const JointVector& q) {
@@ -63,32 +67,57 @@ Status EmuArm::set_target(const JointVector& q) {
     if (!std::isfinite(q[i]) || q[i] < j.lo || q[i] > j.hi)
       return Error::make(Err::out_of_range, "joint %d target %.4f outside [%.4f, %.4f]", i + 1, q[i], j.lo, j.hi);
   }
+  // A new line from where the arm is, keeping what of its speed lies along the new line.
+  double len2 = 0, along = 0;
+  s_vmax_ = s_amax_ = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < kArmJoints; ++i) {
+    const double d = q[i] - st_.q[i];
+    len2 += d * d;
+    along += st_.qd[i] * d;
+    if (std::abs(d) > 1e-12) {
+      s_vmax_ = std::min(s_vmax_, model_.joints[i].vmax / std::abs(d));
+      s_amax_ = std::min(s_amax_, model_.joints[i].amax / std::abs(d));
+    }
+  }
+  from_ = st_.q;
   st_.target = q;
+  s_ = len2 > 0 ? 0 : 1;
+  sd_ = len2 > 0 ? std::clamp(along / len2, 0.0, s_vmax_) : 0;
   return {};
 }
 
-void EmuArm::stop() { st_.target = st_.q; }
+void EmuArm::stop() {
+  st_.target = from_ = st_.q;
+  s_ = 1;
+  sd_ = 0;
+  st_.qd = JointVector{};
+  st_.moving = false;
+}
 
 void EmuArm::step(double dt) {
+  if (st_.fault) {
+    st_.qd = JointVector{};
+    st_.moving = false;
+    return;
+  }
+  if (s_ < 1) {
+    // Trapezoidal in s: the fastest speed from which the line can still stop at its end.
+    const double left = 1 - s_;
+    const double v_des = std::min({s_vmax_, std::sqrt(2.0 * s_amax_ * left), left / dt});
+    sd_ += std::clamp(v_des - sd_, -s_amax_ * dt, s_amax_ * dt);
+    s_ += sd_ * dt;
+    if (s_ >= 1) s_ = 1, sd_ = 0;
+  }
   bool moving = false;
   for (int i = 0; i < kArmJoints; ++i) {
     const auto& j = model_.joints[i];
-    if (i == frozen_ || st_.fault) {
+    if (i == frozen_) {  // a frozen joint stays where it is; the others go on along the line
       st_.qd[i] = 0;
-      continue;
+    } else {
+      const double d = st_.target[i] - from_[i];
+      st_.q[i] = std::clamp(from_[i] + s_ * d, j.lo, j.hi);
+      st_.qd[i] = sd_ * d;
     }
-    const double err = st_.target[i] - st_.q[i];
-    // Trapezoidal: the fastest speed from which the joint can still stop at the target.
-    const double v_stop = std::sqrt(2.0 * j.amax * std::abs(err));
-    double v_des = std::copysign(std::min({j.vmax, v_stop, std::abs(err) / dt}), err);
-    const double dv = std::clamp(v_des - st_.qd[i], -j.amax * dt, j.amax * dt);
-    st_.qd[i] += dv;
-    double next = st_.q[i] + st_.qd[i] * dt;
-    if ((err > 0 && next > st_.target[i]) || (err < 0 && next < st_.target[i])) {
-      next = st_.target[i];
-      st_.qd[i] = 0;
-    }
-    st_.q[i] = std::clamp(next, j.lo, j.hi);
     if (std::abs(st_.target[i] - st_.q[i]) > 1e-6 || std::abs(st_.qd[i]) > 1e-6) moving = true;
   }
   st_.moving = moving;

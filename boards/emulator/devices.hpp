@@ -62,6 +62,11 @@ class EmuArm : public hal::Arm {
   ArmModel model_;
   hal::ArmState st_;
   int frozen_ = -1;
+  // The move in progress: q = from_ + s (target - from_), s a trapezoid in time from 0 to 1
+  // whose speed and acceleration limits are the tightest of the joints' for their share.
+  JointVector from_{};
+  double s_ = 1, sd_ = 0;
+  double s_vmax_ = 0, s_amax_ = 0;
 };
 
 class EmuGripper : public hal::Gripper {

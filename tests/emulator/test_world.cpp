@@ -162,8 +162,17 @@ TEST_CASE("too heavy a box slips out when lifted and falls back on the desk", "[
   });
   rig.close();
   CHECK(rig.board.world().object_state() == ObjectState::gripped);
-  rig.lift();
+  // The first judgement once it is off the desk: it slips. (The jaws stay closed on it as it
+  // falls back, so it may be gripped and judged again, with the pads where it stopped.)
+  REQUIRE(rig.board.arm().set_target(rig.q_lift).ok());
+  bool held = false;
+  for (int i = 0; i < 600 && rig.board.world().object_state() == ObjectState::gripped; ++i) {
+    run_for(rig.board, 0.005);
+    held = held || rig.board.world().object_state() == ObjectState::held;
+  }
+  CHECK_FALSE(held);
   CHECK(rig.board.world().last_verdict().reason == GraspReason::slips_translation);
+  run_for(rig.board, 3.0);
   CHECK(rig.board.world().object_state() == ObjectState::resting);
   CHECK(mesh::bounds(rig.board.world().object_mesh(), rig.board.world().object_pose()).lo.z() ==
         Approx(rig.board.world().desk_height()).margin(1e-5));
