@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "algo/grasp/hand.hpp"
 #include "algo/kinematics/forward.hpp"
 #include "firmware/memory.hpp"
 
@@ -20,6 +21,7 @@ constexpr int kMinObjectPoints = 200;
 // The planner's desk closes the columns under voxels of at least this many points only
 // (VoxelParams::min_closing_points): default box, seeds 1-24, no grasp on 2 without it.
 constexpr int kMinClosingPoints = 4;
+constexpr double kSweepStepRad = 0.03;  // largest joint step between the hand poses checked on a move
 // The tug of the person taking the object before the jaws open (the robot has no wrist force
 // sensor and opens after a fixed time): planned grasps must hold the weight plus this pull
 // along the base's forward axis (the base faces the person at handover). The emulator's
@@ -491,6 +493,43 @@ Status MissionWork::do_motions() {
     }
     return true;
   };
+  // The arm moves joint-linearly between postures (hal::Arm): the open hand's way from where
+  // the arm is to the pre-grasp, sampled every kSweepStepRad, must stay off the model (the
+  // planner's voxels; the desk there is only its rectangle, not the half-space below its top)
+  // and the desk. The approach itself is the planner's: it swept the hand in from 10 cm back.
+  std::optional<grasp::VoxelModel> model;
+  if (plan_ && !hit_) {
+    model = plan_->model();
+    model->table_z = -1e9;
+  }
+  auto hand_touches = [&](const JointVector& q) {
+    const Pose3 flange = arm_world * kin::flange_pose(d.arm, q);
+    grasp::HandPose hp;
+    hp.closing = flange.linear().col(0);
+    hp.approach = flange.linear().col(2);
+    hp.centre = flange.translation() + (d.gripper.flange_to_tip - 0.5 * d.gripper.pad_length) * hp.approach;
+    const auto boxes = grasp::hand_boxes(d.gripper, hp, d.gripper.max_opening, 0);
+    for (const grasp::Box& b : boxes)
+      for (int c = 0; c < 8; ++c) {
+        const Vec3 corner = b.centre + b.axes * Vec3((c & 1 ? 1 : -1) * b.half.x(), (c & 2 ? 1 : -1) * b.half.y(),
+                                                      (c & 4 ? 1 : -1) * b.half.z());
+        if (corner.z() < site_.desk.height && nav::distance_to_rect(site_.desk.rect, corner.head<2>(), nullptr) < 0.005)
+          return true;
+      }
+    return model && grasp::hand_collides(boxes, *model, plan_->hierarchy());
+  };
+  auto sweep_clear = [&](const JointVector& a, const JointVector& b) {
+    double step = 0;
+    for (int j = 0; j < kArmJoints; ++j) step = std::max(step, std::abs(b[j] - a[j]));
+    const int n = std::max(1, static_cast<int>(std::ceil(step / kSweepStepRad)));
+    for (int k = 1; k <= n; ++k) {
+      JointVector q;
+      for (int j = 0; j < kArmJoints; ++j) q[j] = a[j] + (b[j] - a[j]) * (static_cast<double>(k) / n);
+      if (hand_touches(q) || !wrist_clear(q)) return false;
+    }
+    return true;
+  };
+  const JointVector start = board_.arm().state().q;
   char why[96] = "no grasps";
   // Only grasps reaching in from the near side or from above are tried (see do_plan).
   const Vec2 seen = seen_direction();
@@ -566,7 +605,11 @@ Status MissionWork::do_motions() {
     above.pretranslate(Vec3(0, 0, 0.10));
     if (auto q = solve(above, m.pre)) {
       m.above = *q;
-      m.has_above = true;
+      m.has_above = sweep_clear(start, m.above) && sweep_clear(m.above, m.pre);
+    }
+    if (!m.has_above && !sweep_clear(start, m.pre)) {
+      std::snprintf(why, sizeof why, "grasp %d: the hand would sweep through the object or the desk on its way", r + 1);
+      continue;
     }
     // Carry: the object drawn in towards the base at lift height; handover: raised so the
     // object reaches the person's hand height and pushed forward. Where a line does not

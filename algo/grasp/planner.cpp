@@ -620,6 +620,10 @@ void GraspPlanner::generate(std::int32_t a) {
     for (int s = 0; s < 2; ++s) {
       if (!want[s]) continue;
       const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
+      // The seat turned the approach too: seen_only judges the approach the hand takes (the
+      // mission's motions check that one; a mustard bottle's only grasp reached in from the
+      // unseen side once seated).
+      if (p_.seen_only && unseen_side(zs)) continue;
       cand[s] = Candidate{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
                           static_cast<float>(f1), static_cast<float>(f2), 0.0f};
       alive[s] = certain[s] || !hand_collides_quick(hand_boxes(g, pose_of(cand[s]), cand[s].width + 2 * clearance,

@@ -49,6 +49,25 @@ std::uint32_t starved_control_tasks(Booted& b) {
   return n;
 }
 
+// The default scene with its box replaced by a YCB mesh (density 1000: household goods).
+void load_ycb_scene(Booted& b, const std::string& rel, const char* dir) {
+  // The reply's JSON lines (event lines starting with '#' may come before them).
+  std::string scene = b.send("scene show");
+  REQUIRE(scene.find("{\n") != std::string::npos);
+  scene = scene.substr(scene.find("{\n"));
+  scene = scene.substr(0, scene.rfind("\nok ") + 1);
+  const std::string box = "\"builtin:box\"", density = "\"density\": 600";
+  REQUIRE(scene.find(box) != std::string::npos);
+  REQUIRE(scene.find(density) != std::string::npos);
+  scene.replace(scene.find(box), box.size(), "\"" + magpie::test::data_path(rel) + "\"");
+  scene.replace(scene.find(density), density.size(), "\"density\": 1000");
+  const std::string file = magpie::test::temp_dir(dir) + "/scene.json";
+  std::ofstream(file) << scene;
+  const std::string loaded = b.send("scene load " + file);
+  INFO(loaded);
+  REQUIRE(final_line(loaded).rfind("ok scene loaded", 0) == 0);
+}
+
 }  // namespace
 
 TEST_CASE("emulator camera: a frame's noise follows its sequence number, not the board time", "[mission]") {
@@ -175,21 +194,7 @@ TEST_CASE("mission: a can whose narrow side faces the robot is grasped across it
   Booted b(1, fresh_storage("mission-far-side"));
   std::string why;
   REQUIRE(b.boot(why));
-  // The reply's JSON lines (event lines starting with '#' may come before them).
-  std::string scene = b.send("scene show");
-  REQUIRE(scene.find("{\n") != std::string::npos);
-  scene = scene.substr(scene.find("{\n"));
-  scene = scene.substr(0, scene.rfind("\nok ") + 1);
-  const std::string box = "\"builtin:box\"", density = "\"density\": 600";
-  REQUIRE(scene.find(box) != std::string::npos);
-  REQUIRE(scene.find(density) != std::string::npos);
-  scene.replace(scene.find(box), box.size(), "\"" + magpie::test::data_path(rel) + "\"");
-  scene.replace(scene.find(density), density.size(), "\"density\": 1000");
-  const std::string file = magpie::test::temp_dir("mission-far-side") + "/scene.json";
-  std::ofstream(file) << scene;
-  const std::string loaded = b.send("scene load " + file);
-  INFO(loaded);
-  REQUIRE(final_line(loaded).rfind("ok scene loaded", 0) == 0);
+  load_ycb_scene(b, rel, "mission-far-side");
   // The true can where it stands, for judging the model below.
   const auto& world = b.board.world();
   Eigen::AlignedBox3d truth;
@@ -224,6 +229,30 @@ TEST_CASE("mission: a can whose narrow side faces the robot is grasped across it
                      << cloud->points.size() << " model points beyond 1.5 cm of it, the farthest " << farthest * 1000
                      << " mm");
   CHECK(outside == 0);
+}
+
+TEST_CASE("mission: the mustard bottle is picked with a grasp whose way in keeps the hand off it", "[mission]") {
+  // The arm moves joint-linearly: from home to the best grasp's pre-grasp the open hand swept
+  // through the bottle's neck (the emulator's true mesh: hand/object collision). The motions
+  // now check the way there against the model and take the next grasp whose way is clear.
+  const std::string rel = "ycb/006_mustard_bottle/textured.obj";
+  MAGPIE_REQUIRE_DATA(rel);
+  Booted b(1, fresh_storage("mission-mustard"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  // The object alone: everything else is the default scene's.
+  const std::string file = magpie::test::temp_dir("mission-mustard") + "/scene.json";
+  std::ofstream(file) << "{\"name\":\"mustard\",\"object\":{\"mesh\":\"" << magpie::test::data_path(rel)
+                      << "\",\"x\":-0.15,\"y\":0}}\n";
+  const std::string loaded = b.send("scene load " + file);
+  INFO(loaded);
+  REQUIRE(final_line(loaded).rfind("ok scene loaded", 0) == 0);
+  b.send("mission start 1.05 0 0.546");
+  const std::string out = b.send("mission wait 1800", kMissionTicks);
+  INFO(out);
+  CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+  CHECK(std::string(b.board.world().first_collision()) == "none");
 }
 
 TEST_CASE("mission: black camera frames end it with an error naming the camera", "[mission]") {
