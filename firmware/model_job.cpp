@@ -204,6 +204,17 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // bottle 0.61 / 1.08 -> 0.58 / 1.05 mm; the other eight objects the same models (their fits
   // end within 200 hypotheses).
   mc.tracker.epipolar_unit_iterations = 200;
+  // Patch expansion after the refit (algo/model/expand.hpp): the model grows from its fitted
+  // points into the surface the kept views see but no dense triangle reached (the apple's
+  // lower half, where KLT tracks die within 1.5 frames). 134 views, seed 1, side by side with
+  // it off (coverage %, median / p90 mm): apple 76.7 -> 84.7 (0.51 / 1.37 -> 0.52 / 1.42), drill
+  // 73.3 -> 81.4 (0.41 / 1.01 -> 0.42 / 1.06), banana 88.0 -> 95.8 (0.80 / 2.57 -> 0.84 / 2.91,
+  // normals 12.9 -> 13.8 deg), mustard 85.8 -> 89.2, built-in box 89.8 -> 94.4, can 89.2 ->
+  // 96.5, bottle 98.6 -> 99.9, the rest within 0.2 points; 12-84 ms of CPU. Seed 2: apple 69.9 ->
+  // 77.7, drill 70.3 -> 80.0, but the banana's p90 2.51 -> 3.32 mm (over 3). Not taken: 3 views
+  // to agree (banana p90 at seed 2 2.99, drill 80.0 -> 79.97 at seed 1), one plain step (apple
+  // 80.3, drill 79.8), 8 directions (banana p90 3.47), 2 mm steps (banana 4.32).
+  mc.expand.enabled = true;
   mc.max_points = cfg.max_points;
   mc.crop = cfg.segment;
   mc.crop_centre = cfg.object;

@@ -14,6 +14,7 @@ add_library(magpie_algo_model STATIC
   standing_parts.cpp
   layer_check.cpp
   point_refine.cpp
+  expand.cpp
   model_job.cpp
   model_output.cpp)
 # magpie_algo_pointcloud (OrientedPoint, PLY) is defined by algo/grasp/CMakeLists.txt.

@@ -32,7 +32,7 @@ const char* stage_name(Stage s) {
 }
 
 ModelJob::ModelJob(const FrameSource& src, Arena& arena, ModelConfig cfg)
-    : src_(src), arena_(arena), mr_(arena), cfg_(wide_baseline(std::move(cfg), src.count())), tracker_(cfg_.tracker, cfg_.K), points_(&mr_) {
+    : src_(src), arena_(arena), mr_(arena), cfg_(wide_baseline(std::move(cfg), src.count())), tracker_(cfg_.tracker, cfg_.K), points_(&mr_), expand_views_(&mr_), seed_offsets_(&mr_) {
   sum_.frames = src_.count();
   sum_.arena_capacity = arena_.capacity();
   capture_open_ = cfg_.streaming;
@@ -147,7 +147,7 @@ int ModelJob::unit_kind() const {
     case Stage::dense:
       // Gathering a pair and triangulating its features are units; filling it, segmenting and
       // refining take the budget.
-      if (refiner_ || (!dense_in_ && todo_next_ >= todo_.size()) || (dense_in_ && dense_pair_)) return -1;
+      if (refiner_ || expander_ || (!dense_in_ && todo_next_ >= todo_.size()) || (dense_in_ && dense_pair_)) return -1;
       return static_cast<int>(Stage::dense);
     default: return static_cast<int>(stage_);
   }
@@ -266,10 +266,23 @@ void ModelJob::unit(const Budget& budget) {
       return;
     }
     case Stage::dense: {
+      if (expander_) {
+        if (expander_->step(budget) == StepState::running) return;
+        sum_.expand = expander_->stats();
+        sum_.dense_points = static_cast<long>(points_.size());
+        expander_.reset();
+        expand_views_.clear();
+        expanded_ = true;
+        if (cfg_.expand.refine_after && sum_.expand.textured + sum_.expand.plain > 0) refiner_.emplace(points_, cfg_.refine, &mr_);
+        else stage_ = Stage::done;
+        return;
+      }
       if (refiner_) {
         if (refiner_->step(budget) == StepState::running) return;
-        sum_.refine = refiner_->stats();
+        (expanded_ ? sum_.refine_after_expand : sum_.refine) = refiner_->stats();
         sum_.dense_points = static_cast<long>(points_.size());
+        refiner_.reset();
+        if (cfg_.expand.enabled && !expanded_) return start_expand();
         stage_ = Stage::done;
         return;
       }
@@ -297,7 +310,10 @@ void ModelJob::unit(const Budget& budget) {
         // Without a crop (the CLI's scenes) the pair normals stay: a refit normal is oriented
         // like its triangle's but 0.2 % of the temple's then face none of its cameras.
         if (!cfg_.crop) stage_ = Stage::done;
-        else refiner_.emplace(points_, cfg_.refine, &mr_);
+        else {
+          refiner_.emplace(points_, cfg_.refine, &mr_);
+          if (cfg_.expand.enabled) refiner_->set_plane_offsets(&seed_offsets_);
+        }
         return;
       }
       // Three units per pair at least: gather its correspondences, triangulate them (Subdiv2D
@@ -484,6 +500,26 @@ void ModelJob::begin_dense_pair() {
     in.X.push_back(S.point(t));
     in.projected.push_back(ob == nullptr);
   }
+}
+
+// The kept, registered views and the floor (the desk plane when segmentation found it) for
+// the patch expansion (expand.hpp); one unit (each view is a header on the source's pixels).
+void ModelJob::start_expand() {
+  const Sfm& S = sfm();
+  for (int f = 0; f < frames(); ++f) {
+    if (!S.registered(f) || !src_.keeps(f)) continue;
+    auto fr = src_.load(f);
+    if (!fr) return fail(fr.error());
+    expand_views_.push_back({std::move(*fr), S.camera(f)});
+  }
+  ExpandFloor fl;
+  fl.plane = sum_.segment.plane_found;
+  fl.up = sum_.segment.plane_found ? sum_.segment.normal : cfg_.segment.up.squaredNorm() > 0 ? cfg_.segment.up : Vec3::UnitZ();
+  fl.offset = sum_.segment.offset;
+  fl.centre = cfg_.crop_centre;
+  fl.radius = cfg_.crop_radius;
+  expander_.emplace(points_, std::span<const ExpandView>(expand_views_.data(), expand_views_.size()), cfg_.K, cfg_.expand,
+                    fl, std::span<const float>(seed_offsets_.data(), seed_offsets_.size()), &mr_);
 }
 
 void ModelJob::start_loop() {

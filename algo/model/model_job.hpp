@@ -27,6 +27,7 @@
 #include "algo/model/arena_resource.hpp"
 #include "algo/model/dense.hpp"
 #include "algo/model/desk_segment.hpp"
+#include "algo/model/expand.hpp"
 #include "algo/model/frame_source.hpp"
 #include "algo/model/pair_matcher.hpp"
 #include "algo/model/point_refine.hpp"
@@ -45,6 +46,9 @@ struct ModelConfig {
   SfmParams sfm;
   DenseParams dense;
   PointRefineParams refine;  // after merging (and segmentation): normals by local fit, isolated points out
+  // With crop, after the refit: the model grows from its points into the surface the kept views
+  // see but no dense triangle filled (expand.hpp).
+  ExpandParams expand;
   int match_window = 3;         // sequential frames: descriptor-match each with the next `match_window`
                                 // unordered frames (tracker.sequential false): each frame with
                                 // its `retrieval_partners` most similar frames (coarse_similarity)
@@ -156,6 +160,8 @@ struct ModelSummary {
   std::size_t arena_high_water = 0, arena_capacity = 0;
   DeskSegmentStats segment;  // when cfg.crop
   PointRefineStats refine;
+  ExpandStats expand;
+  PointRefineStats refine_after_expand;  // ExpandParams::refine_after
 };
 
 class ModelJob {
@@ -243,6 +249,11 @@ class ModelJob {
   std::optional<DensePair> dense_pair_;
   std::optional<DeskSegmenter> segmenter_;
   std::optional<PointRefiner> refiner_;
+  std::pmr::vector<ExpandView> expand_views_;
+  std::pmr::vector<float> seed_offsets_;
+  std::optional<PatchExpander> expander_;
+  void start_expand();
+  bool expanded_ = false;
   // The frame being tracked and the pair being matched (their units resume across steps).
   std::optional<Frame> track_frame_;
   std::optional<PairMatchJob> match_job_;

@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 namespace magpie::model {
@@ -82,6 +83,7 @@ bool PointRefiner::fit_normal(int n, const Vec3& s, const Mat3& ss, Vec3& normal
 }
 
 void PointRefiner::refine_point(std::size_t i) {
+  if (offsets_ && i == 0) offsets_->assign(pts_.size(), std::numeric_limits<float>::quiet_NaN());
   const Vec3 xi = pos(pts_[i]);
   Vec3 s, nn, mean;
   Mat3 ss;
@@ -105,6 +107,7 @@ void PointRefiner::refine_point(std::size_t i) {
   }
   const Vec3 old(pts_[i].nx, pts_[i].ny, pts_[i].nz);
   if (nn.dot(old) < 0) nn = -nn;  // the side the cameras saw
+  if (offsets_ && !wide) (*offsets_)[i] = static_cast<float>(nn.dot(mean));
   // In place: the fit of other points reads positions only.
   pts_[i].nx = static_cast<float>(nn.x()), pts_[i].ny = static_cast<float>(nn.y()), pts_[i].nz = static_cast<float>(nn.z());
   ++st_.refit;
@@ -167,11 +170,15 @@ void PointRefiner::unit() {
         // Judged on the original cloud: pts_[next_] is read before anything is written over it.
         const bool layered = layers_ && layers_->drops(next_);
         st_.layered += layered;
-        if (!layered && (drop_[next_] == 0 || (drop_[next_] == 1 && !p_.drop_isolated))) pts_[write_++] = pts_[next_];
+        if (!layered && (drop_[next_] == 0 || (drop_[next_] == 1 && !p_.drop_isolated))) {
+          if (offsets_ && offsets_->size() == n) (*offsets_)[write_] = (*offsets_)[next_];
+          pts_[write_++] = pts_[next_];
+        }
       }
       if (next_ < n) return;
       layers_.reset();  // it holds a span of the points, which now shrink
       pts_.resize(write_);
+      if (offsets_ && offsets_->size() == n) offsets_->resize(write_);
       phase_ = Phase::done;
       return;
     }

@@ -61,6 +61,11 @@ class PointRefiner {
   PointRefiner(std::pmr::vector<pc::OrientedPoint>& pts, const PointRefineParams& p, std::pmr::memory_resource* mr);
   StepState step(const Budget& budget);
   const PointRefineStats& stats() const { return st_; }
+  // Optional, before the first step(): per point kept (in the output's order), the signed
+  // distance along its refit normal from the point to the plane its neighbours fit within
+  // `radius`, or NaN when it was not fitted at that radius (too few neighbours, no patch) or
+  // was dropped. The patch expansion grows only from fitted points, from their plane.
+  void set_plane_offsets(std::pmr::vector<float>* out) { offsets_ = out; }
 
  private:
   enum class Phase { keys, runs, merge, refine, layers, compact, done };
@@ -84,6 +89,7 @@ class PointRefiner {
   std::pmr::vector<Cell> merged_; // the merge's other buffer
   std::pmr::vector<std::uint8_t> drop_;  // 1 isolated, 2 off its neighbours' surface
   std::pmr::memory_resource* mr_;
+  std::pmr::vector<float>* offsets_ = nullptr;
   std::optional<LayerCheck> layers_;  // after every point is refit
   Phase phase_ = Phase::keys;
   std::size_t next_ = 0, write_ = 0;

@@ -13,6 +13,8 @@
 //          --diagnose (where coverage is lost: by height, normal, kept views and all views that
 //          see it, best viewing angle; where the surface no kept view sees lies),
 //          --elevations A,B,C (the three rings' elevations, degrees; default the capture plan's).
+// Environment: BENCH_* override the firmware's modeling configuration (tune_from_env);
+// BENCH_DUMP=FILE writes each model point (x y height-above-desk nx ny nz distance-to-truth r g b).
 #include <opencv2/core.hpp>
 
 #include <cstdio>
@@ -82,6 +84,26 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_DENSE_MAX_DEG")) c.dense_max_deg = std::atof(e);
   if (const char* e = std::getenv("BENCH_REFINE_RADIUS")) c.refine.radius = std::atof(e);
   if (const char* e = std::getenv("BENCH_REFINE_PLANE_DIST")) c.refine.max_plane_dist = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EXPAND")) c.expand.enabled = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_EXPAND_STEP_M")) c.expand.step_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_CELL_M")) c.expand.cell_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_DIRECTIONS")) c.expand.directions = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_MIN_TEXTURE")) c.expand.min_texture = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_MIN_NCC")) c.expand.min_ncc = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_MIN_VIEWS")) c.expand.min_views = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_MAX_VIEWS")) c.expand.max_views = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_MAX_VIEW_DEG")) c.expand.max_view_deg = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_DEPTH_STEPS")) c.expand.depth_steps = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_DEPTH_STEP_M")) c.expand.depth_step_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_PLAIN_MEAN_TOL")) c.expand.plain_mean_tol = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_PLAIN_MAX_STD")) c.expand.plain_max_std = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_PLAIN_GENERATIONS")) c.expand.plain_generations = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_MAX_REACH")) c.expand.max_reach = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_SEED_MIN_CELLS")) c.expand.seed_min_cells = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_DEPTH_EDGE")) c.expand.reject_depth_edge = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_EXPAND_DESK_LIKE_M")) c.expand.desk_like_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_REFINE")) c.expand.refine_after = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_EXPAND_MAX_NEW")) c.expand.max_new = static_cast<std::size_t>(std::atol(e));
 }
 
 const char* mark(bool met) { return met ? "met" : "MISSED"; }
@@ -183,6 +205,16 @@ int main(int argc, char** argv) {
         }
         std::fprintf(stderr, "  [%s/%d] kept frames' poses: median centre %.2f mm, rotation %.3f deg (priors %.2f mm, %.3f deg)\n",
                      name.c_str(), views, r.pose_mm, r.pose_deg, r.prior_pose_mm, r.prior_pose_deg);
+        if (const char* dump = std::getenv("BENCH_DUMP")) {
+          if (std::FILE* df = std::fopen(dump, "w")) {
+            for (const auto& p : r.model) {
+              Vec3 tn;
+              const double d = truth.distance(Vec3(p.x, p.y, p.z), &tn);
+              std::fprintf(df, "%g %g %g %g %g %g %g %d %d %d\n", p.x, p.y, p.z - (*scene)->table_z, p.nx, p.ny, p.nz, d, p.r, p.g, p.b);
+            }
+            std::fclose(df);
+          }
+        }
         long low = 0, far = 0;
         long zh[8] = {};
         for (const auto& p : r.model) {
@@ -208,6 +240,13 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld; long flat triangles %d; plain pixels vouched %ld\n",
                    m.dense.projected_used, m.dense.projected_accepted, m.dense.flat_used, m.dense.vouched);
       std::fprintf(stderr, "  refine: %ld points, %ld refit (%ld wide), %ld isolated, %ld off surface, %ld in weak layers (%ld of %ld cells)\n", m.refine.points, m.refine.refit, m.refine.refit_wide, m.refine.isolated, m.refine.off_surface, m.refine.layered, m.refine.layers.cells_marked, m.refine.layers.cells);
+      std::fprintf(stderr, "  expand: %.3f s, %s%ld seeds, %ld candidates (%ld tried), added %ld textured %ld plain; rejected desk-like %ld views %ld ncc %ld plain %ld floor %ld depth edge %ld reach %ld, weak seeds %ld\n",
+                   m.expand.us * 1e-6, m.expand.skipped ? "skipped, " : "", m.expand.seeds, m.expand.candidates, m.expand.tried, m.expand.textured,
+                   m.expand.plain, m.expand.rej_desk, m.expand.rej_views, m.expand.rej_ncc, m.expand.rej_plain, m.expand.rej_floor, m.expand.rej_edge, m.expand.rej_reach, m.expand.weak_seeds);
+      if (m.expand.textured + m.expand.plain > 0)
+        std::fprintf(stderr, "  refine after expansion: %ld points, %ld isolated, %ld off surface, %ld in weak layers\n",
+                     m.refine_after_expand.points, m.refine_after_expand.isolated, m.refine_after_expand.off_surface,
+                     m.refine_after_expand.layered);
       std::fprintf(stderr, "  [%s/%d] features %ld (median %d) tracks %d sparse %d rms %.2f px, arena %.1f MiB; pairs matched %d (%d matches)\n",
                    name.c_str(), views, m.features, m.median_features, m.tracks, m.sparse_points, m.rms_px, r.high_water_mib,
                    m.pairs_matched + m.loop_pairs, m.matches);
