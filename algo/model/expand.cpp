@@ -171,6 +171,7 @@ void PatchExpander::grow_from(std::size_t i) {
       return;
     }
   }
+  seed_ = x;
   Vec3 u = n.unitOrthogonal(), w = n.cross(u);
   for (int d = 0; d < p_.directions; ++d) {
     if (pts_.size() >= pts_.capacity() || pts_.size() - original_ >= p_.max_new) return;
@@ -324,6 +325,10 @@ bool PatchExpander::try_candidate(const Vec3& X, const Vec3& n, int gen, Vec3& o
   }
   if (p_.reject_depth_edge && p_.depth_steps > 0 && std::abs(best_k) == p_.depth_steps) {
     ++st_.rej_edge;
+    return false;
+  }
+  if (p_.max_plane_gap_m > 0 && std::abs(n.dot(best - seed_)) > p_.max_plane_gap_m) {
+    ++st_.rej_gap;
     return false;
   }
   out = best;

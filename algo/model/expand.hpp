@@ -49,6 +49,11 @@ struct ExpandParams {
   double max_view_deg = 80;     // normal vs viewing ray
   double depth_step_m = 0.0005; // textured: depth search along the reference ray, +- depth_steps
   int depth_steps = 4;
+  // Textured: the point found may lie at most this far off its seed's tangent plane (0: off).
+  // Not taken (134 views, bench_model_rendered): 0.6 mm keeps the banana's p90 under 3 mm at
+  // seed 2 (3.32 -> 2.95; seed 1 2.91 -> 2.73) but covers the drill 81.4 -> 80.3 % (seed 2
+  // 80.0 -> 77.0) and the apple 84.7 -> 84.0 (seed 2 77.7 -> 76.1); 0.8 mm: banana 3.03 at seed 2.
+  double max_plane_gap_m = 0;
   double plain_mean_tol = 2.0;  // plain: grey-level mean difference allowed between views
   double plain_max_std = 4.0;   // plain: the other views' windows must vary less than this
   int plain_generations = 2;    // plain steps allowed after a textured or original point
@@ -72,7 +77,7 @@ struct ExpandParams {
 struct ExpandStats {
   long seeds = 0, candidates = 0, tried = 0;
   long textured = 0, plain = 0;            // accepted
-  long rej_desk = 0, rej_views = 0, rej_ncc = 0, rej_plain = 0, rej_floor = 0, rej_edge = 0, rej_reach = 0, weak_seeds = 0;
+  long rej_desk = 0, rej_views = 0, rej_ncc = 0, rej_plain = 0, rej_floor = 0, rej_edge = 0, rej_gap = 0, rej_reach = 0, weak_seeds = 0;
   bool skipped = false;                    // grid too large or no room for new points
   double us = 0;                           // by the budget's clock (0 without one)
 };
@@ -106,6 +111,7 @@ class PatchExpander {
   void unit();
   void grow_from(std::size_t i);
   bool try_candidate(const Vec3& X, const Vec3& n, int gen, Vec3& out, int& out_gen, int& ref);
+  Vec3 seed_ = Vec3::Zero();  // the seed of the candidate being tried (on its plane)
   bool cell_of(const Vec3& x, std::size_t& c) const;
   bool occupied(const Vec3& x) const;
   double height(const Vec3& x) const;  // above the floor

@@ -103,6 +103,7 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_EXPAND_DEPTH_EDGE")) c.expand.reject_depth_edge = std::atoi(e) != 0;
   if (const char* e = std::getenv("BENCH_EXPAND_DESK_LIKE_M")) c.expand.desk_like_m = std::atof(e);
   if (const char* e = std::getenv("BENCH_EXPAND_REFINE")) c.expand.refine_after = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_EXPAND_MAX_PLANE_GAP_M")) c.expand.max_plane_gap_m = std::atof(e);
   if (const char* e = std::getenv("BENCH_EXPAND_MAX_NEW")) c.expand.max_new = static_cast<std::size_t>(std::atol(e));
 }
 
@@ -240,9 +241,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld; long flat triangles %d; plain pixels vouched %ld\n",
                    m.dense.projected_used, m.dense.projected_accepted, m.dense.flat_used, m.dense.vouched);
       std::fprintf(stderr, "  refine: %ld points, %ld refit (%ld wide), %ld isolated, %ld off surface, %ld in weak layers (%ld of %ld cells)\n", m.refine.points, m.refine.refit, m.refine.refit_wide, m.refine.isolated, m.refine.off_surface, m.refine.layered, m.refine.layers.cells_marked, m.refine.layers.cells);
-      std::fprintf(stderr, "  expand: %.3f s, %s%ld seeds, %ld candidates (%ld tried), added %ld textured %ld plain; rejected desk-like %ld views %ld ncc %ld plain %ld floor %ld depth edge %ld reach %ld, weak seeds %ld\n",
+      std::fprintf(stderr, "  expand: %.3f s, %s%ld seeds, %ld candidates (%ld tried), added %ld textured %ld plain; rejected desk-like %ld views %ld ncc %ld plain %ld floor %ld depth edge %ld plane gap %ld reach %ld, weak seeds %ld\n",
                    m.expand.us * 1e-6, m.expand.skipped ? "skipped, " : "", m.expand.seeds, m.expand.candidates, m.expand.tried, m.expand.textured,
-                   m.expand.plain, m.expand.rej_desk, m.expand.rej_views, m.expand.rej_ncc, m.expand.rej_plain, m.expand.rej_floor, m.expand.rej_edge, m.expand.rej_reach, m.expand.weak_seeds);
+                   m.expand.plain, m.expand.rej_desk, m.expand.rej_views, m.expand.rej_ncc, m.expand.rej_plain, m.expand.rej_floor, m.expand.rej_edge, m.expand.rej_gap, m.expand.rej_reach, m.expand.weak_seeds);
       if (m.expand.textured + m.expand.plain > 0)
         std::fprintf(stderr, "  refine after expansion: %ld points, %ld isolated, %ld off surface, %ld in weak layers\n",
                      m.refine_after_expand.points, m.refine_after_expand.isolated, m.refine_after_expand.off_surface,
