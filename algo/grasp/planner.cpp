@@ -26,6 +26,21 @@ inline float dot3(float a0, float a1, float a2, float b0, float b1, float b2) { 
 
 }  // namespace
 
+// Per-pad contact counts and normal sums over the voxels added so far (see generate()).
+struct GraspPlanner::ContactSums {
+  int count[2] = {0, 0};
+  double nx[2] = {0, 0}, nu[2] = {0, 0}, nv[2] = {0, 0};
+  template <class SideOf>
+  void add(const Local& l, const SideOf& side_of) {
+    bool at_minus, at_plus;
+    side_of(l, at_minus, at_plus);
+    count[0] += at_minus, count[1] += at_plus;
+    const double w[2] = {double(at_minus), double(at_plus)};
+    const double n_x = l.nx, n_u = l.nu, n_v = l.nv;
+    for (int side = 0; side < 2; ++side) nx[side] += w[side] * n_x, nu[side] += w[side] * n_u, nv[side] += w[side] * n_v;
+  }
+};
+
 Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot& robot, const Scene& scene,
                            const PlannerParams& p, Arena& arena) {
   if (p.manip_ref <= 0) return Error::make(Err::config, "planner: manip_ref must be > 0");
@@ -63,32 +78,32 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   overflow_ = false;
   const std::size_t n = m.voxels.size();
   for (std::span<Local>* dst : {&core_, &ring_}) {
-    auto a = arena.alloc_array<Local>(n);
+    auto a = uninit_array<Local>(arena, n);
     if (!a) return a.error();
     *dst = *a;
   }
-  auto footprint = arena.alloc_array<Contact>(n);
+  auto footprint = uninit_array<Contact>(arena, n);
   if (!footprint) return footprint.error();
   footprint_ = *footprint;
   for (std::span<std::int32_t>* dst : {&ring_in_, &ring_mask_}) {
-    auto a = arena.alloc_array<std::int32_t>(n);
+    auto a = uninit_array<std::int32_t>(arena, n);
     if (!a) return a.error();
     *dst = *a;
   }
   for (std::span<float>* dst : {&ring_x_, &ring_u_, &ring_v_, &ring_off_}) {
-    auto a = arena.alloc_array<float>(n);
+    auto a = uninit_array<float>(arena, n);
     if (!a) return a.error();
     *dst = *a;
   }
-  auto solid = arena.alloc_array<std::int32_t>(SolidCount::size(m));
+  auto solid = uninit_array<std::int32_t>(arena, SolidCount::size(m));  // build() writes every entry
   if (!solid) return solid.error();
   solid_.build(m, *solid);
   const std::size_t n_c = h.c.size();
-  auto hit = arena.alloc_array<std::uint8_t>(n_c);
+  auto hit = uninit_array<std::uint8_t>(arena, n_c);
   if (!hit) return hit.error();
   c_hit_ = *hit;
   for (std::span<float>* dst : {&a_px_, &a_py_, &a_pz_, &a_nx_, &a_ny_, &a_nz_}) {
-    auto a = arena.alloc_array<float>(h.order.size());
+    auto a = uninit_array<float>(arena, h.order.size());
     if (!a) return a.error();
     *dst = *a;
   }
@@ -114,10 +129,10 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   }
   if (p.exhaustive) return ok_status();  // candidates are verified as they are made
   const std::size_t max_cand = n * static_cast<std::size_t>(p.approach_samples);
-  auto cands = arena.alloc_array<Candidate>(max_cand);
+  auto cands = uninit_array<Candidate>(arena, max_cand);
   if (!cands) return cands.error();
   cands_ = *cands;
-  auto heap = arena.alloc_array<Entry>(max_cand + n + h.b.size() + h.c.size());
+  auto heap = uninit_array<Entry>(arena, max_cand + n + h.b.size() + h.c.size());
   if (!heap) return heap.error();
   heap_ = *heap;
   for (std::size_t i = 0; i < h.c.size(); ++i) push({cell_bound(h.c[i]), 0, static_cast<std::int32_t>(i)});
@@ -488,6 +503,8 @@ void GraspPlanner::generate(std::int32_t a) {
   const Local* ring = ring_.data();
   const std::int32_t* ring_in = ring_in_.data();
   Contact* foot = footprint_.data();
+  float core_lo = std::numeric_limits<float>::quiet_NaN(), core_hi = core_lo;  // extent of core_sums
+  ContactSums core_sums;
   for (int k = 0; k < n_pass; ++k) {
     const double cp = approach_cos_[k], sp = approach_sin_[k];
     const Vec3 z = cp * u + sp * v;  // approach
@@ -520,34 +537,34 @@ void GraspPlanner::generate(std::int32_t a) {
         want[s] = p_.check_certificates;
       }
     if (!want[0] && !want[1]) continue;
-    // Contact voxels per pad (within a voxel of the pad's extreme, normal facing the pad),
-    // with their pad-plane (y, z) for the torsion estimate, for holds_against_gravity.
+    // Contact voxels per pad (within a voxel of the pad's extreme, normal facing the pad):
+    // their counts and normal sums here, their pad-plane (y, z) for the torsion estimate only
+    // once a side has passed the early collision test (contacts_yz(), below).
     // Branch-free (which pad a voxel touches follows the surface, not a pattern the branch
-    // predictor learns): every voxel is written to the footprint and counted only if it is a
-    // contact; the sums add each voxel's terms times 1 or 0, and adding a zero (of either sign)
-    // leaves a sum as it was, so they are the sums over the contacts alone.
-    int minus = 0, plus = 0;
-    // Pad-plane (y, z) sums and patch normal sums in the (x, u, v) frame, per pad, as plain
-    // doubles (small Eigen vectors built per voxel went through memory here).
-    double sy[2] = {0, 0}, sz[2] = {0, 0}, snx[2] = {0, 0}, snu[2] = {0, 0}, snv[2] = {0, 0};
-    std::size_t nc = 0;
+    // predictor learns): every voxel is counted only if it is a contact; the sums add each
+    // voxel's terms times 1 or 0, and adding a zero (of either sign) leaves a sum as it was, so
+    // they are the sums over the contacts alone.
     const float lo_band = xmin + band, hi_band = xmax - band;
-    auto contact = [&](const Local& l) {
-      const bool at_minus = (l.x <= lo_band) & (l.nx <= -cos_cone);
-      const bool at_plus = !at_minus & (l.x >= hi_band) & (l.nx >= cos_cone);
-      const Contact f{spf * l.u - cpf * l.v, cpf * l.u + spf * l.v, at_minus ? 0 : 1};
-      foot[nc] = f;
-      nc += at_minus | at_plus;
-      minus += at_minus, plus += at_plus;
-      const double w[2] = {double(at_minus), double(at_plus)};
-      const double fy = f.y, fz = f.z, nx = l.nx, nu = l.nu, nv = l.nv;
-      for (int side = 0; side < 2; ++side) {
-        sy[side] += w[side] * fy, sz[side] += w[side] * fz;
-        snx[side] += w[side] * nx, snu[side] += w[side] * nu, snv[side] += w[side] * nv;
-      }
+    auto side_of = [&](const Local& l, bool& at_minus, bool& at_plus) {
+      at_minus = (l.x <= lo_band) & (l.nx <= -cos_cone);
+      at_plus = !at_minus & (l.x >= hi_band) & (l.nx >= cos_cone);
     };
-    for (std::size_t i = 0; i < ncore; ++i) contact(core[i]);
-    for (std::size_t j = 0; j < nr; ++j) contact(ring[ring_in[j]]);
+    // Patch normal sums in the (x, u, v) frame per pad, as plain doubles (small Eigen vectors
+    // built per voxel went through memory here): the core's first, then the ring's members.
+    // The core's part depends on the footprint only through its extent (lo_band, hi_band),
+    // which most approaches of a seed share: kept from the last approach with the same extent,
+    // the same additions in the same order, so the same sums.
+    if (!(lo_band == core_lo && hi_band == core_hi)) {
+      core_lo = lo_band, core_hi = hi_band;
+      core_sums = ContactSums{};
+      for (std::size_t i = 0; i < ncore; ++i) core_sums.add(core[i], side_of);
+    }
+    ContactSums sums = core_sums;
+    for (std::size_t j = 0; j < nr; ++j) sums.add(ring[ring_in[j]], side_of);
+    const int minus = sums.count[0], plus = sums.count[1];
+    const double* snx = sums.nx;
+    const double* snu = sums.nu;
+    const double* snv = sums.nv;
     if (minus == 0 || plus == 0) continue;  // not antipodal: a pad would touch nothing it can hold
     const int n_want = int(want[0]) + int(want[1]);
     // Flat pads seat on a surface only when they are parallel to it: closing along one seed
@@ -633,6 +650,21 @@ void GraspPlanner::generate(std::int32_t a) {
     }
     const int n_alive = int(alive[0]) + int(alive[1]);
     if (n_alive == 0) continue;
+    // The contacts' pad-plane (y, z) and their sums per pad, in the order of the sums above.
+    std::size_t nc = 0;
+    double sy[2] = {0, 0}, sz[2] = {0, 0};
+    auto contact_yz = [&](const Local& l) {
+      bool at_minus, at_plus;
+      side_of(l, at_minus, at_plus);
+      const Contact f{spf * l.u - cpf * l.v, cpf * l.u + spf * l.v, at_minus ? 0 : 1};
+      foot[nc] = f;
+      nc += at_minus | at_plus;
+      const double w[2] = {double(at_minus), double(at_plus)};
+      const double fy = f.y, fz = f.z;
+      for (int side = 0; side < 2; ++side) sy[side] += w[side] * fy, sz[side] += w[side] * fz;
+    };
+    for (std::size_t i = 0; i < ncore; ++i) contact_yz(core[i]);
+    for (std::size_t j = 0; j < nr; ++j) contact_yz(ring[ring_in[j]]);
     if (!holds_against_gravity(seat, centre, z_seat, footprint_.first(nc), Vec2(sy[0], sz[0]) / minus,
                                Vec2(sy[1], sz[1]) / plus)) {
       stats_.weak += n_alive;

@@ -176,6 +176,7 @@ class GraspPlanner {
     float y, z;
     std::int32_t side;
   };
+  struct ContactSums;
 
   // The hand pose a candidate stands for (verify() and the early collision test build the same).
   static HandPose pose_of(const Candidate& c) {

@@ -26,7 +26,7 @@ bool finite(const pc::OrientedPoint& p) {
 // desk) through non-surface cells as outside; the rest is inside.
 Status flood_outside(VoxelModel& m, Arena& arena) {
   const std::size_t n = m.cells.size();
-  auto q = arena.alloc_array<std::int32_t>(n);
+  auto q = uninit_array<std::int32_t>(arena, n);
   if (!q) return q.error();
   std::size_t head = 0, tail = 0;
   auto push = [&](int x, int y, int z) {
@@ -113,17 +113,17 @@ Result<VoxelModel> build_voxel_model(std::span<const pc::OrientedPoint> pts, con
   if (ncells > 64e6)
     return Error::make(Err::pool_exhausted, "arena '%s': a %dx%dx%d grid is too large", arena.name(), m.nx, m.ny,
                        m.nz);
-  auto cells = arena.alloc_array<std::int32_t>(static_cast<std::size_t>(ncells));
+  auto cells = uninit_array<std::int32_t>(arena, static_cast<std::size_t>(ncells));  // filled below
   if (!cells) return cells.error();
   m.cells = *cells;
   std::fill(m.cells.begin(), m.cells.end(), kUnknown);
 
   // Upper bound on the voxel count: one per used point or per cell.
   const std::size_t max_vox = std::min(used, m.cells.size());
-  auto vox = arena.alloc_array<Voxel>(max_vox);
+  auto vox = uninit_array<Voxel>(arena, max_vox);
   if (!vox) return vox.error();
   const std::size_t scratch = arena.mark();
-  auto acc = arena.alloc_array<Accum>(max_vox);
+  auto acc = uninit_array<Accum>(arena, max_vox);
   if (!acc) return acc.error();
 
   // Pass 1: accumulate positions and normals per cell; the cell array maps cell -> accumulator.

@@ -4,7 +4,9 @@
 #pragma once
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <span>
+#include <type_traits>
 
 #include <Eigen/Core>
 
@@ -64,8 +66,14 @@ struct VoxelModel {
   }
   Eigen::Vector3i cell_of(const Vec3& p) const {
     const Vec3 q = (p - origin) / h;
-    return {static_cast<int>(std::floor(q.x())), static_cast<int>(std::floor(q.y())),
-            static_cast<int>(std::floor(q.z()))};
+    return {floor_int(q.x()), floor_int(q.y()), floor_int(q.z())};
+  }
+  // static_cast<int>(std::floor(v)) where that is defined (|v| < 2^31), in fewer instructions
+  // than std::floor without SSE4.1; beyond (and NaN), a cell index outside every grid.
+  static int floor_int(double v) {
+    if (!(v > -2147483648.0 && v < 2147483647.0)) return v > 0 ? 2147483647 : -2147483647 - 1;
+    const int i = static_cast<int>(v);
+    return i - (v < static_cast<double>(i));
   }
   bool solid(const Vec3& p) const {
     const Eigen::Vector3i c = cell_of(p);
@@ -96,6 +104,19 @@ struct SolidCount {
     return n == static_cast<std::int64_t>(x1 - x0) * (y1 - y0) * (z1 - z0);
   }
 };
+
+// Arena memory for arrays written before they are read (working arrays, the candidate store):
+// default-initialised, so not zeroed as Arena::alloc_array zeroes (megabytes per plan cleared
+// for nothing on the larger models).
+template <class T>
+Result<std::span<T>> uninit_array(Arena& arena, std::size_t n) {
+  static_assert(std::is_trivially_destructible_v<T>, "arena memory is never destructed");
+  auto r = arena.allocate(n * sizeof(T), alignof(T));
+  if (!r) return r.error();
+  T* p = static_cast<T*>(*r);
+  std::uninitialized_default_construct_n(p, n);  // no stores for these types
+  return std::span<T>(p, n);
+}
 
 // Bad input (empty, NaN, zero normals, nothing above the desk) -> bad_argument / corrupt_data;
 // a grid or point count over the arena -> pool_exhausted naming the arena.
