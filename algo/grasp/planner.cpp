@@ -127,6 +127,8 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
         }
     stats_.bound_margin = std::numeric_limits<double>::infinity();
   }
+  if (!p.census.empty() && (p.census.size() < n || !p.exhaustive))
+    return Error::make(Err::bad_argument, "planner: the census is for exhaustive search, an entry per voxel");
   if (p.exhaustive) return ok_status();  // candidates are verified as they are made
   const std::size_t max_cand = n * static_cast<std::size_t>(p.approach_samples);
   auto cands = uninit_array<Candidate>(arena, max_cand);
@@ -441,6 +443,8 @@ void GraspPlanner::generate(std::int32_t a) {
   const GripperModel& g = *robot_.gripper;
   const Voxel& seed = m.voxels[a];
   ++stats_.seeds;
+  seed_ = a;
+  if (!p_.census.empty()) p_.census[a].bound = seed_bound(seed);
   const Vec3 p = seed.p.cast<double>();
   const Vec3 x = -seed.n.cast<double>();  // close against the seed's normal
   // Where the line leaves the object: the opposite side must be within the opening.
@@ -794,6 +798,8 @@ void GraspPlanner::verify(const Candidate& c) {
     ++stats_.collisions;
     return;
   }
+  SeedCensus* census = p_.census.empty() ? nullptr : &p_.census[seed_];
+  if (census) census->free_f12 = std::min(census->free_f12, static_cast<float>(fc));
   const Pose3 grasp = flange_from_hand(g, pose);
   Pose3 pre = grasp;
   pre.translation() -= p_.pregrasp_back * pose.approach;
@@ -811,6 +817,7 @@ void GraspPlanner::verify(const Candidate& c) {
   out.F2 = c.F2;
   out.F3 = 1 - clamp01(reach->manipulability / p_.manip_ref);
   out.F = fc + p_.w3 * out.F3;
+  if (census) census->best_f = std::min(census->best_f, static_cast<float>(out.F));
   if (p_.exhaustive && p_.manip_bound != nullptr) stats_.bound_broken += out.F3 < f3_lower(pose);
   out.base = reach->base;
   out.joints = reach->q;

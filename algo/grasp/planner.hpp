@@ -23,6 +23,7 @@
 // 2nd..k-th (exhaustive's are).
 // A resumable step(budget) machine; all working memory is in the arena given to start().
 #pragma once
+#include <limits>
 #include <span>
 
 #include "algo/core/arena.hpp"
@@ -33,6 +34,13 @@
 #include "algo/grasp/reach.hpp"
 
 namespace magpie::grasp {
+
+// One seed's entry in PlannerParams::census (infinity: none).
+struct SeedCensus {
+  float bound = std::numeric_limits<float>::infinity();    // the hierarchy's key for the seed (F2 bound)
+  float free_f12 = std::numeric_limits<float>::infinity(); // min F1 + F2 over candidates clear of collision
+  float best_f = std::numeric_limits<float>::infinity();   // min F over those also reachable
+};
 
 struct PlannerParams {
   double w1 = 1, w2 = 1, w3 = 1;
@@ -97,6 +105,10 @@ struct PlannerParams {
   // bounds the hierarchy would have given its seed, its B cell and its C cell
   // (PlanStats::seed_bound_broken, cell_bound_broken count those below).
   bool check_bounds = false;
+  // A measurement for the bench (exhaustive): per A voxel (by index) its seed bound, the
+  // smallest F1 + F2 of its candidates that do not collide and the smallest F of those that
+  // are reachable (what an exact search must still build seeds for; see SeedCensus).
+  std::span<SeedCensus> census{};  // at least one entry per voxel
   IkParams ik;
 };
 
@@ -248,6 +260,7 @@ class GraspPlanner {
   std::span<std::uint8_t> c_hit_;  // cull_cells(): the C cells whose sphere meets the line's cylinder
   std::span<std::int32_t> b_of_, c_of_;  // check_bounds: each A voxel's B and C cell
   std::size_t cursor_ = 0;  // exhaustive: next A voxel
+  std::int32_t seed_ = -1;  // the A voxel generate() is at (for the census)
   bool overflow_ = false;
   Grasp best_[kMaxK];
   int nbest_ = 0;

@@ -105,6 +105,46 @@ TEST_CASE("hierarchical search finds the exhaustive optimum with fewer evaluatio
   }
 }
 
+TEST_CASE("the seed census records every seed's bound and its best clear and reachable candidates", "[grasp][planner]") {
+  const auto pts = box_points(0.06, 0.10, 0.15);
+  auto plain = plan(pts, 0.4, true);
+  const auto& m = plain->job->model();
+  std::vector<grasp::SeedCensus> census(m.voxels.size());
+  auto p = std::make_unique<Planned>();
+  grasp::PlanRequest req;
+  req.voxel.table_z = 0.4;
+  req.planner.exhaustive = true;
+  req.planner.manip_ref = manip_ref();
+  req.planner.census = census;
+  REQUIRE(p->job->start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, p->arena).ok());
+  REQUIRE(p->job->step(Budget::unlimited()) == StepState::done);
+  const auto gs = p->job->planner().grasps();
+  REQUIRE_FALSE(gs.empty());
+  // Recording changes nothing: the same optimum as without the census.
+  CHECK(gs[0].F == plain->job->planner().grasps()[0].F);
+  int bounded = 0, clear = 0, optimal = 0;
+  for (const grasp::SeedCensus& c : census) {
+    bounded += std::isfinite(c.bound);
+    if (!std::isfinite(c.free_f12)) {
+      CHECK_FALSE(std::isfinite(c.best_f));  // reachable implies clear
+      continue;
+    }
+    ++clear;
+    CHECK(c.bound <= c.free_f12);     // the seed bound is below its candidates' F1 + F2 ...
+    CHECK(c.free_f12 <= c.best_f);    // ... and F adds F3 >= 0
+    CHECK(c.best_f >= static_cast<float>(gs[0].F));  // none beats the optimum
+    optimal += c.best_f == static_cast<float>(gs[0].F);
+  }
+  CHECK(bounded == p->job->planner().stats().seeds);  // every generated seed has its entry
+  CHECK(clear > 0);
+  CHECK(clear < bounded);  // most candidates collide
+  CHECK(optimal >= 1);     // the optimum's own seed
+  // A census is for exhaustive search, with an entry for every voxel.
+  auto q = std::make_unique<Planned>();
+  req.planner.census = std::span<grasp::SeedCensus>(census).first(census.size() - 1);
+  CHECK_FALSE(q->job->start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, q->arena).ok());
+}
+
 TEST_CASE("an untouchably wide box gets no grasp and a reason", "[grasp][planner]") {
   auto p = plan(box_points(0.20, 0.20, 0.10), 0.4, false);
   REQUIRE(p->state == StepState::done);

@@ -4,9 +4,11 @@
 // with met / MISSED. Times are this thread's CPU time (one core), medians over --runs runs,
 // model building (voxels, fill, hierarchy) included, PLY/OBJ loading and sampling excluded.
 //
-//   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--grasps]
+//   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--grasps] [--census]
 // --only and --mode exist for profiling one object under callgrind or perf; --grasps prints
-// every grasp each search returned (F, centre, approach, closing: to compare two builds).
+// every grasp each search returned (F, centre, approach, closing: to compare two builds);
+// --census runs exhaustive search once more recording every seed (PlannerParams::census): how
+// many seeds an exact search must build whatever it knows of collisions.
 //
 // Measured 2026-12-15 08:30 with the palm-axis certificate (a side whose palm centre line is
 // certainly in the solid model once its footprint is known is not built; SolidCount): cracker box
@@ -126,7 +128,7 @@ struct Run {
 };
 
 void plan(Run& r, const std::vector<pc::OrientedPoint>& pts, double mass, bool exhaustive, double manip_ref,
-          const grasp::ManipBound* bound, int runs, double seat_turn_deg) {
+          const grasp::ManipBound* bound, int runs, double seat_turn_deg, std::span<grasp::SeedCensus> census = {}) {
   const auto& bd = emu::kEmulatorBoard;
   r.mem.assign(bd.memory.arenas[3].bytes, 0);  // "planning"
   std::vector<double> total, model;
@@ -140,6 +142,7 @@ void plan(Run& r, const std::vector<pc::OrientedPoint>& pts, double mass, bool e
     req.planner.manip_ref = manip_ref;
     req.planner.manip_bound = bound;
     req.planner.max_seat_turn_deg = seat_turn_deg;
+    req.planner.census = census;
     r.job = std::make_unique<grasp::PlanJob>();
     const std::uint64_t t0 = cpu_us();
     Status s = r.job->start(pts, req, {&bd.arm, &bd.gripper, &bd.base}, arena);
@@ -182,7 +185,7 @@ std::string verdict_of(const Object& o, const grasp::SampleParams& sp, std::span
 int main(int argc, char** argv) {
   int runs = 5;
   std::string only, mode = "both";
-  bool judge = true, use_bound = true, print_grasps = false;
+  bool judge = true, use_bound = true, print_grasps = false, census = false;
   double seat_turn = grasp::PlannerParams{}.max_seat_turn_deg;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
@@ -191,9 +194,10 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--no-judge")) judge = false;
     else if (!std::strcmp(argv[i], "--no-bound")) use_bound = false;
     else if (!std::strcmp(argv[i], "--grasps")) print_grasps = true;
+    else if (!std::strcmp(argv[i], "--census")) census = true;
     else if (!std::strcmp(argv[i], "--seat-turn") && i + 1 < argc) seat_turn = std::atof(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--seat-turn DEG] [--grasps]\n");
+      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--seat-turn DEG] [--grasps] [--census]\n");
       return 2;
     }
   }
@@ -296,6 +300,25 @@ int main(int argc, char** argv) {
       };
       dump("hier", gh);
       dump("exh", ge);
+    }
+    if (census && do_h && !ge.empty()) {
+      // What an exact search must still build (one more exhaustive run recording every seed).
+      std::vector<grasp::SeedCensus> cs(mdl.voxels.size());
+      Run c;
+      plan(c, pts, o.mass, true, manip_ref, nullptr, 1, seat_turn, cs);
+      int below = 0, free_any = 0, free_of_below = 0, free_f12_below = 0, within = 0;
+      for (const grasp::SeedCensus& k : cs) {
+        below += k.bound < fe;
+        free_any += k.free_f12 < 1e30f;
+        free_of_below += k.bound < fe && k.free_f12 < 1e30f;
+        free_f12_below += k.free_f12 < fe;
+        within += k.best_f <= fe * 1.01;
+      }
+      std::printf("  census %s: seeds %zu, generated hier %d / exh %d; seed bound below the optimum %d; with a candidate "
+                  "clear of collision %d (of those below the bound %d), of which F1 + F2 below the optimum %d; "
+                  "with a grasp within 1 %% of the optimum %d; seeds exh / (clear, F1 + F2 below) %.1f\n",
+                  o.name.c_str(), cs.size(), sh.seeds, se.seeds, below, free_any, free_of_below, free_f12_below, within,
+                  free_f12_below > 0 ? double(se.seeds) / free_f12_below : 0.0);
     }
     std::fflush(stdout);
     const bool wide = o.name == "builtin:wide_box_200mm";
