@@ -125,6 +125,11 @@ Result<VoxelModel> build_voxel_model(std::span<const pc::OrientedPoint> pts, con
   const std::size_t scratch = arena.mark();
   auto acc = uninit_array<Accum>(arena, max_vox);
   if (!acc) return acc.error();
+  // Pass 1's cell (or -1) and normal scale per point, for pass 2 (the same values again).
+  auto point_cell = uninit_array<std::int32_t>(arena, pts.size());
+  if (!point_cell) return point_cell.error();
+  auto point_inv = uninit_array<float>(arena, pts.size());
+  if (!point_inv) return point_inv.error();
 
   // Pass 1: accumulate positions and normals per cell; the cell array maps cell -> accumulator.
   std::size_t nacc = 0;
@@ -133,10 +138,13 @@ Result<VoxelModel> build_voxel_model(std::span<const pc::OrientedPoint> pts, con
     if (!m.inside_grid(c.x(), c.y(), c.z())) return -1;
     return (static_cast<std::int64_t>(c.z()) * m.ny + c.y()) * m.nx + c.x();
   };
-  for (const auto& p : pts) {
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    const auto& p = pts[k];
+    (*point_cell)[k] = -1;
     if (p.z < prm.table_z - h) continue;
     const std::int64_t ci = cell_index(p);
     if (ci < 0) continue;
+    (*point_cell)[k] = static_cast<std::int32_t>(ci);
     std::int32_t& slot = m.cells[static_cast<std::size_t>(ci)];
     if (slot == kUnknown) {
       slot = static_cast<std::int32_t>(nacc);
@@ -145,17 +153,18 @@ Result<VoxelModel> build_voxel_model(std::span<const pc::OrientedPoint> pts, con
     }
     Accum& a = (*acc)[static_cast<std::size_t>(slot)];
     const float inv = 1.0f / std::sqrt(p.nx * p.nx + p.ny * p.ny + p.nz * p.nz);
+    (*point_inv)[k] = inv;
     a.sp[0] += p.x, a.sp[1] += p.y, a.sp[2] += p.z;
     a.sn[0] += p.nx * inv, a.sn[1] += p.ny * inv, a.sn[2] += p.nz * inv;
     ++a.count;
   }
   // Pass 2: a flipped normal disagrees with its cell's mean; average only the agreeing ones.
-  for (const auto& p : pts) {
-    if (p.z < prm.table_z - h) continue;
-    const std::int64_t ci = cell_index(p);
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    const std::int32_t ci = (*point_cell)[k];
     if (ci < 0) continue;
+    const auto& p = pts[k];
     Accum& a = (*acc)[static_cast<std::size_t>(m.cells[static_cast<std::size_t>(ci)])];
-    const float inv = 1.0f / std::sqrt(p.nx * p.nx + p.ny * p.ny + p.nz * p.nz);
+    const float inv = (*point_inv)[k];
     const float d = (p.nx * a.sn[0] + p.ny * a.sn[1] + p.nz * a.sn[2]) * inv;
     if (d > 0) a.rn[0] += p.nx * inv, a.rn[1] += p.ny * inv, a.rn[2] += p.nz * inv;
   }

@@ -10,6 +10,24 @@
 // --census runs exhaustive search once more recording every seed (PlannerParams::census): how
 // many seeds an exact search must build whatever it knows of collisions.
 //
+// Measured 2026-12-22 04:40 with the contacts' pad-plane coordinates only for sides past the early
+// collision test, the core's contact sums kept between approaches of one footprint extent, no
+// working array zeroed, pass 1's cell per point kept for pass 2 of the voxel model and a cheaper
+// exact floor: cracker box planning instructions (callgrind, hierarchical, model included) 259.2M
+// -> 239.1M (-7.7 %), every grasp of both searches bit-identical on all 11 objects and every count
+// the same; thread CPU, two runs of --runs 3 interleaved with the previous build (in brackets),
+// load 3-5: hier total cracker box 20.2, 19.6 (20.3, 20.5) ms, the others 3.6-11.5 (3.9-12.1),
+// median 8.0 (8.3): the 20 ms target met in one run of two, no margin. Instructions fell more
+// than time: the loops that lost work are the vectorised ones; what is left is memory-bound
+// (grid and summed-area lookups in the certificates, the gather) or divisions (cell lookups).
+// Tried and not kept: cell lookups by a multiplication with the division only near a cell edge
+// (exact, +10.5M instructions, slower), a byte-per-cell solid grid for solid() (no faster), the
+// palm certificate before the gather with the seat's turn bounded by the normal cones of the C
+// cells the cylinder meets (330 cracker box sides, no seed skipped, 241.4M -> 254.5M) or of the B
+// cells (1292 sides, 293.4M). --census on the same objects: seeds with a bound below the optimum
+// 98.9-100 %, with any candidate clear of collision 2-173 per object, with one whose F1 + F2 is
+// below the optimum 2-120: exhaustive builds 19-1316 times more seeds than a search that knew
+// collisions before building them would; knowing scores alone, the hierarchy builds nearly all.
 // Measured 2026-12-15 08:30 with the palm-axis certificate (a side whose palm centre line is
 // certainly in the solid model once its footprint is known is not built; SolidCount): cracker box
 // 3059 sides certified, quick collisions 7692 -> 4656, candidates 11899 -> 8841; planning
