@@ -519,12 +519,9 @@ Status MissionWork::do_motions() {
     return model && grasp::hand_collides(boxes, *model, plan_->hierarchy());
   };
   auto sweep_clear = [&](const JointVector& a, const JointVector& b) {
-    double step = 0;
-    for (int j = 0; j < kArmJoints; ++j) step = std::max(step, std::abs(b[j] - a[j]));
-    const int n = std::max(1, static_cast<int>(std::ceil(step / kSweepStepRad)));
+    const int n = std::max(1, static_cast<int>(std::ceil(max_joint_travel(a, b) / kSweepStepRad)));
     for (int k = 1; k <= n; ++k) {
-      JointVector q;
-      for (int j = 0; j < kArmJoints; ++j) q[j] = a[j] + (b[j] - a[j]) * (static_cast<double>(k) / n);
+      const JointVector q = joint_lerp(a, b, static_cast<double>(k) / n);
       if (hand_touches(q) || !wrist_clear(q)) return false;
     }
     return true;
@@ -558,8 +555,7 @@ Status MissionWork::do_motions() {
         wp.translation() += (to.translation() - from.translation()) * (static_cast<double>(k) / kPathSteps);
         auto q = solve(wp, prev);
         if (!q) return false;
-        for (int j = 0; j < kArmJoints; ++j)
-          if (std::abs((*q)[j] - prev[j]) > kMaxPathJointStep) return false;
+        if (max_joint_travel(prev, *q) > kMaxPathJointStep) return false;
         path.q[static_cast<std::size_t>(path.count++)] = prev = *q;
       }
       return true;

@@ -87,8 +87,7 @@ Result<CapturePlan> plan_capture(const ArmModel& arm, const CameraModel& cam, co
         ++plan.rejected_unreachable;
         continue;
       }
-      double step = 0;
-      for (int j = 0; j < kArmJoints; ++j) step = std::max(step, std::abs((*q)[j] - last[j]));
+      const double step = max_joint_travel(last, *q);
       if (p.max_joint_step > 0 && plan.count > 0 && step > p.max_joint_step) {
         ++plan.rejected_unreachable;
         continue;
@@ -101,11 +100,8 @@ Result<CapturePlan> plan_capture(const ArmModel& arm, const CameraModel& cam, co
       // branch sweeps the hand down through the desk on the way, though both ends are clear.
       const int samples = static_cast<int>(std::ceil(step / kPathSampleRad));
       bool path_clear = true;
-      for (int k = 1; k < samples && path_clear; ++k) {
-        JointVector mid;
-        for (int j = 0; j < kArmJoints; ++j) mid[j] = last[j] + ((*q)[j] - last[j]) * (static_cast<double>(k) / samples);
-        path_clear = clear_of_desk(mid);
-      }
+      for (int k = 1; k < samples && path_clear; ++k)
+        path_clear = clear_of_desk(joint_lerp(last, *q, static_cast<double>(k) / samples));
       if (!path_clear) {
         ++plan.rejected_path;
         continue;

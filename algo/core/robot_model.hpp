@@ -1,6 +1,7 @@
 // Geometric models of the robot that algorithms need: arm kinematics (modified DH),
 // parallel-jaw gripper geometry, pinhole camera. Plain data; boards fill them in constexpr.
 #pragma once
+#include <algorithm>
 #include <array>
 #include <cstdint>
 
@@ -8,6 +9,19 @@ namespace magpie {
 
 constexpr int kArmJoints = 6;
 using JointVector = std::array<double, kArmJoints>;
+
+// The largest joint's travel from a to b [rad], and the posture a fraction t along the
+// straight line in joint space (the way hal::Arm moves).
+inline double max_joint_travel(const JointVector& a, const JointVector& b) {
+  double m = 0;
+  for (int j = 0; j < kArmJoints; ++j) m = std::max(m, b[j] > a[j] ? b[j] - a[j] : a[j] - b[j]);
+  return m;
+}
+inline JointVector joint_lerp(const JointVector& a, const JointVector& b, double t) {
+  JointVector q;
+  for (int j = 0; j < kArmJoints; ++j) q[j] = a[j] + (b[j] - a[j]) * t;
+  return q;
+}
 
 // Modified (Craig) DH: T_{i-1,i} = RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(theta_i + offset) TransZ(d_i)
 struct DhJoint {
