@@ -280,7 +280,7 @@ Status MissionWork::take_frame() {
   ++frames_;
   if (i == 0) {
     // Appearance signature around the object's projection in the first view.
-    const Vec3 pc = cam.inverse(Eigen::Isometry) * object_;
+    const Vec3 pc = world_to_camera * object_;
     if (pc.z() > 0.05) {
       const double u = d.camera.fx * pc.x() / pc.z() + d.camera.cx, v = d.camera.fy * pc.y() / pc.z() + d.camera.cy;
       const int half = std::clamp(static_cast<int>(d.camera.fx * 0.05 / pc.z()), 8, 200);

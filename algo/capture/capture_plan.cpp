@@ -52,8 +52,8 @@ Result<CapturePlan> plan_capture(const ArmModel& arm, const CameraModel& cam, co
   grasp::IkParams ik;
   ik.max_iterations = 60;
   const Pose3 arm_world = world_to_arm.inverse(Eigen::Isometry);
-  // Every link origin above the desk top when it is ahead of the arm (over the desk), and the
-  // open fingertips too.
+  // Every link origin from the second on, and the open fingertips, half the clearance above the
+  // desk top (anywhere: the base stands facing the desk, so what is low is over or near it).
   auto clear_of_desk = [&](const JointVector& q) {
     const kin::LinkFrames frames = kin::link_frames(arm, q);
     for (int i = 2; i <= kArmJoints; ++i)
