@@ -862,7 +862,11 @@ StepState GraspPlanner::step(const Budget& budget) {
     if (e.kind == 0) {
       ++stats_.cells_visited;
       const Cell& c = h_->c[e.index];
+      const bool need_c = p_.scope == SeedScope::kept_c || p_.scope == SeedScope::kept_c_and_b;
+      const bool need_b = p_.scope == SeedScope::kept_b || p_.scope == SeedScope::kept_c_and_b;
+      if (need_c && !c.kept) continue;
       for (std::int32_t b = c.first; b < c.first + c.count; ++b) {
+        if (need_b && !h_->b[b].kept) continue;
         const float key = cell_bound(h_->b[b]);
         if (key < threshold()) push({key, 1, b});
       }

@@ -42,6 +42,11 @@ struct SeedCensus {
   float best_f = std::numeric_limits<float>::infinity();   // min F over those also reachable
 };
 
+// Which A voxels the hierarchical search takes as seeds. `all` (the default) keeps the search
+// exact; the others are the paper's scope (§5: the A voxels of the KEPT cells only) and are
+// not: measured on the 10 bench objects they lose the optimum (see README, planning).
+enum class SeedScope { all, kept_c, kept_b, kept_c_and_b };
+
 struct PlannerParams {
   double w1 = 1, w2 = 1, w3 = 1;
   int approach_samples = 8;         // around the closing axis (45 degree steps)
@@ -65,6 +70,7 @@ struct PlannerParams {
   double nms_distance = 0.01;       // [m] near-duplicate centres ...
   double nms_angle_deg = 20;        // ... and approach/closing axes within this
   bool exhaustive = false;
+  SeedScope scope = SeedScope::all;  // hierarchical search only; exhaustive takes every A voxel
   // Holding against gravity (see holds_against_gravity): pad friction coefficient, grip force
   // per finger (0 = the gripper's max_force) and the friction-ellipse utilisation accepted.
   // The limit is below 1 because voxel contact patches are a one-voxel (5 mm) band of the

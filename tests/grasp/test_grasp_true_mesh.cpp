@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "algo/grasp/plan_job.hpp"
@@ -31,7 +32,8 @@ struct Planned {
   grasp::PlanJob job;
 };
 
-std::unique_ptr<Planned> plan_on(const mesh::Mesh& m, double mass, std::uint64_t seed, double pull = 0) {
+std::unique_ptr<Planned> plan_on(const mesh::Mesh& m, double mass, std::uint64_t seed, double pull = 0,
+                                 grasp::SeedScope scope = grasp::SeedScope::all, bool exhaustive = false) {
   grasp::SampleParams sp;
   sp.at = kAt;
   sp.seed = seed;
@@ -44,6 +46,8 @@ std::unique_ptr<Planned> plan_on(const mesh::Mesh& m, double mass, std::uint64_t
   static const double manip_ref = grasp::reference_manipulability(kBoard.arm);
   req.planner.manip_ref = manip_ref;
   req.planner.pull = pull;  // along +x (the default pull_dir), checked at +-30 degrees
+  req.planner.scope = scope;
+  req.planner.exhaustive = exhaustive;
   REQUIRE(p->job.start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, p->arena).ok());
   REQUIRE(p->job.step(Budget::unlimited()) == StepState::done);
   return p;
@@ -82,6 +86,52 @@ TEST_CASE("the top grasp planned on each YCB object holds it on the true mesh", 
     ++judged;
   }
   if (judged == 0) WARN("SKIPPED: no YCB object found under " << test::data_dir());
+}
+
+TEST_CASE("the paper's seed scope builds only the kept cells' seeds and never beats the exact optimum",
+          "[grasp][true_mesh][scope]") {
+  // Banana and cracker box: the kept C cells lose both optima (an edge, a curved end), the
+  // kept B cells keep them (see bench_grasp --scope).
+  int planned = 0;
+  for (const auto& o : test::kYcbObjects) {
+    if (std::string(o.name) != "011_banana" && std::string(o.name) != "003_cracker_box") continue;
+    const auto m = test::load_ycb(o);
+    if (!m) continue;
+    auto exh = plan_on(*m, o.mass, 11, 0, grasp::SeedScope::all, true);
+    auto all = plan_on(*m, o.mass, 11);
+    REQUIRE_FALSE(exh->job.planner().grasps().empty());
+    REQUIRE_FALSE(all->job.planner().grasps().empty());
+    const double optimum = exh->job.planner().grasps()[0].F;
+    CHECK(all->job.planner().grasps()[0].F == optimum);  // the default scope is exact
+    const grasp::Hierarchy& h = all->job.hierarchy();
+    int in_kept_c = 0, in_kept_b = 0, in_both = 0;
+    for (const grasp::Cell& c : h.c) {
+      in_kept_c += c.kept ? c.a_count : 0;
+      for (std::int32_t b = c.first; b < c.first + c.count; ++b) {
+        in_kept_b += h.b[b].kept ? h.b[b].a_count : 0;
+        in_both += c.kept && h.b[b].kept ? h.b[b].a_count : 0;
+      }
+    }
+    const std::pair<grasp::SeedScope, int> scopes[] = {
+        {grasp::SeedScope::kept_c, in_kept_c}, {grasp::SeedScope::kept_b, in_kept_b}, {grasp::SeedScope::kept_c_and_b, in_both}};
+    double kept_b_best = 0;
+    for (const auto& [scope, held] : scopes) {
+      auto p = plan_on(*m, o.mass, 11, 0, scope);
+      INFO(o.name << " scope " << int(scope) << ": seeds " << p->job.planner().stats().seeds << " of " << held);
+      CHECK(p->job.planner().stats().seeds <= held);
+      CHECK(p->job.planner().stats().seeds < all->job.planner().stats().seeds);
+      const auto gs = p->job.planner().grasps();
+      if (!gs.empty()) CHECK(gs[0].F >= optimum - 1e-9);  // a subset of the seeds cannot do better
+      if (scope == grasp::SeedScope::kept_c) {
+        REQUIRE_FALSE(gs.empty());
+        CHECK(gs[0].F > optimum * 1.01);  // measured: the kept C cells miss the optimum here
+      }
+      if (scope == grasp::SeedScope::kept_b && !gs.empty()) kept_b_best = gs[0].F;
+    }
+    CHECK(kept_b_best == optimum);
+    ++planned;
+  }
+  if (planned == 0) WARN("SKIPPED: neither the banana nor the cracker box found under " << test::data_dir());
 }
 
 TEST_CASE("an untouchably wide box gets no grasp on the true-mesh path either", "[grasp][true_mesh]") {

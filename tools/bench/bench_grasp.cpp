@@ -4,11 +4,43 @@
 // with met / MISSED. Times are this thread's CPU time (one core), medians over --runs runs,
 // model building (voxels, fill, hierarchy) included, PLY/OBJ loading and sampling excluded.
 //
-//   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--grasps] [--census]
+//   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--seat-turn DEG]
+//               [--scope all|kept-c|kept-b|kept-cb] [--hier ANGLE,MIN_B,MIN_C] [--grasps] [--census]
 // --only and --mode exist for profiling one object under callgrind or perf; --grasps prints
 // every grasp each search returned (F, centre, approach, closing: to compare two builds);
 // --census runs exhaustive search once more recording every seed (PlannerParams::census): how
-// many seeds an exact search must build whatever it knows of collisions.
+// many seeds an exact search must build whatever it knows of collisions, and how alone the
+// optimum is (the next seed's best F, the seeds with a grasp within 1 cm of the optimum's).
+// --scope restricts the hierarchical search's seeds to the A voxels of kept C cells, kept B cells
+// or both (PlannerParams::scope, the paper's scope; inexact) and --hier sets the hierarchy's
+// thresholds (HierarchyParams: similar-normal angle, A voxels of 8 per B cell, B cells of 8 per C).
+//
+// Measured 2026-12-22 06:30, looking for the ratio of 7 with the best F within 1 % (issue 5): none
+// found. --census: on nine of the ten objects the optimum is one seed's alone, the next seed's
+// best grasp 3.1-16.4 % worse (built-in box 0.46 %), 0-10 seeds with a grasp within 1 cm of it
+// (mustard 0, drill 1): an inexact search within 1 % must still build that seed. Search ratios
+// (exh / hier, search alone, medians of 3, loaded machine) and gaps, 10 objects:
+//   --scope kept-c (30 deg, 4, 3, the board's): 1.4-4.0, built-in box 7.6; cracker box +9.3 %,
+//     banana +53 %, built-in bottle +18.5 %, drill no grasp.
+//   --scope kept-b: every optimum kept, 61-77 % of the seeds built, 1.2-4.0 (built-in box 7.6).
+//   --scope kept-cb: 1.8-5.3 (box 10.8), the same four lost; with --hier 60,4,2 every optimum
+//     kept, 61-79 % of the seeds, 1.3-3.3 (box 7.0). --hier 30,5,3 kept-b: 2.3-9.9, six lost
+//     (the built-in box keeps no B cell: a face's B cell holds at most 4 A voxels).
+//   Kept-cell masks over angle 20-60 deg, 1-8 A voxels, 1-8 B cells, evaluated on the census's
+//   per-seed best F: every setting that keeps all ten optima builds at least 75 % of the seeds on
+//   its worst object; every one that builds under a seventh on every object loses all ten.
+//   A collision screen per seed before the gather, at the line's midpoint (the far side from the
+//   walk) with no seat turn, over every approach: desk and the palm's first 4 axis samples skip
+//   25-82 % of the seeds, 1.2-4.9, soup can +16.4 %; hand_collides skips 58-100 % and loses all
+//   ten (+12-93 %, mustard, apple and drill no grasp); with the seat from the seed's and the far
+//   voxel's normals and the fingers 5 or 10 mm wider still five lost (apple and drill no grasp):
+//   the grasps that win clear the object by millimetres once seated. The palm certificate
+//   before the gather assuming a 3, 5 or 9 degree turn: every optimum kept, 0-1593 seeds skipped
+//   (none on the cans, banana and apple), 0.9-4.9.
+//   Ordering seeds by the palm's depth into the object at the line's midpoint (the palm's 110 x 30
+//   mm window, best approach): 4-61 % of the seeds come before the optimum's. Coarse to fine (one
+//   seed in three by grid parity, then every seed within 2 cm of the best three, repeated;
+//   estimated from the census): every optimum found with 34-45 % of the seeds built.
 //
 // Measured 2026-12-22 04:40 with the contacts' pad-plane coordinates only for sides past the early
 // collision test, the core's contact sums kept between approaches of one footprint extent, no
@@ -97,17 +129,17 @@
 // edge): on the cracker box it skipped 258 of 5022 seeds and cost more than it saved (274M ->
 // 324M instructions). A certificate on curved objects needs a tighter seat bound than the
 // largest normal (the seat is their mean) or a witness that does not depend on the turn.
-// The paper's own shortcut, seeds only inside KEPT C and B cells, measured 2026-12-14 (one run,
-// loaded machine): exhaustive / hierarchical 1.5-6.7 (cracker box 1.5, soup 2.3, built-in box
-// 6.7), and it loses the optimum: best F cracker box 0.768 against 0.703 (+9 %), banana 1.106
-// against 0.723 (+53 %), built-in bottle 1.054 against 0.889 (+19 %), power drill no grasp at
-// all; so the search keeps every cell. A floor on a seed once gathered (F1 from the voxels
+// The paper's own shortcut, seeds only inside KEPT C and B cells: see --scope (2026-12-22 above);
+// it loses the optimum, so the search keeps every cell. A floor on a seed once gathered (F1 from the voxels
 // facing each pad, F2 at the turn they allow) dropped only 0-153 seeds per object (cracker box
 // 64 of 5022): F1 is near 0 on every face and the optimum is set by collisions, not scores.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -145,8 +177,16 @@ struct Run {
   bool ok = false;
 };
 
+// What every run of one invocation shares besides the search: the hierarchy's thresholds and the
+// hierarchical search's seed scope (--scope, --hier).
+struct Setup {
+  grasp::HierarchyParams hierarchy;
+  grasp::SeedScope scope = grasp::SeedScope::all;
+};
+
 void plan(Run& r, const std::vector<pc::OrientedPoint>& pts, double mass, bool exhaustive, double manip_ref,
-          const grasp::ManipBound* bound, int runs, double seat_turn_deg, std::span<grasp::SeedCensus> census = {}) {
+          const grasp::ManipBound* bound, int runs, double seat_turn_deg, const Setup& setup,
+          std::span<grasp::SeedCensus> census = {}) {
   const auto& bd = emu::kEmulatorBoard;
   r.mem.assign(bd.memory.arenas[3].bytes, 0);  // "planning"
   std::vector<double> total, model;
@@ -161,6 +201,8 @@ void plan(Run& r, const std::vector<pc::OrientedPoint>& pts, double mass, bool e
     req.planner.manip_bound = bound;
     req.planner.max_seat_turn_deg = seat_turn_deg;
     req.planner.census = census;
+    req.planner.scope = setup.scope;
+    req.hierarchy = setup.hierarchy;
     r.job = std::make_unique<grasp::PlanJob>();
     const std::uint64_t t0 = cpu_us();
     Status s = r.job->start(pts, req, {&bd.arm, &bd.gripper, &bd.base}, arena);
@@ -205,6 +247,7 @@ int main(int argc, char** argv) {
   std::string only, mode = "both";
   bool judge = true, use_bound = true, print_grasps = false, census = false;
   double seat_turn = grasp::PlannerParams{}.max_seat_turn_deg;
+  Setup setup;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
     else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) only = argv[++i];
@@ -214,8 +257,25 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--grasps")) print_grasps = true;
     else if (!std::strcmp(argv[i], "--census")) census = true;
     else if (!std::strcmp(argv[i], "--seat-turn") && i + 1 < argc) seat_turn = std::atof(argv[++i]);
-    else {
-      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--seat-turn DEG] [--grasps] [--census]\n");
+    else if (!std::strcmp(argv[i], "--scope") && i + 1 < argc) {
+      const std::string v = argv[++i];
+      if (v == "all") setup.scope = grasp::SeedScope::all;
+      else if (v == "kept-c") setup.scope = grasp::SeedScope::kept_c;
+      else if (v == "kept-b") setup.scope = grasp::SeedScope::kept_b;
+      else if (v == "kept-cb") setup.scope = grasp::SeedScope::kept_c_and_b;
+      else {
+        std::fprintf(stderr, "--scope: all, kept-c, kept-b or kept-cb\n");
+        return 2;
+      }
+    } else if (!std::strcmp(argv[i], "--hier") && i + 1 < argc) {
+      // ANGLE,MIN_B,MIN_C (HierarchyParams)
+      if (std::sscanf(argv[++i], "%lf,%d,%d", &setup.hierarchy.angle_deg, &setup.hierarchy.min_similar_b,
+                      &setup.hierarchy.min_similar_c) != 3) {
+        std::fprintf(stderr, "--hier ANGLE,MIN_B,MIN_C\n");
+        return 2;
+      }
+    } else {
+      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--seat-turn DEG] [--scope all|kept-c|kept-b|kept-cb] [--hier ANGLE,MIN_B,MIN_C] [--grasps] [--census]\n");
       return 2;
     }
   }
@@ -275,8 +335,8 @@ int main(int argc, char** argv) {
     Run h, e;
     // Only the hierarchy prunes with the F3 bound; exhaustive runs without it (it would only
     // check it there).
-    if (do_h) plan(h, pts, o.mass, false, manip_ref, use_bound ? &bound : nullptr, runs, seat_turn);
-    if (do_e) plan(e, pts, o.mass, true, manip_ref, nullptr, std::max(1, runs / 2 + 1), seat_turn);
+    if (do_h) plan(h, pts, o.mass, false, manip_ref, use_bound ? &bound : nullptr, runs, seat_turn, setup);
+    if (do_e) plan(e, pts, o.mass, true, manip_ref, nullptr, std::max(1, runs / 2 + 1), seat_turn, setup);
     const Run& any = do_h ? h : e;
     if (!any.ok) continue;
     const auto gh = do_h ? h.job->planner().grasps() : std::span<const grasp::Grasp>{};
@@ -323,20 +383,35 @@ int main(int argc, char** argv) {
       // What an exact search must still build (one more exhaustive run recording every seed).
       std::vector<grasp::SeedCensus> cs(mdl.voxels.size());
       Run c;
-      plan(c, pts, o.mass, true, manip_ref, nullptr, 1, seat_turn, cs);
-      int below = 0, free_any = 0, free_of_below = 0, free_f12_below = 0, within = 0;
-      for (const grasp::SeedCensus& k : cs) {
+      plan(c, pts, o.mass, true, manip_ref, nullptr, 1, seat_turn, setup, cs);
+      int below = 0, free_any = 0, free_of_below = 0, free_f12_below = 0, within = 0, reachable = 0;
+      std::size_t opt_seed = 0;
+      for (std::size_t i = 0; i < cs.size(); ++i) {
+        const grasp::SeedCensus& k = cs[i];
         below += k.bound < fe;
         free_any += k.free_f12 < 1e30f;
         free_of_below += k.bound < fe && k.free_f12 < 1e30f;
         free_f12_below += k.free_f12 < fe;
         within += k.best_f <= fe * 1.01;
+        reachable += k.best_f < 1e30f;
+        if (k.best_f < cs[opt_seed].best_f) opt_seed = i;
+      }
+      // How alone the optimum is: the best grasp of any other seed, and the seeds with a grasp
+      // near the optimum's seed (an inexact search must build that seed or one of these).
+      float second = std::numeric_limits<float>::infinity();
+      int near_opt = 0;
+      for (std::size_t i = 0; i < cs.size(); ++i) {
+        if (i == opt_seed || !(cs[i].best_f < 1e30f)) continue;
+        second = std::min(second, cs[i].best_f);
+        near_opt += (mdl.voxels[i].p - mdl.voxels[opt_seed].p).norm() <= 0.01f;
       }
       std::printf("  census %s: seeds %zu, generated hier %d / exh %d; seed bound below the optimum %d; with a candidate "
                   "clear of collision %d (of those below the bound %d), of which F1 + F2 below the optimum %d; "
-                  "with a grasp within 1 %% of the optimum %d; seeds exh / (clear, F1 + F2 below) %.1f\n",
+                  "with a grasp within 1 %% of the optimum %d; seeds exh / (clear, F1 + F2 below) %.1f; with a grasp %d, "
+                  "the next seed's best F %+.2f %% over the optimum, seeds with a grasp within 1 cm of the optimum's %d\n",
                   o.name.c_str(), cs.size(), sh.seeds, se.seeds, below, free_any, free_of_below, free_f12_below, within,
-                  free_f12_below > 0 ? double(se.seeds) / free_f12_below : 0.0);
+                  free_f12_below > 0 ? double(se.seeds) / free_f12_below : 0.0, reachable,
+                  std::isfinite(second) ? 100.0 * (second - cs[opt_seed].best_f) / cs[opt_seed].best_f : 0.0, near_opt);
     }
     std::fflush(stdout);
     const bool wide = o.name == "builtin:wide_box_200mm";
