@@ -515,7 +515,7 @@ void Mission::step_capture() {
         track_frames();  // while the arm moves to the next viewpoint
         return;
       }
-      fw_.emit("mission capture leg=%d frames=%d", work_.leg(), work_.frames());
+      fw_.emit("mission capture leg=%d frames=%d camera_failures=%d", work_.leg(), work_.frames(), work_.camera_failures());
       if (work_.leg() + 1 < work_.legs()) {
         track_frames();  // while the base drives to the far standoff
         work_.set_leg(work_.leg() + 1);

@@ -14,6 +14,7 @@ namespace {
 
 std::uint64_t stopwatch(const void* ctx) { return static_cast<const hal::Clock*>(ctx)->stopwatch_us(); }
 
+constexpr std::uint64_t kFrameRetryUs = 500000;  // a viewpoint's frame is tried again for this long [us]
 constexpr double kCropRadius = 0.14;   // points kept within this of the given position (xy) [m]
 constexpr double kCropAbove = 0.012;   // and this far above the desk top (desk points are noisy) [m]
 constexpr double kMaxObjectHeight = 0.40;  // above the desk top: the standing-parts grid's height [m]
@@ -64,6 +65,7 @@ void MissionWork::begin_mission() {
   far_route_ = nav::Route{};
   look_ = Appearance{};
   camera_failures_ = 0;
+  retrying_ = false;
 }
 
 void MissionWork::request(Kind k) {
@@ -242,9 +244,21 @@ StepState MissionWork::do_capture_frame(const Budget& b) {
     return StepState::running;
   }
   if (Status s = take_frame(); !s) {
-    result_ = s;
+    // A dropped frame, or none exposed yet since the arm stopped, is tried again on the next
+    // ticks for kFrameRetryUs (a camera at 30 fps delivers about 15 in that time); a frame that
+    // came but is unusable (blank, wrong size) is not.
+    const bool transient = s.code() == Err::hardware || s.code() == Err::busy;
+    const std::uint64_t now = board_.clock().now_us();
+    if (transient && !retrying_) retrying_ = true, retry_since_us_ = now;
+    if (transient && now - retry_since_us_ < kFrameRetryUs) return StepState::running;
+    retrying_ = false;
+    result_ = transient ? Error::make(s.code(), "no frame in %.1f s at viewpoint %d, %d camera failures, the last %.100s",
+                                      static_cast<double>(now - retry_since_us_) * 1e-6, frames_ + 1, camera_failures_,
+                                      s.message())
+                        : s;
     return StepState::failed;
   }
+  retrying_ = false;
   return StepState::done;
 }
 
@@ -264,7 +278,8 @@ Status MissionWork::take_frame() {
   auto f = board_.camera().capture();
   if (!f) {
     ++camera_failures_;
-    return Error::make(Err::hardware, "camera: %s (%s)", f.error().text, board_.camera().status_text());
+    return Error::make(f.error().code == Err::busy ? Err::busy : Err::hardware, "camera: %s (%s)", f.error().text,
+                       board_.camera().status_text());
   }
   if (f->blank)
     return Error::make(Err::no_texture, "camera delivers blank frames (%s): nothing to model", board_.camera().status_text());

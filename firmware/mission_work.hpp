@@ -125,6 +125,7 @@ class MissionWork : public BackgroundJob {
   Vec2 seen_direction() const { return (object_.head<2>() - Vec2(standoffs_[0].x, standoffs_[0].y)).normalized(); }
   const capture::CapturePlan& views() const { return views_; }
   int frames() const { return frames_; }
+  int camera_failures() const { return camera_failures_; }
   bool reused() const { return hit_ != nullptr; }
   const LibraryEntry* library_hit() const { return hit_; }
   double hit_similarity() const { return hit_similarity_; }
@@ -183,7 +184,11 @@ class MissionWork : public BackgroundJob {
   const LibraryEntry* hit_ = nullptr;
   double hit_similarity_ = 0;
   const LibraryEntry* stored_ = nullptr;
+  // Frames the camera failed to deliver (dropped, not yet exposed) this mission, each tried
+  // again on the next ticks; the viewpoint's first failure starts its retry window.
   int camera_failures_ = 0;
+  std::uint64_t retry_since_us_ = 0;
+  bool retrying_ = false;
 
   // After the crop: only the parts of the model that stand on the site's desk (the model's
   // own desk plane is often not found: its dense pairs see little of the desk).

@@ -19,7 +19,9 @@ class Camera {
  public:
   virtual ~Camera() = default;
   virtual const CameraModel& model() const = 0;
-  // Err::hardware when a frame is dropped; never a stale frame passed off as new.
+  // Err::hardware when a frame is dropped or arrives damaged; Err::busy when a streaming camera
+  // has not yet exposed a frame since it was asked (try again on a later tick); never a stale
+  // frame passed off as new.
   virtual Result<Frame> capture() = 0;
   virtual const char* status_text() const = 0;
 };

@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <vector>
@@ -265,6 +266,42 @@ TEST_CASE("mission: black camera frames end it with an error naming the camera",
   INFO(out);
   CHECK(out.rfind("error:13 mission failed", 0) == 0);
   CHECK(out.find("camera") != std::string::npos);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::resting);
+}
+
+TEST_CASE("mission: dropped camera frames are taken again and the object still reaches the person", "[mission]") {
+  Booted b(1, fresh_storage("mission-drops"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send("fault inject camera_drop 5");  // every fifth frame the camera delivers is lost
+  b.send(kStart);
+  const std::string out = b.send("mission wait 1800", kMissionTicks);
+  INFO(out);
+  CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
+  // The far leg's line counts the failures of the whole capture: about one in five attempts.
+  const std::size_t at = out.find("# mission capture leg=1 frames=");
+  REQUIRE(at != std::string::npos);
+  const std::size_t f = out.find("camera_failures=", at);
+  REQUIRE(f != std::string::npos);
+  const int failures = std::atoi(out.c_str() + f + std::strlen("camera_failures="));
+  const int frames = std::atoi(out.c_str() + at + std::strlen("# mission capture leg=1 frames="));
+  CHECK(frames >= 100);
+  CHECK(failures >= frames / 5 - 1);
+  CHECK(failures <= frames / 4 + 1);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+}
+
+TEST_CASE("mission: a camera that delivers no frame at all ends it with an error naming the camera", "[mission]") {
+  Booted b(1, fresh_storage("mission-nocamera"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send("fault inject camera_drop 1");  // every frame lost
+  b.send(kStart);
+  const std::string out = final_line(b.send("mission wait 600", kMissionTicks));
+  INFO(out);
+  CHECK(out.rfind("error:11 mission failed", 0) == 0);
+  CHECK(out.find("camera") != std::string::npos);
+  CHECK(out.find("no frame in 0.5 s at viewpoint 1") != std::string::npos);
   CHECK(b.board.world().object_state() == magpie::emu::ObjectState::resting);
 }
 
