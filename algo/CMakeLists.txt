@@ -1,5 +1,5 @@
 # Pure algorithms: no hardware, no clock, no global state.
-add_library(magpie_algo_core STATIC core/result.cpp core/arena.cpp core/json.cpp)
+add_library(magpie_algo_core STATIC core/result.cpp core/arena.cpp core/json.cpp core/joint_line.cpp)
 target_link_libraries(magpie_algo_core PUBLIC magpie_deps)
 
 add_library(magpie_algo_kinematics STATIC kinematics/forward.cpp)

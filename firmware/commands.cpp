@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "firmware/firmware.hpp"
+#include "hal/drivers/cia402_master.hpp"
 
 namespace magpie::fw {
 namespace {
@@ -102,6 +103,35 @@ Status cmd_can(void* ctx, const Args& a, Reply& out, Pending&) {
   }
   out.summary("can nodes=%d silent=%d console=%s", fw.drive_bus() ? fw.drive_nodes().count() : 0, silent,
               fw.can_bus() ? fw.can_transport() : "none");
+  return {};
+}
+
+Status cmd_drives(void* ctx, const Args& a, Reply& out, Pending&) {
+  MAGPIE_TRY(need_args(a, 0, 1, "drives [enable]"));
+  Firmware& fw = fw_of(ctx);
+  hal::canopen::Cia402Master* m = fw.board().drive_master();
+  if (m == nullptr) return Error::make(Err::not_found, "no CiA 402 drives: the board moves its arm without the drive bus");
+  using Master = hal::canopen::Cia402Master;
+  if (a.n == 1) {
+    if (a[0] != "enable") return Error::make(Err::bad_argument, "usage: drives [enable]");
+    m->enable(fw.board().clock().now_us());
+    out.summary("drives enable requested: faulted and failed drives walk to operation_enabled again");
+    return {};
+  }
+  int enabled = 0, faulted = 0;
+  for (int i = 0; i < m->count(); ++i) {
+    const Master::Drive& d = m->drive(i);
+    enabled += d.phase == Master::Phase::enabled ? 1 : 0;
+    faulted += (d.phase == Master::Phase::faulted || d.phase == Master::Phase::failed) ? 1 : 0;
+    out.line("drive %d %s phase=%s state=%s sw=0x%04X cw=0x%04X mode=%d pos=%d (%.5f) target=%d emcy=0x%04X emcys=%u faults=%u%s%s",
+             d.desc.node, d.desc.name, Master::phase_name(d.phase),
+             d.pdo_heard ? hal::canopen::power_state_name(d.state) : "unheard", d.statusword, d.controlword, d.mode,
+             d.position, m->position(i), d.target, d.emcy_code, d.emcy_count, d.faults,
+             d.error.code != Err::ok ? " error=" : "", d.error.code != Err::ok ? d.error.text : "");
+  }
+  out.summary("drives %d enabled=%d faulted=%d cycle_ms=%u syncs=%llu bad_frames=%u unknown_frames=%u tx_dropped=%u",
+              m->count(), enabled, faulted, m->timing().cycle_us / 1000, static_cast<unsigned long long>(m->sync_count()),
+              m->bad_frames(), m->unknown_frames(), m->tx_dropped());
   return {};
 }
 
@@ -356,6 +386,7 @@ constexpr Command kCore[] = {
     {"mem", "mem", "arenas: used / high-water / capacity bytes", &cmd_mem},
     {"time", "time", "board time and tick count", &cmd_time},
     {"can", "can", "CAN: the drives' heartbeats and both buses' frame counters", &cmd_can},
+    {"drives", "drives [enable]", "CiA 402 drives: state, mode, position, faults; enable walks faulted ones up again", &cmd_drives},
     {"estop", "estop", "emergency stop: arm and base halt, motion refused", &cmd_estop},
     {"resume", "resume", "clear an emergency stop", &cmd_resume},
     {"arm", "arm [home | J1 .. J6]", "show joints, or move to a target (rad)", &cmd_arm},

@@ -4,6 +4,8 @@
 #include <cstdarg>
 #include <cstdio>
 
+#include "hal/drivers/cia402_master.hpp"
+
 namespace magpie::fw {
 
 Firmware::Firmware(hal::Board& board) : board_(board) {}
@@ -153,11 +155,15 @@ void Firmware::task_watchdog() {
 }
 
 // A drive the firmware cannot hear is one it cannot trust: a silent node stops everything.
+// Received frames first, then the CiA 402 master's cycle (bring-up, set-points, SYNC), then
+// what it queued goes out, so set-points computed from this tick's TPDOs leave this tick.
 void Firmware::watch_drive_nodes() {
-  constexpr int kFramesPerTick = 16;  // 9 heartbeats every 100 ms need under one per tick
+  // 9 heartbeats every 100 ms, and per 10 ms CiA 402 cycle 6 TPDOs in, 6 RPDOs and SYNC out
+  // (plus SDO replies while the drives come up).
+  constexpr int kFramesPerTick = 24;
   const std::uint64_t now = board_.clock().now_us();
   drive_nodes_.set_now(now);
-  drive_bus_->run(kFramesPerTick, kFramesPerTick);
+  drive_bus_->run(0, kFramesPerTick);
   // A drive that (re)booted waits in pre-operational until the master starts it.
   while (auto i = drive_nodes_.take_needs_start())
     (void)drive_bus_->send(hal::canopen::nmt_frame(hal::canopen::NmtCommand::start, drive_nodes_.node(*i).desc.id));
@@ -173,6 +179,15 @@ void Firmware::watch_drive_nodes() {
       emit("event can node %d (%s) heard again state=%s", n.desc.id, n.desc.name, hal::canopen::nmt_state_name(n.state));
     }
   }
+  if (hal::canopen::Cia402Master* m = board_.drive_master(); m != nullptr) {
+    m->cycle(now, drive_nodes_);
+    for (int i = m->take_new_fault(); i >= 0; i = m->take_new_fault()) {
+      const char* why = m->drive(i).error.text;
+      emergency_stop(why);
+      emit("alarm %s", why);
+    }
+  }
+  drive_bus_->run(kFramesPerTick, 0);
 }
 
 void Firmware::task_servo() {

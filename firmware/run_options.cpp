@@ -11,7 +11,7 @@ namespace magpie::cli {
 const char* run_usage() {
   return "usage: magpie run [--board emulator] [--console stdio|pty|slcan|socketcan:IFACE] [--script FILE] [--fast|--realtime]\n"
          "                  [--seed N] [--out DIR] [--scene FILE] [--duration SECONDS]\n"
-         "                  [--stopwatch counted|wall|thread]\n";
+         "                  [--stopwatch counted|wall|thread] [--arm can|hal]\n";
 }
 
 Result<RunOptions> parse_run_options(int argc, char** argv) {
@@ -27,7 +27,7 @@ Result<RunOptions> parse_run_options(int argc, char** argv) {
     } else if (a == "--realtime") {
       o.realtime = true;
     } else if (a == "--board" || a == "--console" || a == "--script" || a == "--out" || a == "--seed" ||
-               a == "--scene" || a == "--duration" || a == "--stopwatch") {
+               a == "--scene" || a == "--duration" || a == "--stopwatch" || a == "--arm") {
       auto v = value(argv[i]);
       if (!v) return v.error();
       if (a == "--board") o.board = *v;
@@ -36,6 +36,7 @@ Result<RunOptions> parse_run_options(int argc, char** argv) {
       if (a == "--out") o.out = *v;
       if (a == "--scene") o.scene = *v;
       if (a == "--stopwatch") o.stopwatch = *v;
+      if (a == "--arm") o.arm = *v;
       if (a == "--seed") {
         auto s = fw::parse_long(*v, "--seed", 0, 2147483647L);
         if (!s) return s.error();
@@ -57,6 +58,8 @@ Result<RunOptions> parse_run_options(int argc, char** argv) {
                        o.console.c_str());
   if (o.stopwatch != "counted" && o.stopwatch != "wall" && o.stopwatch != "thread")
     return Error::make(Err::bad_argument, "--stopwatch must be counted, wall or thread, not '%s'", o.stopwatch.c_str());
+  if (o.arm != "can" && o.arm != "hal")
+    return Error::make(Err::bad_argument, "--arm must be can or hal, not '%s'", o.arm.c_str());
   return o;
 }
 

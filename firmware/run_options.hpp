@@ -18,6 +18,9 @@ struct RunOptions {
   // fixed step) makes a run reproducible on any host; "wall" measures the host's real time;
   // "thread" the firmware thread's CPU time (its own compute on a shared host).
   std::string stopwatch = "counted";
+  // How the arm's motion reaches it: `can` (CiA 402 drives on the drive bus, cyclic
+  // synchronous position) or `hal` (the board's arm device directly).
+  std::string arm = "hal";
   std::uint64_t seed = 1;
   double duration_s = 0;           // stop after this much board time (0: no limit)
 };

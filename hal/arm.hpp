@@ -1,4 +1,6 @@
 #pragma once
+#include <cmath>
+
 #include "algo/core/result.hpp"
 #include "algo/core/robot_model.hpp"
 
@@ -25,5 +27,15 @@ class Arm {
   virtual Status set_target(const JointVector& q) = 0;
   virtual void stop() = 0;  // hold the current position
 };
+
+// Err::out_of_range naming the first joint of q outside its limits (or not finite).
+inline Status check_joint_target(const ArmModel& m, const JointVector& q) {
+  for (int i = 0; i < kArmJoints; ++i) {
+    const auto& j = m.joints[i];
+    if (!std::isfinite(q[i]) || q[i] < j.lo || q[i] > j.hi)
+      return Error::make(Err::out_of_range, "joint %d target %.4f outside [%.4f, %.4f]", i + 1, q[i], j.lo, j.hi);
+  }
+  return {};
+}
 
 }  // namespace magpie::hal

@@ -13,6 +13,9 @@
 #include "hal/wheels.hpp"
 
 namespace magpie::hal {
+namespace canopen {
+class Cia402Master;
+}
 
 struct ArenaBudget {
   const char* name;
@@ -34,12 +37,15 @@ struct TimeBudget {
 struct CanNodeDesc {
   std::uint8_t id;  // 1..127
   const char* name;
+  std::int8_t joint = -1;        // the arm joint (0..5) this CiA 402 drive moves, or -1
+  double counts_per_unit = 0;    // its position counts per radian (CSP target / position actual)
 };
 struct CanNodesDesc {
   CanNodeDesc nodes[12];
   int count;                  // 0: the board has no CAN drives
   std::uint32_t heartbeat_ms;  // each node's producer time
   std::uint32_t timeout_ms;    // consumer time: silent longer than this is a fault
+  std::uint32_t sync_period_ms = 10;  // CiA 402 cycle: SYNC, RPDOs and TPDOs once per period
 };
 
 struct BoardDesc {
@@ -71,6 +77,9 @@ class Board {
   virtual Storage& storage() = 0;
   // The bus the drives of desc().can_nodes are on (nullptr: none).
   virtual CanBus* drive_bus() { return nullptr; }
+  // The CiA 402 master of the drives the board moves over that bus (nullptr: none); the
+  // firmware runs its cycle from the task that runs the drive bus.
+  virtual canopen::Cia402Master* drive_master() { return nullptr; }
   // One line describing board-specific state (faults, world) for `status`.
   virtual void describe(char* out, std::size_t n) const = 0;
 };

@@ -6,6 +6,9 @@
 
 namespace magpie::emu {
 
+// The joint drives' position encoders: 20 bits per turn of the joint.
+inline constexpr double kJointCountsPerRad = 1048576.0 / (2 * kPi);
+
 inline constexpr hal::BoardDesc kEmulatorBoard{
     .name = "emulator",
     .arm =
@@ -61,19 +64,22 @@ inline constexpr hal::BoardDesc kEmulatorBoard{
     // the mission's one-sided arc leaves the refinement a gauge it drifts along: measured on
     // the default scene, refined models sat 5-12 mm off the true box, given poses 0.1 mm.
     .refine_camera_poses = false,
-    // CiA 301 heartbeats every 100 ms; three missed is a silent node (the consumer time).
-    .can_nodes = {.nodes = {{1, "joint1"},
-                            {2, "joint2"},
-                            {3, "joint3"},
-                            {4, "joint4"},
-                            {5, "joint5"},
-                            {6, "joint6"},
+    // CiA 301 heartbeats every 100 ms; three missed is a silent node (the consumer time). The
+    // joints are CiA 402 drives in cyclic synchronous position mode, SYNC every 10 ms (README:
+    // 200 Hz would load the 500 kbit/s bus past half on its own).
+    .can_nodes = {.nodes = {{1, "joint1", 0, kJointCountsPerRad},
+                            {2, "joint2", 1, kJointCountsPerRad},
+                            {3, "joint3", 2, kJointCountsPerRad},
+                            {4, "joint4", 3, kJointCountsPerRad},
+                            {5, "joint5", 4, kJointCountsPerRad},
+                            {6, "joint6", 5, kJointCountsPerRad},
                             {7, "gripper"},
                             {8, "wheel_left"},
                             {9, "wheel_right"}},
                   .count = 9,
                   .heartbeat_ms = 100,
-                  .timeout_ms = 350},
+                  .timeout_ms = 350,
+                  .sync_period_ms = 10},
 };
 
 }  // namespace magpie::emu

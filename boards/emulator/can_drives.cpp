@@ -1,28 +1,94 @@
 #include "boards/emulator/can_drives.hpp"
 
+#include <cmath>
+
 namespace magpie::emu {
 
 using hal::canopen::NmtCommand;
 using hal::canopen::NmtState;
+using hal::canopen::PowerState;
+namespace co = hal::canopen;
 
-Status EmuCanDrives::attach(hal::MemoryCanEnd& bus, const hal::CanNodesDesc& nodes) {
-  if (nodes.count > hal::canopen::HeartbeatMonitor::kMaxNodes)
-    return Error::make(Err::config, "emulator: %d CAN drives, at most %d", nodes.count,
-                       hal::canopen::HeartbeatMonitor::kMaxNodes);
+Status EmuCanDrives::attach(hal::MemoryCanEnd& bus, const hal::CanNodesDesc& nodes, EmuArm* arm) {
+  if (nodes.count > co::HeartbeatMonitor::kMaxNodes)
+    return Error::make(Err::config, "emulator: %d CAN drives, at most %d", nodes.count, co::HeartbeatMonitor::kMaxNodes);
   bus_ = &bus;
+  arm_ = arm;
   count_ = nodes.count;
   heartbeat_ms_ = nodes.heartbeat_ms;
-  for (int i = 0; i < count_; ++i) nodes_[i] = Node{nodes.nodes[i].id};
-  return bus.subscribe(hal::canopen::kNmtId, 0x7FF, &EmuCanDrives::on_nmt, this);
+  for (int i = 0; i < count_; ++i) {
+    nodes_[i] = Node{};
+    nodes_[i].id = nodes.nodes[i].id;
+    if (arm != nullptr && nodes.nodes[i].joint >= 0 && nodes.nodes[i].joint < kArmJoints) {
+      nodes_[i].joint = nodes.nodes[i].joint;
+      nodes_[i].counts_per_unit = nodes.nodes[i].counts_per_unit;
+    }
+  }
+  MAGPIE_TRY(bus.subscribe(co::kNmtId, 0x7FF, &EmuCanDrives::on_nmt, this));
+  MAGPIE_TRY(bus.subscribe(co::kSyncId, 0x7FF, &EmuCanDrives::on_sync, this));
+  MAGPIE_TRY(bus.subscribe(co::kRpdo1Base, 0x780, &EmuCanDrives::on_rpdo, this));
+  return bus.subscribe(co::kSdoRequestBase, 0x780, &EmuCanDrives::on_sdo, this);
+}
+
+EmuCanDrives::Node* EmuCanDrives::find(std::uint8_t id) {
+  for (int i = 0; i < count_; ++i)
+    if (nodes_[i].id == id) return &nodes_[i];
+  return nullptr;
+}
+
+const EmuCanDrives::Servo* EmuCanDrives::servo_of(int node) const {
+  for (int i = 0; i < count_; ++i)
+    if (nodes_[i].id == node && nodes_[i].joint >= 0) return &nodes_[i].servo;
+  return nullptr;
+}
+
+std::uint16_t EmuCanDrives::statusword_of(int node) const {
+  for (int i = 0; i < count_; ++i)
+    if (nodes_[i].id == node) return statusword(nodes_[i]);
+  return 0;
+}
+
+std::uint16_t EmuCanDrives::statusword(const Node& n) const {
+  std::uint16_t sw = 0;
+  switch (n.servo.state) {
+    case PowerState::not_ready: sw = 0x0000; break;
+    case PowerState::switch_on_disabled: sw = 0x0040; break;
+    case PowerState::ready_to_switch_on: sw = 0x0031; break;
+    case PowerState::switched_on: sw = 0x0033; break;
+    case PowerState::operation_enabled: sw = 0x0037; break;
+    case PowerState::quick_stop_active: sw = 0x0017; break;
+    case PowerState::fault_reaction_active: sw = 0x001F; break;
+    case PowerState::fault: sw = 0x0018; break;
+  }
+  sw |= co::kStatusRemote;
+  if (n.servo.state == PowerState::operation_enabled && n.servo.mode == co::kModeCsp) sw |= co::kStatusFollowing;
+  if (n.servo.following_error) sw |= co::kStatusFollowingError;
+  return sw;
+}
+
+// Brakes on: the motor's set-point is where the joint is.
+void EmuCanDrives::hold(Node& n) { arm_->set_servo_target(n.joint, arm_->state().q[n.joint]); }
+
+void EmuCanDrives::enter_fault(Node& n, std::uint16_t emcy) {
+  n.servo.state = PowerState::fault_reaction_active;  // passes to Fault at the next step
+  hold(n);
+  (void)bus_->send(co::emcy_frame(co::Emcy{n.id, emcy, 0x21}));  // generic + device profile error
+}
+
+void EmuCanDrives::set_drive_fault(int node) {
+  fault_node_ = node;
+  if (Node* n = find(static_cast<std::uint8_t>(node)); n != nullptr && n->joint >= 0 && hears(*n) &&
+                                                        n->servo.state != PowerState::fault)
+    enter_fault(*n, co::kEmcyOverCurrent);
 }
 
 void EmuCanDrives::on_nmt(void* ctx, const hal::CanFrame& f) {
   auto* self = static_cast<EmuCanDrives*>(ctx);
-  const auto req = hal::canopen::parse_nmt(f);
+  const auto req = co::parse_nmt(f);
   if (!req) return;
   for (int i = 0; i < self->count_; ++i) {
     Node& n = self->nodes_[i];
-    if ((req->node != 0 && req->node != n.id) || n.id == self->silent_node_) continue;
+    if ((req->node != 0 && req->node != n.id) || !self->hears(n)) continue;
     switch (req->cs) {
       case NmtCommand::start: n.state = NmtState::operational; break;
       case NmtCommand::stop: n.state = NmtState::stopped; break;
@@ -31,26 +97,109 @@ void EmuCanDrives::on_nmt(void* ctx, const hal::CanFrame& f) {
       case NmtCommand::reset_communication:
         n.state = NmtState::boot_up;
         n.booted = false;  // boots again: a boot-up message, then pre-operational
+        n.servo = Servo{};
+        if (n.joint >= 0) self->hold(n);
         break;
     }
   }
 }
 
+void EmuCanDrives::on_sync(void* ctx, const hal::CanFrame& f) {
+  auto* self = static_cast<EmuCanDrives*>(ctx);
+  if (f.dlc != 0 || f.rtr || f.extended) return;
+  for (int i = 0; i < self->count_; ++i) {
+    Node& n = self->nodes_[i];
+    if (n.joint < 0 || !self->hears(n) || n.state != NmtState::operational) continue;
+    ++n.servo.syncs;
+    const double q = self->arm_->state().q[n.joint];
+    const auto counts = static_cast<std::int32_t>(std::lround(q * n.counts_per_unit));
+    (void)self->bus_->send(co::tpdo1_frame(co::Pdo{n.id, self->statusword(n), counts}));
+  }
+}
+
+void EmuCanDrives::on_rpdo(void* ctx, const hal::CanFrame& f) {
+  auto* self = static_cast<EmuCanDrives*>(ctx);
+  const auto p = co::parse_pdo(f, co::kRpdo1Base);
+  if (!p) return;  // a drive drops a PDO of the wrong length
+  Node* n = self->find(p->node);
+  if (n == nullptr || n->joint < 0 || !self->hears(*n) || n->state != NmtState::operational) return;
+  ++n->servo.rpdos;
+  const PowerState before = n->servo.state;
+  PowerState next = co::apply_controlword(before, p->word, n->servo.controlword);
+  n->servo.controlword = p->word;
+  // A fault reset is refused while the cause stays (an injected drive fault).
+  if (before == PowerState::fault && next != PowerState::fault) {
+    if (self->fault_node_ == n->id || self->arm_->state().fault) {
+      next = PowerState::fault;
+    } else {
+      n->servo.following_error = false;
+      (void)self->bus_->send(co::emcy_frame(co::Emcy{n->id, co::kEmcyNoError, 0}));  // error reset
+    }
+  }
+  if (next == PowerState::operation_enabled && n->servo.mode != co::kModeCsp) next = before;  // no mode: refuse
+  n->servo.state = next;
+  if (next != PowerState::operation_enabled) {
+    self->hold(*n);
+  } else if (before == PowerState::operation_enabled) {
+    self->arm_->set_servo_target(n->joint, p->position / n->counts_per_unit);
+  }  // just enabled: holds where it is; the master's targets follow from the next RPDO
+}
+
+void EmuCanDrives::on_sdo(void* ctx, const hal::CanFrame& f) {
+  auto* self = static_cast<EmuCanDrives*>(ctx);
+  const std::uint8_t id = static_cast<std::uint8_t>(f.id - co::kSdoRequestBase);
+  Node* n = self->find(id);
+  if (n == nullptr || n->joint < 0 || !self->hears(*n) || n->state == NmtState::stopped) return;
+  co::SdoReply r{id, static_cast<std::uint16_t>(f.data[1] | (f.data[2] << 8)), f.data[3], false, 0};
+  const auto w = co::parse_sdo_write(f);
+  if (!w) {
+    r.abort = true;
+    r.abort_code = co::kAbortCommand;
+  } else if (w->index != co::kObjModeOfOperation || w->subindex != 0) {
+    r.abort = true;
+    r.abort_code = co::kAbortNoObject;
+  } else if (w->value != static_cast<std::uint32_t>(co::kModeCsp)) {
+    r.abort = true;
+    r.abort_code = co::kAbortValueRange;  // only cyclic synchronous position is offered
+  } else {
+    n->servo.mode = co::kModeCsp;
+  }
+  if (r.abort) ++n->servo.sdo_aborts;
+  (void)self->bus_->send(co::sdo_reply_frame(r));
+}
+
 void EmuCanDrives::step(std::uint64_t now_us) {
   if (bus_ == nullptr) return;
-  bus_->run(0, 16);  // NMT commands from the firmware
+  // The servo drives first: faults found since the last step, automatic transitions.
   for (int i = 0; i < count_; ++i) {
     Node& n = nodes_[i];
-    if (n.id == silent_node_) continue;
+    if (n.joint < 0 || !hears(n)) continue;
+    Servo& s = n.servo;
+    if (s.state == PowerState::not_ready) s.state = PowerState::switch_on_disabled;  // self-test done
+    if (s.state == PowerState::fault_reaction_active) s.state = PowerState::fault;
+    if (s.state == PowerState::quick_stop_active) hold(n);
+    const bool faulty = fault_node_ == n.id || arm_->state().fault;
+    if (faulty && s.state != PowerState::fault && s.state != PowerState::fault_reaction_active) {
+      enter_fault(n, co::kEmcyOverCurrent);
+    } else if (s.state == PowerState::operation_enabled &&
+               std::abs(arm_->servo_target(n.joint) - arm_->state().q[n.joint]) > kFollowingWindow) {
+      s.following_error = true;
+      enter_fault(n, co::kEmcyFollowingError);
+    }
+  }
+  bus_->run(0, 32);  // NMT, SDO, RPDOs and SYNC from the firmware
+  for (int i = 0; i < count_; ++i) {
+    Node& n = nodes_[i];
+    if (!hears(n)) continue;
     if (!n.booted) {
-      (void)bus_->send(hal::canopen::heartbeat_frame(n.id, NmtState::boot_up));
+      (void)bus_->send(co::heartbeat_frame(n.id, NmtState::boot_up));
       n.booted = true;
       n.state = NmtState::pre_operational;
       n.next_beat_us = now_us + heartbeat_ms_ * 1000ull;
       continue;
     }
     if (now_us >= n.next_beat_us) {
-      (void)bus_->send(hal::canopen::heartbeat_frame(n.id, n.state));
+      (void)bus_->send(co::heartbeat_frame(n.id, n.state));
       n.next_beat_us += heartbeat_ms_ * 1000ull;
       if (n.next_beat_us <= now_us) n.next_beat_us = now_us + heartbeat_ms_ * 1000ull;
     }

@@ -1,37 +1,75 @@
 // The emulator's drives as CANopen nodes on its in-process bus: each boots (boot-up message),
-// follows NMT commands and produces its heartbeat on the emulator clock. Motion still reaches
-// the emulated arm, gripper and wheels through the HAL; only network management travels as
-// frames so far. A node made silent (fault can_silent NODE) sends nothing and hears nothing.
+// follows NMT commands and produces its heartbeat on the emulator clock. The joint nodes are
+// CiA 402 servo drives (hal/drivers/cia402.hpp): the power state machine driven by the
+// controlword, an SDO server for the mode of operation 0x6060 (8, cyclic synchronous position;
+// an abort for any other value or object), a TPDO (statusword, position actual) on each SYNC,
+// and in Operation enabled the RPDO's target position as the joint motor's set-point (EmuArm in
+// servo mode follows it within the joint's speed limit). A set-point the motor cannot follow
+// (more than kFollowingWindow behind) is a following-error fault with EMCY 0x8611, as real
+// drives do. The gripper and wheel nodes still only beat: they move through the HAL.
+// A node made silent (fault can_silent NODE) sends nothing and hears nothing.
 #pragma once
 #include <cstdint>
 
+#include "boards/emulator/devices.hpp"
 #include "hal/board.hpp"
 #include "hal/drivers/canopen_nmt.hpp"
+#include "hal/drivers/cia402.hpp"
 #include "hal/drivers/memory_can.hpp"
 
 namespace magpie::emu {
 
 class EmuCanDrives {
  public:
-  Status attach(hal::MemoryCanEnd& bus, const hal::CanNodesDesc& nodes);
-  // Advances to now: NMT commands received act, due heartbeats go out.
+  // How far the motor may lag its set-point before the drive faults [rad]: 3 cycles at full speed.
+  static constexpr double kFollowingWindow = 0.1;
+  // `arm` is the joints' motors (their position is the drives' position actual), or nullptr.
+  Status attach(hal::MemoryCanEnd& bus, const hal::CanNodesDesc& nodes, EmuArm* arm);
+  // Advances to now: following errors, received frames act, due heartbeats and TPDOs go out.
   void step(std::uint64_t now_us);
   void set_silent(int node) { silent_node_ = node; }
+  // A drive fault on node (0: none): the drive enters Fault with EMCY 0x2310 and a fault reset
+  // is refused until it is cleared.
+  void set_drive_fault(int node);
   hal::canopen::NmtState state_of(int node) const;
+  // The CiA 402 side of a joint node (nothing for a node that is not a servo drive).
+  struct Servo {
+    hal::canopen::PowerState state = hal::canopen::PowerState::not_ready;
+    std::uint16_t controlword = 0;
+    std::int8_t mode = 0;
+    bool following_error = false;
+    std::uint32_t rpdos = 0, syncs = 0, sdo_aborts = 0;
+  };
+  const Servo* servo_of(int node) const;
+  std::uint16_t statusword_of(int node) const;
 
  private:
   static void on_nmt(void* ctx, const hal::CanFrame& f);
+  static void on_sync(void* ctx, const hal::CanFrame& f);
+  static void on_rpdo(void* ctx, const hal::CanFrame& f);
+  static void on_sdo(void* ctx, const hal::CanFrame& f);
   struct Node {
     std::uint8_t id = 0;
     hal::canopen::NmtState state = hal::canopen::NmtState::boot_up;
     bool booted = false;  // sent its boot-up message
     std::uint64_t next_beat_us = 0;
+    int joint = -1;  // servo drive of this arm joint, or -1
+    double counts_per_unit = 0;
+    Servo servo;
   };
+  Node* find(std::uint8_t id);
+  bool hears(const Node& n) const { return n.id != silent_node_; }
+  void enter_fault(Node& n, std::uint16_t emcy);
+  std::uint16_t statusword(const Node& n) const;
+  void hold(Node& n);
+
   hal::MemoryCanEnd* bus_ = nullptr;
+  EmuArm* arm_ = nullptr;
   Node nodes_[hal::canopen::HeartbeatMonitor::kMaxNodes];
   int count_ = 0;
   std::uint32_t heartbeat_ms_ = 0;
   int silent_node_ = 0;
+  int fault_node_ = 0;
 };
 
 }  // namespace magpie::emu

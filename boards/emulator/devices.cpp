@@ -55,41 +55,22 @@ void EmuArm::reset(const JointVector& q) {
   st_ = hal::ArmState{};
   st_.q = q;
   st_.target = q;
-  from_ = q;
-  s_ = 1;
-  sd_ = 0;
+  line_.hold(q);
+  servo_target_ = q;
 }
 
 Status EmuArm::set_target(const JointVector& q) {
   if (st_.fault) return Error::make(Err::hardware, "arm drive faulted");
-  for (int i = 0; i < kArmJoints; ++i) {
-    const auto& j = model_.joints[i];
-    if (!std::isfinite(q[i]) || q[i] < j.lo || q[i] > j.hi)
-      return Error::make(Err::out_of_range, "joint %d target %.4f outside [%.4f, %.4f]", i + 1, q[i], j.lo, j.hi);
-  }
+  MAGPIE_TRY(hal::check_joint_target(model_, q));
   // A new line from where the arm is, keeping what of its speed lies along the new line.
-  double len2 = 0, along = 0;
-  s_vmax_ = s_amax_ = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < kArmJoints; ++i) {
-    const double d = q[i] - st_.q[i];
-    len2 += d * d;
-    along += st_.qd[i] * d;
-    if (std::abs(d) > 1e-12) {
-      s_vmax_ = std::min(s_vmax_, model_.joints[i].vmax / std::abs(d));
-      s_amax_ = std::min(s_amax_, model_.joints[i].amax / std::abs(d));
-    }
-  }
-  from_ = st_.q;
+  line_.start(model_, st_.q, st_.qd, q);
   st_.target = q;
-  s_ = len2 > 0 ? 0 : 1;
-  sd_ = len2 > 0 ? std::clamp(along / len2, 0.0, s_vmax_) : 0;
   return {};
 }
 
 void EmuArm::stop() {
-  st_.target = from_ = st_.q;
-  s_ = 1;
-  sd_ = 0;
+  line_.hold(st_.q);
+  st_.target = st_.q;
   st_.qd = JointVector{};
   st_.moving = false;
 }
@@ -100,25 +81,37 @@ void EmuArm::step(double dt) {
     st_.moving = false;
     return;
   }
-  if (s_ < 1) {
-    // Trapezoidal in s: the fastest speed from which the line can still stop at its end.
-    const double left = 1 - s_;
-    const double v_des = std::min({s_vmax_, std::sqrt(2.0 * s_amax_ * left), left / dt});
-    sd_ += std::clamp(v_des - sd_, -s_amax_ * dt, s_amax_ * dt);
-    s_ += sd_ * dt;
-    if (s_ >= 1) s_ = 1, sd_ = 0;
+  if (servo_) {
+    step_servo(dt);
+    return;
   }
+  line_.step(dt);
   bool moving = false;
   for (int i = 0; i < kArmJoints; ++i) {
     const auto& j = model_.joints[i];
     if (i == frozen_) {  // a frozen joint stays where it is; the others go on along the line
       st_.qd[i] = 0;
     } else {
-      const double d = st_.target[i] - from_[i];
-      st_.q[i] = std::clamp(from_[i] + s_ * d, j.lo, j.hi);
-      st_.qd[i] = sd_ * d;
+      st_.q[i] = std::clamp(line_.position(i), j.lo, j.hi);
+      st_.qd[i] = line_.velocity(i);
     }
     if (std::abs(st_.target[i] - st_.q[i]) > 1e-6 || std::abs(st_.qd[i]) > 1e-6) moving = true;
+  }
+  st_.moving = moving;
+}
+
+void EmuArm::step_servo(double dt) {
+  bool moving = false;
+  for (int i = 0; i < kArmJoints; ++i) {
+    const auto& j = model_.joints[i];
+    const double before = st_.q[i];
+    if (i != frozen_) {
+      const double lim = j.vmax * kMotorHeadroom * dt;
+      st_.q[i] = std::clamp(before + std::clamp(servo_target_[i] - before, -lim, lim), j.lo, j.hi);
+    }
+    st_.qd[i] = (st_.q[i] - before) / dt;
+    st_.target[i] = servo_target_[i];
+    if (std::abs(st_.qd[i]) > 1e-6 || std::abs(servo_target_[i] - st_.q[i]) > 1e-6) moving = true;
   }
   st_.moving = moving;
 }

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <random>
 
+#include "algo/core/joint_line.hpp"
 #include "hal/arm.hpp"
 #include "hal/camera.hpp"
 #include "hal/clock.hpp"
@@ -57,16 +58,23 @@ class EmuArm : public hal::Arm {
   void set_fault(bool f) { st_.fault = f; }
   void set_collision(bool c) { st_.collision = c; }
   void reset(const JointVector& q);
+  // Servo mode: the joints are motors driven one by one (the CAN drives' cyclic set-points)
+  // instead of along the arm's own line; each follows its set-point at up to kMotorHeadroom
+  // times its speed limit, a frozen one not at all.
+  static constexpr double kMotorHeadroom = 1.25;
+  void set_servo_mode(bool on) { servo_ = on; }
+  bool servo_mode() const { return servo_; }
+  void set_servo_target(int j, double q) { servo_target_[j] = q; }
+  double servo_target(int j) const { return servo_target_[j]; }
 
  private:
   ArmModel model_;
   hal::ArmState st_;
   int frozen_ = -1;
-  // The move in progress: q = from_ + s (target - from_), s a trapezoid in time from 0 to 1
-  // whose speed and acceleration limits are the tightest of the joints' for their share.
-  JointVector from_{};
-  double s_ = 1, sd_ = 0;
-  double s_vmax_ = 0, s_amax_ = 0;
+  JointLine line_;  // the move in progress (algo/core/joint_line.hpp)
+  bool servo_ = false;
+  JointVector servo_target_{};
+  void step_servo(double dt);
 };
 
 class EmuGripper : public hal::Gripper {

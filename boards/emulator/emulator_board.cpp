@@ -14,13 +14,19 @@ EmulatorBoard::EmulatorBoard(const EmulatorOptions& opt)
       camera_(kEmulatorBoard.camera, frame_buffer_.data(), clock_),
       storage_(opt.storage_root),
       world_(kEmulatorBoard),
-      view_(std::make_unique<WorldRender>(kEmulatorBoard.camera)) {
+      view_(std::make_unique<WorldRender>(kEmulatorBoard.camera)),
+      can_arm_(kEmulatorBoard.arm) {
   arm_.reset(kEmulatorBoard.arm_home);
   camera_.set_renderer(&EmulatorBoard::on_render, this);
   clock_.set_stepper(&EmulatorBoard::on_step, this);
   // The board's own node table: a failure is a bug in it, and the drives then stay off the bus
   // (the firmware names every node silent).
-  (void)can_drives_.attach(can_link_.b(), kEmulatorBoard.can_nodes);
+  // With the arm over CAN its joints are the drives' motors, and the firmware's end of the bus
+  // carries a CiA 402 master (a failure is again a bug in the table: the arm then reports a
+  // fault and refuses every move).
+  arm_.set_servo_mode(opt.can_arm);
+  (void)can_drives_.attach(can_link_.b(), kEmulatorBoard.can_nodes, opt.can_arm ? &arm_ : nullptr);
+  if (opt.can_arm) (void)can_arm_.attach(can_link_.a(), kEmulatorBoard.can_nodes, 0);
   clock_.set_realtime(opt.realtime);
   clock_.set_stopwatch(opt.stopwatch);
   // The built-in default scene needs no external data; a failure here is a bug in it, and
@@ -60,6 +66,7 @@ void EmulatorBoard::clear_faults() {
   world_.set_grasp_slip_after(0);
   set_storage_cutoff(-1);
   faults_.can_silent_node = 0;
+  faults_.drive_fault_node = 0;
 }
 
 void EmulatorBoard::set_storage_cutoff(long bytes) {
@@ -84,6 +91,7 @@ void EmulatorBoard::on_step(void* ctx, std::uint64_t now_us, double dt) {
 
 void EmulatorBoard::step_physics(std::uint64_t now_us, double dt) {
   can_drives_.set_silent(faults_.can_silent_node);
+  can_drives_.set_drive_fault(faults_.drive_fault_node);
   can_drives_.step(now_us);
   arm_.step(dt);
   world_.step(dt, arm_, gripper_, wheels_.true_pose());
@@ -109,6 +117,7 @@ void EmulatorBoard::describe_faults(char* out, std::size_t n) const {
   if (world_.grasp_slip_after() > 0) add("%sgrasp_slip:%.1fs", len ? "," : "", world_.grasp_slip_after());
   if (faults_.storage_cutoff_bytes >= 0) add("%sstorage_cutoff:%ld", len ? "," : "", faults_.storage_cutoff_bytes);
   if (faults_.can_silent_node > 0) add("%scan_silent:%d", len ? "," : "", faults_.can_silent_node);
+  if (faults_.drive_fault_node > 0) add("%sdrive_fault:%d", len ? "," : "", faults_.drive_fault_node);
   if (len == 0) std::snprintf(out, n, "none");
 }
 

@@ -11,6 +11,7 @@
 #include "boards/emulator/world.hpp"
 #include "boards/emulator/world_render.hpp"
 #include "hal/board.hpp"
+#include "hal/drivers/can_arm.hpp"
 #include "hal/drivers/memory_can.hpp"
 #include "hal/drivers/posix_storage.hpp"
 
@@ -20,6 +21,7 @@ namespace magpie::emu {
 struct EmulatorFaults {
   long storage_cutoff_bytes = -1;  // PosixStorage has no getter: the board remembers it
   int can_silent_node = 0;         // for the CAN drives: the node that stops answering
+  int drive_fault_node = 0;        // a CiA 402 joint drive held in Fault (EMCY 0x2310)
 };
 
 struct EmulatorOptions {
@@ -27,6 +29,29 @@ struct EmulatorOptions {
   bool realtime = false;
   std::string storage_root = "magpie-data";
   Stopwatch stopwatch = Stopwatch::counted;  // devices.hpp: reproducible unless asked for wall
+  // The arm's motion travels over the drive bus: the firmware's CiA 402 master (hal::CanArm)
+  // streams set-points to the emulated joint drives, whose motors move the emulated arm.
+  // Off: the firmware commands the emulated arm through the HAL directly.
+  bool can_arm = false;
+};
+
+// The arm over the CAN drives as the firmware sees it, plus the emulator's collision sense:
+// the world's verdict that a link touches the desk or the object, which no drive reports.
+class EmuCanArmView : public hal::Arm {
+ public:
+  EmuCanArmView(hal::CanArm& arm, const EmuArm& body) : arm_(arm), body_(body) {}
+  const ArmModel& model() const override { return arm_.model(); }
+  hal::ArmState state() const override {
+    hal::ArmState s = arm_.state();
+    s.collision = body_.state().collision;
+    return s;
+  }
+  Status set_target(const JointVector& q) override { return arm_.set_target(q); }
+  void stop() override { arm_.stop(); }
+
+ private:
+  hal::CanArm& arm_;
+  const EmuArm& body_;
 };
 
 class EmulatorBoard : public hal::Board {
@@ -35,11 +60,12 @@ class EmulatorBoard : public hal::Board {
   const hal::BoardDesc& desc() const override { return kEmulatorBoard; }
   hal::Clock& clock() override { return clock_; }
   hal::Camera& camera() override { return camera_; }
-  hal::Arm& arm() override { return arm_; }
+  hal::Arm& arm() override { return opt_.can_arm ? static_cast<hal::Arm&>(can_arm_view_) : arm_; }
   hal::Gripper& gripper() override { return gripper_; }
   hal::Wheels& wheels() override { return wheels_; }
   hal::Storage& storage() override { return storage_; }
   hal::CanBus* drive_bus() override { return &can_link_.a(); }
+  hal::canopen::Cia402Master* drive_master() override { return opt_.can_arm ? &can_arm_.master() : nullptr; }
   void describe(char* out, std::size_t n) const override;
 
   // Emulator-only access for tests, faults and the world.
@@ -48,6 +74,8 @@ class EmulatorBoard : public hal::Board {
   EmuWheels& emu_wheels() { return wheels_; }
   EmuCamera& emu_camera() { return camera_; }
   EmuCanDrives& can_drives() { return can_drives_; }
+  hal::CanArm& can_arm() { return can_arm_; }
+  bool arm_over_can() const { return opt_.can_arm; }
   SimClock& sim_clock() { return clock_; }
   hal::PosixStorage& posix_storage() { return storage_; }
   std::uint64_t seed() const { return opt_.seed; }
@@ -61,6 +89,7 @@ class EmulatorBoard : public hal::Board {
   void clear_faults();
   void set_storage_cutoff(long bytes);
   void set_can_silent_node(int node) { faults_.can_silent_node = node; }
+  void set_drive_fault_node(int node) { faults_.drive_fault_node = node; }
   const EmulatorFaults& faults() const { return faults_; }
   // Whether the scene's site map reached storage at the last load_scene().
   const Status& site_write() const { return site_write_; }
@@ -87,6 +116,8 @@ class EmulatorBoard : public hal::Board {
   // The drives' CAN bus: end a is the firmware's (drive_bus()), end b the drives'.
   hal::MemoryCanLink can_link_;
   EmuCanDrives can_drives_;
+  hal::CanArm can_arm_;
+  EmuCanArmView can_arm_view_{can_arm_, arm_};
 };
 
 }  // namespace magpie::emu

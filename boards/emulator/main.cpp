@@ -43,6 +43,7 @@ int run(int argc, char** argv) {
   eo.seed = opt->seed;
   eo.realtime = opt->realtime;
   eo.storage_root = opt->out;
+  eo.can_arm = opt->arm == "can";
   eo.stopwatch = opt->stopwatch == "wall"     ? magpie::emu::Stopwatch::wall
                  : opt->stopwatch == "thread" ? magpie::emu::Stopwatch::thread
                                               : magpie::emu::Stopwatch::counted;

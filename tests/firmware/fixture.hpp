@@ -11,8 +11,13 @@
 namespace magpie::test {
 
 struct Booted {
-  explicit Booted(std::uint64_t seed = 1, const std::string& storage = "test-tmp/storage")
-      : board(emu::EmulatorOptions{seed, false, storage}), emu_console(board), fw(board) {}
+  explicit Booted(std::uint64_t seed = 1, const std::string& storage = "test-tmp/storage", bool can_arm = false)
+      : board(options(seed, storage, can_arm)), emu_console(board), fw(board) {}
+  static emu::EmulatorOptions options(std::uint64_t seed, const std::string& storage, bool can_arm) {
+    emu::EmulatorOptions o{seed, false, storage};
+    o.can_arm = can_arm;
+    return o;
+  }
 
   // Returns false (and fills why) if any init stage fails.
   bool boot(std::string& why) {

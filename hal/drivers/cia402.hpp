@@ -1,0 +1,147 @@
+// CiA 402 (the CANopen drive profile) over CiA 301: the pieces a master needs to bring servo
+// drives to Operation enabled in cyclic synchronous position mode and to stream set-points.
+//
+// COB-IDs (the predefined connection set): SYNC 0x080, EMCY 0x080 + node, TPDO1 0x180 + node,
+// RPDO1 0x200 + node, SDO server->client 0x580 + node, client->server 0x600 + node.
+// The fixed PDO map (both 6 bytes, little-endian, sent and sampled on SYNC):
+//   RPDO1 (master -> drive): controlword 0x6040 (u16), target position 0x607A (i32, counts)
+//   TPDO1 (drive -> master): statusword 0x6041 (u16), position actual value 0x6064 (i32, counts)
+// Mode of operation 0x6060 is set once by an expedited SDO download (8 = cyclic synchronous
+// position); EMCY frames carry an error code (u16), the error register (u8) and 5 vendor bytes.
+#pragma once
+#include <cstdint>
+#include <optional>
+
+#include "hal/can.hpp"
+
+namespace magpie::hal::canopen {
+
+inline constexpr std::uint32_t kSyncId = 0x080;
+inline constexpr std::uint32_t kEmcyBase = 0x080;
+inline constexpr std::uint32_t kTpdo1Base = 0x180;
+inline constexpr std::uint32_t kRpdo1Base = 0x200;
+inline constexpr std::uint32_t kSdoReplyBase = 0x580;
+inline constexpr std::uint32_t kSdoRequestBase = 0x600;
+
+inline constexpr std::uint16_t kObjControlword = 0x6040;
+inline constexpr std::uint16_t kObjStatusword = 0x6041;
+inline constexpr std::uint16_t kObjModeOfOperation = 0x6060;
+inline constexpr std::int8_t kModeCsp = 8;  // cyclic synchronous position
+
+// EMCY error codes the drives here raise (CiA 301 / CiA 402).
+inline constexpr std::uint16_t kEmcyNoError = 0x0000;
+inline constexpr std::uint16_t kEmcyOverCurrent = 0x2310;
+inline constexpr std::uint16_t kEmcyFollowingError = 0x8611;
+// SDO abort codes (CiA 301).
+inline constexpr std::uint32_t kAbortTimeout = 0x05040000;
+inline constexpr std::uint32_t kAbortCommand = 0x05040001;
+inline constexpr std::uint32_t kAbortNoObject = 0x06020000;
+inline constexpr std::uint32_t kAbortValueRange = 0x06090030;
+const char* sdo_abort_text(std::uint32_t code);
+
+// ---- the power drive system state machine (statusword 0x6041, controlword 0x6040) -----------
+enum class PowerState : std::uint8_t {
+  not_ready,
+  switch_on_disabled,
+  ready_to_switch_on,
+  switched_on,
+  operation_enabled,
+  quick_stop_active,
+  fault_reaction_active,
+  fault,
+};
+const char* power_state_name(PowerState s);
+
+// Statusword bits 0-3, 5, 6 give the state (bit 4 voltage enabled, bit 9 remote and bits 10-15
+// are left out); a statusword no state matches gives nothing.
+struct StateCode {
+  std::uint16_t mask, value;
+  PowerState state;
+};
+inline constexpr StateCode kStateCodes[] = {
+    {0x004F, 0x0000, PowerState::not_ready},
+    {0x004F, 0x0040, PowerState::switch_on_disabled},
+    {0x006F, 0x0021, PowerState::ready_to_switch_on},
+    {0x006F, 0x0023, PowerState::switched_on},
+    {0x006F, 0x0027, PowerState::operation_enabled},
+    {0x006F, 0x0007, PowerState::quick_stop_active},
+    {0x004F, 0x000F, PowerState::fault_reaction_active},
+    {0x004F, 0x0008, PowerState::fault},
+};
+std::optional<PowerState> decode_statusword(std::uint16_t sw);
+inline constexpr std::uint16_t kStatusRemote = 0x0200;          // bit 9
+inline constexpr std::uint16_t kStatusFollowing = 0x1000;       // bit 12 in CSP: drive follows the target
+inline constexpr std::uint16_t kStatusFollowingError = 0x2000;  // bit 13 in CSP
+
+// Controlword commands (CiA 402 table "device control commands").
+inline constexpr std::uint16_t kCwDisableVoltage = 0x0000;
+inline constexpr std::uint16_t kCwQuickStop = 0x0002;
+inline constexpr std::uint16_t kCwShutdown = 0x0006;
+inline constexpr std::uint16_t kCwSwitchOn = 0x0007;  // also "disable operation" from Operation enabled
+inline constexpr std::uint16_t kCwEnableOperation = 0x000F;
+inline constexpr std::uint16_t kCwFaultReset = 0x0080;  // acts on the rising edge of bit 7
+
+// The walk to Operation enabled: in each state, the command that takes the drive one step on.
+// Fault is left by a fault reset (the master sends 0 between attempts, so each one is an edge);
+// Fault reaction active and Not ready pass on their own.
+struct WalkStep {
+  PowerState state;
+  std::uint16_t controlword;
+};
+inline constexpr WalkStep kWalkToEnabled[] = {
+    {PowerState::not_ready, kCwDisableVoltage},
+    {PowerState::switch_on_disabled, kCwShutdown},
+    {PowerState::ready_to_switch_on, kCwSwitchOn},
+    {PowerState::switched_on, kCwEnableOperation},
+    {PowerState::operation_enabled, kCwEnableOperation},
+    {PowerState::quick_stop_active, kCwDisableVoltage},
+    {PowerState::fault_reaction_active, kCwDisableVoltage},
+    {PowerState::fault, kCwFaultReset},
+};
+std::uint16_t walk_controlword(PowerState s);
+
+// What a drive does with a controlword in a state (the drive side of the same table, for the
+// emulator's drives): the next state, or the same one if the command does not apply.
+PowerState apply_controlword(PowerState s, std::uint16_t cw, std::uint16_t previous_cw);
+
+// ---- frames -------------------------------------------------------------------------------
+CanFrame sync_frame();
+struct Pdo {
+  std::uint8_t node;
+  std::uint16_t word;     // controlword (RPDO1) or statusword (TPDO1)
+  std::int32_t position;  // target (RPDO1) or position actual (TPDO1) [counts]
+};
+CanFrame rpdo1_frame(const Pdo& p);
+CanFrame tpdo1_frame(const Pdo& p);
+// A well-formed PDO on base + node (11-bit, 6 bytes, node 1..127), else nothing.
+std::optional<Pdo> parse_pdo(const CanFrame& f, std::uint32_t base);
+
+struct Emcy {
+  std::uint8_t node;
+  std::uint16_t code;
+  std::uint8_t error_register;
+};
+CanFrame emcy_frame(const Emcy& e);
+std::optional<Emcy> parse_emcy(const CanFrame& f);
+
+// Expedited SDO: a download (write) of 1, 2 or 4 bytes, and the server's reply.
+struct SdoWrite {
+  std::uint8_t node;
+  std::uint16_t index;
+  std::uint8_t subindex;
+  std::uint32_t value;
+  std::uint8_t size;  // 1, 2 or 4
+};
+CanFrame sdo_write_frame(const SdoWrite& w);
+std::optional<SdoWrite> parse_sdo_write(const CanFrame& f);  // server side; nothing if not an expedited download
+struct SdoReply {
+  std::uint8_t node;
+  std::uint16_t index;
+  std::uint8_t subindex;
+  bool abort;
+  std::uint32_t abort_code;
+};
+CanFrame sdo_reply_frame(const SdoReply& r);
+std::optional<SdoReply> parse_sdo_reply(const CanFrame& f);
+
+}  // namespace magpie::hal::canopen

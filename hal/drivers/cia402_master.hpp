@@ -1,0 +1,104 @@
+// A small CiA 402 master: it brings each drive to Operation enabled in cyclic synchronous
+// position mode and exchanges the fixed PDOs (cia402.hpp) once per SYNC cycle.
+//
+// Per drive: wait until its heartbeat says operational and a TPDO was heard; set the mode of
+// operation (SDO write 0x6060 = 8; an abort or no reply after the tries is an error value);
+// walk the power state machine with the controlword table (fault reset on a fault, bounded
+// resets, a timeout); then stream targets. A drive that leaves Operation enabled, raises EMCY or
+// falls silent is faulted, named, and stays so until enable() walks it up again.
+#pragma once
+#include <cstdint>
+
+#include "hal/can.hpp"
+#include "hal/drivers/canopen_nmt.hpp"
+#include "hal/drivers/cia402.hpp"
+
+namespace magpie::hal::canopen {
+
+struct Cia402DriveDesc {
+  std::uint8_t node;
+  const char* name;
+  double counts_per_unit;  // position counts per radian (or metre)
+};
+
+struct Cia402Timing {
+  std::uint32_t cycle_us = 10000;          // SYNC period
+  std::uint32_t sdo_timeout_us = 100000;   // per SDO try
+  int sdo_tries = 3;
+  std::uint32_t enable_timeout_us = 500000;  // mode set -> Operation enabled
+  int fault_resets = 3;                      // per walk
+};
+
+class Cia402Master {
+ public:
+  static constexpr int kMaxDrives = 8;
+  enum class Phase : std::uint8_t { waiting, set_mode, enabling, enabled, faulted, failed };
+  static const char* phase_name(Phase p);
+  struct Drive {
+    Cia402DriveDesc desc{};
+    Phase phase = Phase::waiting;
+    bool pdo_heard = false;
+    bool silent = false;
+    std::uint16_t statusword = 0;
+    PowerState state = PowerState::not_ready;
+    std::int32_t position = 0;  // position actual [counts]
+    std::int32_t target = 0;    // last target sent [counts]
+    std::uint16_t controlword = 0;
+    std::int8_t mode = 0;       // as the drive confirmed it (SDO reply)
+    std::uint16_t emcy_code = 0;
+    std::uint32_t emcy_count = 0;
+    std::uint32_t faults = 0;   // times it left Operation enabled or failed its bring-up
+    bool sdo_pending = false;
+    int sdo_tries = 0;
+    std::uint64_t sdo_sent_us = 0;
+    int resets = 0;
+    std::uint64_t phase_since_us = 0;
+    bool fault_new = false;     // to report once (take_new_fault)
+    Error error{};              // why it faulted or failed (code none otherwise)
+  };
+  // Runs between the received frames and the SYNC cycle's sends (the arm's set-points).
+  using CycleClient = void (*)(void* ctx, std::uint64_t now_us);
+
+  Status attach(CanBus& bus, const Cia402DriveDesc* drives, int count, const Cia402Timing& timing, std::uint64_t now_us);
+  void set_client(CycleClient fn, void* ctx) { client_ = fn; client_ctx_ = ctx; }
+  // One tick, after the bus delivered what it received: bring-up, silence, and when a SYNC
+  // cycle is due the client's set-points, the RPDOs and the SYNC.
+  void cycle(std::uint64_t now_us, const HeartbeatMonitor& nodes);
+  // Walk every drive not enabled up again (after a fault, a failed bring-up, a silence).
+  void enable(std::uint64_t now_us);
+  void set_target(int i, double units);
+  double position(int i) const { return drives_[i].position / drives_[i].desc.counts_per_unit; }
+  bool all_enabled() const;
+  // The first drive faulted, failed or silent, or -1.
+  int first_fault() const;
+  // A drive that faulted since the last call, once, or -1.
+  int take_new_fault();
+  int count() const { return count_; }
+  const Drive& drive(int i) const { return drives_[i]; }
+  const Cia402Timing& timing() const { return timing_; }
+  std::uint32_t bad_frames() const { return bad_frames_; }      // malformed PDO/EMCY/SDO, bad statusword
+  std::uint32_t unknown_frames() const { return unknown_; }     // well-formed, from a node not driven here
+  std::uint32_t tx_dropped() const { return tx_dropped_; }
+  std::uint64_t sync_count() const { return syncs_; }
+
+ private:
+  static void on_tpdo(void* ctx, const CanFrame& f);
+  static void on_emcy(void* ctx, const CanFrame& f);
+  static void on_sdo(void* ctx, const CanFrame& f);
+  Drive* find(std::uint8_t node);
+  void fail(Drive& d, Phase p, const Error& why);
+  void step_drive(Drive& d, std::uint64_t now_us);
+  void send_mode(Drive& d, std::uint64_t now_us);
+  void send(const CanFrame& f);
+
+  CanBus* bus_ = nullptr;
+  Drive drives_[kMaxDrives];
+  int count_ = 0;
+  Cia402Timing timing_;
+  std::uint64_t next_sync_us_ = 0, now_us_ = 0, syncs_ = 0;
+  std::uint32_t bad_frames_ = 0, unknown_ = 0, tx_dropped_ = 0;
+  CycleClient client_ = nullptr;
+  void* client_ctx_ = nullptr;
+};
+
+}  // namespace magpie::hal::canopen

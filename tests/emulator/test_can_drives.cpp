@@ -1,0 +1,192 @@
+// The arm over the CAN drives: the firmware's CiA 402 master streams the joint-synchronous line
+// as cyclic synchronous position set-points, the emulated joint drives follow them, and faults
+// (a following error, a drive fault, a silent drive) stop the robot by name. Where the joints
+// end is judged by the emulator's own arm, not by what the firmware reports.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "tests/firmware/fixture.hpp"
+
+using namespace magpie;
+using magpie::test::Booted;
+using magpie::test::final_line;
+namespace co = magpie::hal::canopen;
+
+namespace {
+bool starts(const std::string& s, const char* p) { return s.rfind(p, 0) == 0; }
+}  // namespace
+
+TEST_CASE("can arm: a console arm move goes over the drive bus and the emulated joints end where commanded") {
+  Booted b(1, "test-tmp/can-arm-move", true);
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send("wait 0.3");
+  const std::string drives = b.send("drives");
+  CHECK(starts(final_line(drives), "ok drives 6 enabled=6 faulted=0 cycle_ms=10"));
+  CHECK(drives.find("drive 2 joint2 phase=enabled state=operation_enabled sw=0x1237 cw=0x000F mode=8") != std::string::npos);
+  const auto* servo = b.board.can_drives().servo_of(4);
+  REQUIRE(servo != nullptr);
+  CHECK(servo->state == co::PowerState::operation_enabled);
+  CHECK(servo->mode == co::kModeCsp);
+  const std::uint32_t rpdos_before = servo->rpdos;
+
+  const JointVector goal{0.4, -0.3, -1.2, 0.5, 1.2, -0.4};
+  const JointVector start = b.board.emu_arm().state().q;
+  CHECK(final_line(b.send("arm 0.4 -0.3 -1.2 0.5 1.2 -0.4")) == "ok arm target=0.4000,-0.3000,-1.2000,0.5000,1.2000,-0.4000");
+  // Half-way through, the emulated joints stand on one line: the same fraction for each.
+  for (int i = 0; i < 40; ++i) b.fw.tick();
+  const JointVector mid = b.board.emu_arm().state().q;
+  const double f0 = (mid[2] - start[2]) / (goal[2] - start[2]);
+  CHECK(f0 > 0.05);
+  CHECK(f0 < 0.95);
+  for (int j = 0; j < kArmJoints; ++j)
+    if (std::abs(goal[j] - start[j]) > 0.1) CHECK((mid[j] - start[j]) / (goal[j] - start[j]) == Approx(f0).margin(0.03));
+  CHECK(final_line(b.send("wait arm 5")).rfind("ok", 0) == 0);
+  const hal::ArmState truth = b.board.emu_arm().state();
+  for (int j = 0; j < kArmJoints; ++j) CHECK(truth.q[j] == Approx(goal[j]).margin(2e-5));
+  CHECK(servo->rpdos > rpdos_before + 30);  // one per 10 ms cycle through the move
+  CHECK(final_line(b.send("status")).find("arm=still") != std::string::npos);
+  // The firmware's report is the drives' position actual: within a count or two of the truth.
+  const hal::ArmState seen = b.fw.board().arm().state();
+  for (int j = 0; j < kArmJoints; ++j) CHECK(seen.q[j] == Approx(truth.q[j]).margin(2e-5));
+  CHECK(final_line(b.send("drives")).find("faulted=0") != std::string::npos);
+  CHECK(b.fw.board().drive_master()->bad_frames() == 0);
+}
+
+TEST_CASE("can arm: a frozen joint is a following error with EMCY 0x8611 and the robot stops until reset") {
+  Booted b(1, "test-tmp/can-arm-following", true);
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send("wait 0.3");
+  CHECK(starts(final_line(b.send("fault inject joint_freeze 2")), "ok"));
+  CHECK(starts(final_line(b.send("arm 0 -0.2 -0.9 0 1.5 0")), "ok arm"));
+  const std::string during = b.send("wait 1");
+  CHECK(during.find("# alarm drive node 2 (joint2) EMCY 0x8611 following error register 0x21") != std::string::npos);
+  CHECK(during.find("# alarm estop (drive node 2 (joint2) EMCY 0x8611") != std::string::npos);
+  CHECK(final_line(b.send("status")).find("state=estop") != std::string::npos);
+  CHECK(b.board.can_drives().servo_of(2)->state == co::PowerState::fault);
+  CHECK((b.board.can_drives().statusword_of(2) & co::kStatusFollowingError) != 0);
+  CHECK(b.fw.board().arm().state().fault);
+  // The other joints hold where they stood: nothing moves after the stop.
+  const JointVector held = b.board.emu_arm().state().q;
+  b.send("wait 0.5");
+  for (int j = 0; j < kArmJoints; ++j) CHECK(b.board.emu_arm().state().q[j] == Approx(held[j]).margin(1e-9));
+  const std::string d = b.send("drives");
+  CHECK(d.find("drive 2 joint2 phase=faulted state=fault") != std::string::npos);
+  CHECK(d.find("emcy=0x8611 emcys=1 faults=1 error=drive node 2 (joint2) EMCY 0x8611") != std::string::npos);
+  CHECK(b.fw.board().arm().set_target(b.board.desc().arm_home).message() ==
+        std::string("arm refused: drive node 2 (joint2) EMCY 0x8611 following error register 0x21"));
+
+  CHECK(starts(final_line(b.send("fault clear")), "ok"));
+  CHECK(starts(final_line(b.send("drives enable")), "ok drives enable"));
+  b.send("wait 0.3");
+  CHECK(starts(final_line(b.send("drives")), "ok drives 6 enabled=6 faulted=0"));
+  CHECK(final_line(b.send("resume")) == "ok resume");
+  CHECK(starts(final_line(b.send("arm home")), "ok arm"));
+  CHECK(starts(final_line(b.send("wait arm 5")), "ok"));
+  for (int j = 0; j < kArmJoints; ++j)
+    CHECK(b.board.emu_arm().state().q[j] == Approx(b.board.desc().arm_home[j]).margin(2e-5));
+}
+
+TEST_CASE("can arm: a drive fault raises EMCY 0x2310 and a fault reset fails while it stays") {
+  Booted b(1, "test-tmp/can-arm-drive-fault", true);
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send("wait 0.3");
+  CHECK(starts(final_line(b.send("fault inject drive_fault 5")), "ok fault injected drive_fault faults=drive_fault:5"));
+  const std::string during = b.send("wait 0.1");
+  CHECK(during.find("# alarm drive node 5 (joint5) EMCY 0x2310 register 0x21") != std::string::npos);
+  CHECK(final_line(b.send("arm home")).rfind("error:6", 0) == 0);  // estopped
+  CHECK(starts(final_line(b.send("drives enable")), "ok"));
+  const std::string walk = b.send("wait 0.5");
+  CHECK(walk.find("# alarm drive node 5 (joint5) still in fault after 3 fault resets (EMCY 0x2310)") != std::string::npos);
+  CHECK(b.send("drives").find("drive 5 joint5 phase=failed state=fault") != std::string::npos);
+  CHECK(final_line(b.send("fault inject drive_fault 8")).rfind("error:10", 0) == 0);  // a wheel: no CiA 402 drive
+}
+
+TEST_CASE("can arm: a silent joint drive faults the arm by name and a move is refused") {
+  Booted b(1, "test-tmp/can-arm-silent", true);
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send("wait 0.3");
+  CHECK(starts(final_line(b.send("fault inject can_silent 3")), "ok"));
+  const std::string during = b.send("wait 0.5");
+  CHECK(during.find("# alarm CAN node 3 (joint3) silent: no heartbeat for 350 ms") != std::string::npos);
+  CHECK(during.find("# alarm drive node 3 (joint3) silent: no heartbeat for 350 ms") != std::string::npos);
+  CHECK(b.fw.board().arm().state().fault);
+  CHECK(b.fw.board().arm().set_target(b.board.desc().arm_home).code() == Err::hardware);
+  CHECK(final_line(b.send("status")).find("arm=fault") != std::string::npos);
+}
+
+TEST_CASE("emulated joint drive: SDO aborts for anything but CSP, and a set-point jump is a following error") {
+  hal::MemoryCanLink link;
+  emu::EmuArm arm(emu::kEmulatorBoard.arm);
+  arm.reset(emu::kEmulatorBoard.arm_home);
+  arm.set_servo_mode(true);
+  emu::EmuCanDrives drives;
+  REQUIRE(drives.attach(link.b(), emu::kEmulatorBoard.can_nodes, &arm).ok());
+  std::vector<hal::CanFrame> got;
+  REQUIRE(link.a().subscribe(0, 0, [](void* ctx, const hal::CanFrame& f) { static_cast<std::vector<hal::CanFrame>*>(ctx)->push_back(f); }, &got).ok());
+  std::uint64_t now = 0;
+  auto step = [&](const std::vector<hal::CanFrame>& out) {
+    for (const auto& f : out) REQUIRE(link.a().send(f).ok());
+    link.a().run(64, 0);
+    now += 5000;
+    drives.step(now);
+    arm.step(0.005);
+    link.a().run(0, 64);
+  };
+  step({});  // boot-up messages
+  step({co::nmt_frame(co::NmtCommand::start, 0)});
+  got.clear();
+  step({co::sdo_write_frame({1, co::kObjModeOfOperation, 0, 1, 1}), co::sdo_write_frame({1, 0x6081, 0, 5, 4}),
+        co::sdo_write_frame({1, co::kObjModeOfOperation, 0, 8, 1})});
+  std::vector<co::SdoReply> replies;
+  for (const auto& f : got)
+    if (auto r = co::parse_sdo_reply(f)) replies.push_back(*r);
+  REQUIRE(replies.size() == 3);
+  CHECK(replies[0].abort);
+  CHECK(replies[0].abort_code == co::kAbortValueRange);
+  CHECK(replies[1].abort);
+  CHECK(replies[1].abort_code == co::kAbortNoObject);
+  CHECK_FALSE(replies[2].abort);
+  CHECK(drives.servo_of(1)->mode == co::kModeCsp);
+  // Walk node 1 up; each SYNC answers with statusword and position actual.
+  const double cpr = emu::kJointCountsPerRad;
+  const auto here = static_cast<std::int32_t>(std::lround(arm.state().q[0] * cpr));
+  for (std::uint16_t cw : {co::kCwShutdown, co::kCwSwitchOn, co::kCwEnableOperation})
+    step({co::rpdo1_frame({1, cw, here}), co::sync_frame()});
+  CHECK(drives.servo_of(1)->state == co::PowerState::operation_enabled);
+  got.clear();
+  step({co::rpdo1_frame({1, co::kCwEnableOperation, here + 1000}), co::sync_frame()});
+  bool tpdo = false;
+  for (const auto& f : got)
+    if (auto p = co::parse_pdo(f, co::kTpdo1Base); p && p->node == 1) {
+      tpdo = true;
+      CHECK(co::decode_statusword(p->word) == co::PowerState::operation_enabled);
+      CHECK(p->position == here);  // sampled at SYNC
+    }
+  CHECK(tpdo);
+  step({});
+  CHECK(arm.state().q[0] == Approx((here + 1000) / cpr).margin(1e-6));  // 1000 counts: within one step
+  // A jump of 0.5 rad: the motor cannot follow, the drive faults and says so.
+  got.clear();
+  step({co::rpdo1_frame({1, co::kCwEnableOperation, here + static_cast<std::int32_t>(0.5 * cpr)}), co::sync_frame()});
+  step({});
+  step({});
+  CHECK(drives.servo_of(1)->state == co::PowerState::fault);
+  CHECK(drives.servo_of(1)->following_error);
+  bool emcy = false;
+  for (const auto& f : got)
+    if (auto e = co::parse_emcy(f); e && e->node == 1) emcy = e->code == co::kEmcyFollowingError;
+  CHECK(emcy);
+  const double stopped = arm.state().q[0];
+  step({co::rpdo1_frame({1, co::kCwEnableOperation, here}), co::sync_frame()});
+  CHECK(arm.state().q[0] == Approx(stopped).margin(1e-12));  // a faulted drive follows nothing
+  // A short RPDO is dropped by the drive.
+  hal::CanFrame bad = co::rpdo1_frame({1, co::kCwFaultReset, here});
+  bad.dlc = 3;
+  step({bad});
+  CHECK(drives.servo_of(1)->state == co::PowerState::fault);
+}
