@@ -123,11 +123,14 @@ Status cmd_drives(void* ctx, const Args& a, Reply& out, Pending&) {
     const Master::Drive& d = m->drive(i);
     enabled += d.phase == Master::Phase::enabled ? 1 : 0;
     faulted += (d.phase == Master::Phase::faulted || d.phase == Master::Phase::failed) ? 1 : 0;
-    out.line("drive %d %s phase=%s state=%s sw=0x%04X cw=0x%04X mode=%d pos=%d (%.5f) target=%d emcy=0x%04X emcys=%u faults=%u%s%s",
-             d.desc.node, d.desc.name, Master::phase_name(d.phase),
-             d.pdo_heard ? hal::canopen::power_state_name(d.state) : "unheard", d.statusword, d.controlword, d.mode,
-             d.position, m->position(i), d.target, d.emcy_code, d.emcy_count, d.faults,
-             d.error.code != Err::ok ? " error=" : "", d.error.code != Err::ok ? d.error.text : "");
+    // In two parts: glibc's printf takes a heap buffer for a format with this many fields.
+    char head[128];
+    std::snprintf(head, sizeof head, "drive %d %s phase=%s state=%s sw=0x%04X cw=0x%04X mode=%d", d.desc.node,
+                  d.desc.name, Master::phase_name(d.phase), d.pdo_heard ? hal::canopen::power_state_name(d.state) : "unheard",
+                  d.statusword, d.controlword, d.mode);
+    out.line("%s pos=%d (%.5f) target=%d emcy=0x%04X emcys=%u faults=%u%s%s", head, d.position, m->position(i), d.target,
+             d.emcy_code, d.emcy_count, d.faults, d.error.code != Err::ok ? " error=" : "",
+             d.error.code != Err::ok ? d.error.text : "");
   }
   out.summary("drives %d enabled=%d faulted=%d cycle_ms=%u syncs=%llu bad_frames=%u unknown_frames=%u tx_dropped=%u",
               m->count(), enabled, faulted, m->timing().cycle_us / 1000, static_cast<unsigned long long>(m->sync_count()),

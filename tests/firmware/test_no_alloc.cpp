@@ -43,19 +43,22 @@ void operator delete[](void* p, std::size_t) noexcept { __libc_free(p); }
 
 using magpie::test::Booted;
 
-TEST_CASE("no heap allocation in 10,000 ticks after freeze, with motion, telemetry, console and a job") {
-  Booted b;
+namespace {
+void check_no_alloc_window(bool can_arm) {
+  Booted b(1, "test-tmp/storage", can_arm);
   std::string why;
   REQUIRE(b.boot(why));
   // Warm up outside the counted window: first replies, first job start.
   b.send("telem on 20");
+  b.send("wait 0.2");  // the CAN drives come up
   b.send("arm 0.5 -0.4 -0.7 0.1 1.2 0.3");
   b.send("gripper close 30");
   b.send("base 0.3 0.2 40");
   b.send("job checksum 1024");
   b.port.take_output();
   // Lines queued for the console to answer inside the counted window.
-  b.port.push("status\ntasks\nmem\nversion\nbogus line\narm\ngripper\nbase\n");
+  b.port.push("status\ntasks\nmem\nversion\nbogus line\narm\ngripper\nbase\ncan\n");
+  if (can_arm) b.port.push("drives\narm home\n");
   const long before = g_allocs.load();
   // The memory port's output buffer is reserved up front (1 MiB): it is read after the window.
   for (int i = 0; i < 10000; ++i) b.fw.tick();
@@ -68,4 +71,15 @@ TEST_CASE("no heap allocation in 10,000 ticks after freeze, with motion, telemet
   CHECK(out.find("error:2 unknown command 'bogus'") != std::string::npos);
   CHECK(out.find("# telem ") != std::string::npos);
   CHECK_FALSE(b.fw.job_running());
+  if (can_arm) {
+    CHECK(out.find("ok drives 6 enabled=6 faulted=0") != std::string::npos);
+    CHECK(b.fw.board().drive_master()->sync_count() > 900);  // the CiA 402 cycle ran throughout
+  }
 }
+}  // namespace
+
+TEST_CASE("no heap allocation in 10,000 ticks after freeze, with motion, telemetry, console and a job") {
+  check_no_alloc_window(false);
+}
+
+TEST_CASE("no heap allocation in 10,000 ticks with the arm over the CiA 402 drives") { check_no_alloc_window(true); }
