@@ -126,10 +126,10 @@ Status cmd_drives(void* ctx, const Args& a, Reply& out, Pending&) {
     // In two parts: glibc's printf takes a heap buffer for a format with this many fields.
     char head[128];
     std::snprintf(head, sizeof head, "drive %d %s phase=%s state=%s sw=0x%04X cw=0x%04X mode=%d", d.desc.node,
-                  d.desc.name, Master::phase_name(d.phase), d.pdo_heard ? hal::canopen::power_state_name(d.state) : "unheard",
+                  d.desc.name, Master::phase_name(d.phase), d.pdo_heard() ? hal::canopen::power_state_name(d.state) : "unheard",
                   d.statusword, d.controlword, d.mode);
-    out.line("%s pos=%d (%.5f) target=%d emcy=0x%04X emcys=%u faults=%u%s%s", head, d.position, m->position(i), d.target,
-             d.emcy_code, d.emcy_count, d.faults, d.error.code != Err::ok ? " error=" : "",
+    out.line("%s pos=%d (%.5f) vel=%d target=%d emcy=0x%04X emcys=%u faults=%u%s%s", head, d.position, m->position(i),
+             d.velocity, d.target, d.emcy_code, d.emcy_count, d.faults, d.error.code != Err::ok ? " error=" : "",
              d.error.code != Err::ok ? d.error.text : "");
   }
   out.summary("drives %d enabled=%d faulted=%d cycle_ms=%u syncs=%llu bad_frames=%u unknown_frames=%u tx_dropped=%u",

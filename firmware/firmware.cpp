@@ -158,9 +158,10 @@ void Firmware::task_watchdog() {
 // Received frames first, then the CiA 402 master's cycle (bring-up, set-points, SYNC), then
 // what it queued goes out, so set-points computed from this tick's TPDOs leave this tick.
 void Firmware::watch_drive_nodes() {
-  // 9 heartbeats every 100 ms, and per 10 ms CiA 402 cycle 6 TPDOs in, 6 RPDOs and SYNC out
-  // (plus SDO replies while the drives come up).
-  constexpr int kFramesPerTick = 24;
+  // 9 heartbeats every 100 ms, and per 10 ms CiA 402 cycle 12 TPDOs in (TPDO1 and TPDO2 of
+  // each joint drive), 12 RPDOs and SYNC out, with room for a console sharing the bus (10
+  // frames each way per 10 ms) and EMCYs: a cycle's TPDOs are all in before the master runs.
+  constexpr int kFramesPerTick = 32;
   const std::uint64_t now = board_.clock().now_us();
   drive_nodes_.set_now(now);
   drive_bus_->run(0, kFramesPerTick);

@@ -26,7 +26,8 @@ Status EmuCanDrives::attach(hal::MemoryCanEnd& bus, const hal::CanNodesDesc& nod
   }
   MAGPIE_TRY(bus.subscribe(co::kNmtId, 0x7FF, &EmuCanDrives::on_nmt, this));
   MAGPIE_TRY(bus.subscribe(co::kSyncId, 0x7FF, &EmuCanDrives::on_sync, this));
-  MAGPIE_TRY(bus.subscribe(co::kRpdo1Base, 0x780, &EmuCanDrives::on_rpdo, this));
+  MAGPIE_TRY(bus.subscribe(co::kRpdo1Base, 0x780, &EmuCanDrives::on_rpdo1, this));
+  MAGPIE_TRY(bus.subscribe(co::kRpdo2Base, 0x780, &EmuCanDrives::on_rpdo2, this));
   return bus.subscribe(co::kSdoRequestBase, 0x780, &EmuCanDrives::on_sdo, this);
 }
 
@@ -111,22 +112,40 @@ void EmuCanDrives::on_sync(void* ctx, const hal::CanFrame& f) {
     Node& n = self->nodes_[i];
     if (n.joint < 0 || !self->hears(n) || n.state != NmtState::operational) continue;
     ++n.servo.syncs;
-    const double q = self->arm_->state().q[n.joint];
-    const auto counts = static_cast<std::int32_t>(std::lround(q * n.counts_per_unit));
-    (void)self->bus_->send(co::tpdo1_frame(co::Pdo{n.id, self->statusword(n), counts}));
+    const hal::ArmState a = self->arm_->state();
+    const double q = a.q[n.joint];
+    Servo& s = n.servo;
+    double v = a.qd[n.joint];  // the first SYNC: the motor's own
+    if (s.synced && self->now_us_ > s.sync_us) v = (q - s.sync_q) / ((self->now_us_ - s.sync_us) * 1e-6);
+    s.synced = true;
+    s.sync_q = q;
+    s.sync_us = self->now_us_;
+    const auto counts = [&](double x) { return static_cast<std::int32_t>(std::lround(x * n.counts_per_unit)); };
+    (void)self->bus_->send(co::tpdo1_frame(co::StatusPdo{n.id, self->statusword(n), s.mode}));
+    (void)self->bus_->send(co::tpdo2_frame(co::ActualPdo{n.id, counts(q), counts(v)}));
   }
 }
 
-void EmuCanDrives::on_rpdo(void* ctx, const hal::CanFrame& f) {
+// The servo drive a PDO is for, if it takes PDOs now (operational and heard), or nullptr.
+EmuCanDrives::Node* EmuCanDrives::pdo_target(std::uint8_t id) {
+  Node* n = find(id);
+  if (n == nullptr || n->joint < 0 || !hears(*n) || n->state != NmtState::operational) return nullptr;
+  return n;
+}
+
+void EmuCanDrives::on_rpdo1(void* ctx, const hal::CanFrame& f) {
   auto* self = static_cast<EmuCanDrives*>(ctx);
-  const auto p = co::parse_pdo(f, co::kRpdo1Base);
+  const auto p = co::parse_rpdo1(f);
   if (!p) return;  // a drive drops a PDO of the wrong length
-  Node* n = self->find(p->node);
-  if (n == nullptr || n->joint < 0 || !self->hears(*n) || n->state != NmtState::operational) return;
+  Node* n = self->pdo_target(p->node);
+  if (n == nullptr) return;
   ++n->servo.rpdos;
+  // Only cyclic synchronous position is offered: any other mode is not taken, and the display
+  // keeps showing the mode the drive is in.
+  if (p->mode == co::kModeCsp) n->servo.mode = co::kModeCsp;
   const PowerState before = n->servo.state;
-  PowerState next = co::apply_controlword(before, p->word, n->servo.controlword);
-  n->servo.controlword = p->word;
+  PowerState next = co::apply_controlword(before, p->controlword, n->servo.controlword);
+  n->servo.controlword = p->controlword;
   // A fault reset is refused while the cause stays (an injected drive fault).
   if (before == PowerState::fault && next != PowerState::fault) {
     if (self->fault_node_ == n->id || self->arm_->state().fault) {
@@ -138,11 +157,19 @@ void EmuCanDrives::on_rpdo(void* ctx, const hal::CanFrame& f) {
   }
   if (next == PowerState::operation_enabled && n->servo.mode != co::kModeCsp) next = before;  // no mode: refuse
   n->servo.state = next;
-  if (next != PowerState::operation_enabled) {
-    self->hold(*n);
-  } else if (before == PowerState::operation_enabled) {
-    self->arm_->set_servo_target(n->joint, p->position / n->counts_per_unit);
-  }  // just enabled: holds where it is; the master's targets follow from the next RPDO
+  if (next != PowerState::operation_enabled) self->hold(*n);
+}
+
+void EmuCanDrives::on_rpdo2(void* ctx, const hal::CanFrame& f) {
+  auto* self = static_cast<EmuCanDrives*>(ctx);
+  const auto p = co::parse_rpdo2(f);
+  if (!p) return;  // wrong length: dropped
+  Node* n = self->pdo_target(p->node);
+  if (n == nullptr) return;
+  ++n->servo.rpdos;
+  // In Operation enabled the target is the motor's set-point; otherwise the brakes hold.
+  if (n->servo.state == PowerState::operation_enabled)
+    self->arm_->set_servo_target(n->joint, p->target / n->counts_per_unit);
 }
 
 void EmuCanDrives::on_sdo(void* ctx, const hal::CanFrame& f) {
@@ -170,6 +197,7 @@ void EmuCanDrives::on_sdo(void* ctx, const hal::CanFrame& f) {
 
 void EmuCanDrives::step(std::uint64_t now_us) {
   if (bus_ == nullptr) return;
+  now_us_ = now_us;
   // The servo drives first: faults found since the last step, automatic transitions.
   for (int i = 0; i < count_; ++i) {
     Node& n = nodes_[i];

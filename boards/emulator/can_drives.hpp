@@ -1,10 +1,12 @@
 // The emulator's drives as CANopen nodes on its in-process bus: each boots (boot-up message),
 // follows NMT commands and produces its heartbeat on the emulator clock. The joint nodes are
 // CiA 402 servo drives (hal/drivers/cia402.hpp): the power state machine driven by the
-// controlword, an SDO server for the mode of operation 0x6060 (8, cyclic synchronous position;
-// an abort for any other value or object), a TPDO (statusword, position actual) on each SYNC,
-// and in Operation enabled the RPDO's target position as the joint motor's set-point (EmuArm in
-// servo mode follows it within the joint's speed limit). A set-point the motor cannot follow
+// controlword and the mode of operation in RPDO1 (only 8, cyclic synchronous position, is
+// taken; the mode display keeps the drive's mode otherwise), an SDO server for 0x6060 (the same
+// mode; an abort for any other value or object), TPDO1 (statusword, mode display) and TPDO2
+// (position actual, and velocity actual over the SYNC cycle) on each SYNC, and in Operation enabled the RPDO2 target
+// position as the joint motor's set-point (EmuArm in servo mode follows it within the joint's
+// speed limit). A PDO of the wrong length is dropped. A set-point the motor cannot follow
 // (more than kFollowingWindow behind) is a following-error fault with EMCY 0x8611, as real
 // drives do. The gripper and wheel nodes still only beat: they move through the HAL.
 // A node made silent (fault can_silent NODE) sends nothing and hears nothing.
@@ -38,7 +40,12 @@ class EmuCanDrives {
     std::uint16_t controlword = 0;
     std::int8_t mode = 0;
     bool following_error = false;
-    std::uint32_t rpdos = 0, syncs = 0, sdo_aborts = 0;
+    std::uint32_t rpdos = 0, syncs = 0, sdo_aborts = 0;  // rpdos: RPDO1 and RPDO2 taken
+    // The velocity actual is the motor's mean velocity since the previous SYNC (the encoder's
+    // difference over the cycle, as a drive measures it; the emulator's motor moves in steps).
+    bool synced = false;
+    double sync_q = 0;
+    std::uint64_t sync_us = 0;
   };
   const Servo* servo_of(int node) const;
   std::uint16_t statusword_of(int node) const;
@@ -46,7 +53,8 @@ class EmuCanDrives {
  private:
   static void on_nmt(void* ctx, const hal::CanFrame& f);
   static void on_sync(void* ctx, const hal::CanFrame& f);
-  static void on_rpdo(void* ctx, const hal::CanFrame& f);
+  static void on_rpdo1(void* ctx, const hal::CanFrame& f);
+  static void on_rpdo2(void* ctx, const hal::CanFrame& f);
   static void on_sdo(void* ctx, const hal::CanFrame& f);
   struct Node {
     std::uint8_t id = 0;
@@ -58,6 +66,7 @@ class EmuCanDrives {
     Servo servo;
   };
   Node* find(std::uint8_t id);
+  Node* pdo_target(std::uint8_t id);
   bool hears(const Node& n) const { return n.id != silent_node_; }
   void enter_fault(Node& n, std::uint16_t emcy);
   std::uint16_t statusword(const Node& n) const;
@@ -70,6 +79,7 @@ class EmuCanDrives {
   std::uint32_t heartbeat_ms_ = 0;
   int silent_node_ = 0;
   int fault_node_ = 0;
+  std::uint64_t now_us_ = 0;
 };
 
 }  // namespace magpie::emu

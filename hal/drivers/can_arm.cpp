@@ -36,7 +36,7 @@ JointVector CanArm::actual() const {
 ArmState CanArm::state() const {
   ArmState s;
   s.q = actual();
-  s.qd = qd_;
+  for (int j = 0; j < kArmJoints; ++j) s.qd[j] = master_.velocity(j);  // the drives' velocity actual
   s.target = target_;
   s.fault = master_.first_fault() >= 0;
   bool moving = !ready_ || pending_ || !line_.done();
@@ -74,8 +74,6 @@ void CanArm::on_cycle(void* ctx, std::uint64_t) { static_cast<CanArm*>(ctx)->cyc
 
 void CanArm::cycle() {
   const JointVector q = actual();
-  for (int j = 0; j < kArmJoints; ++j) qd_[j] = (q[j] - last_q_[j]) / cycle_s_;
-  last_q_ = q;
   const bool was_ready = ready_;
   ready_ = master_.all_enabled();
   if (!ready_) {  // the drives hold where they are until every one is enabled

@@ -2,7 +2,7 @@
 // trapezoid itself (algo/core/joint_line.hpp, the same line the emulator's arm follows) and
 // streams it as cyclic synchronous position set-points, one per joint each SYNC cycle, from the
 // task that runs the drive bus (Firmware's watchdog task calls master().cycle()). The state is
-// the drives' position actual values; stop() holds the last actual position; a drive in fault,
+// the drives' position and velocity actual values (TPDO2); stop() holds the last actual position; a drive in fault,
 // failed in its bring-up or silent makes the arm faulted and set_target refuses with its reason.
 #pragma once
 #include "algo/core/joint_line.hpp"
@@ -35,7 +35,7 @@ class CanArm : public Arm {
   ArmModel model_;
   canopen::Cia402Master master_;
   JointLine line_;
-  JointVector setpoint_{}, target_{}, last_q_{}, qd_{};
+  JointVector setpoint_{}, target_{};
   bool pending_ = false;  // a target accepted while the drives were still coming up
   bool ready_ = false;    // every drive was enabled at the last cycle
   double cycle_s_ = 0.01;

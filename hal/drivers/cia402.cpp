@@ -40,6 +40,21 @@ const char* sdo_abort_text(std::uint32_t code) {
   return "abort";
 }
 
+const char* mode_name(std::int8_t mode) {
+  switch (mode) {
+    case 0: return "no mode";
+    case 1: return "profile position";
+    case 3: return "profile velocity";
+    case 4: return "profile torque";
+    case 6: return "homing";
+    case 7: return "interpolated position";
+    case 8: return "cyclic synchronous position";
+    case 9: return "cyclic synchronous velocity";
+    case 10: return "cyclic synchronous torque";
+  }
+  return "vendor or reserved mode";
+}
+
 const char* power_state_name(PowerState s) {
   switch (s) {
     case PowerState::not_ready: return "not_ready";
@@ -98,20 +113,58 @@ PowerState apply_controlword(PowerState s, std::uint16_t cw, std::uint16_t previ
 CanFrame sync_frame() { return frame(kSyncId, 0); }
 
 namespace {
-CanFrame pdo_frame(std::uint32_t base, const Pdo& p) {
-  CanFrame f = frame(base + p.node, 6);
-  put16(f.data, p.word);
-  put32(f.data + 2, static_cast<std::uint32_t>(p.position));
+// A word (u16) and a mode (i8): RPDO1 and TPDO1.
+static_assert(kRpdo1Bytes == 3 && kTpdo1Bytes == 3);
+CanFrame word_mode_frame(std::uint32_t id, std::uint16_t word, std::int8_t mode) {
+  CanFrame f = frame(id, kRpdo1Bytes);
+  put16(f.data, word);
+  f.data[2] = static_cast<std::uint8_t>(mode);
   return f;
 }
 }  // namespace
-CanFrame rpdo1_frame(const Pdo& p) { return pdo_frame(kRpdo1Base, p); }
-CanFrame tpdo1_frame(const Pdo& p) { return pdo_frame(kTpdo1Base, p); }
 
-std::optional<Pdo> parse_pdo(const CanFrame& f, std::uint32_t base) {
-  const std::uint8_t node = node_on(f, base);
-  if (node == 0 || f.dlc != 6) return std::nullopt;
-  return Pdo{node, get16(f.data), static_cast<std::int32_t>(get32(f.data + 2))};
+CanFrame rpdo1_frame(const ControlPdo& p) { return word_mode_frame(kRpdo1Base + p.node, p.controlword, p.mode); }
+CanFrame tpdo1_frame(const StatusPdo& p) { return word_mode_frame(kTpdo1Base + p.node, p.statusword, p.mode); }
+CanFrame rpdo2_frame(const TargetPdo& p) {
+  CanFrame f = frame(kRpdo2Base + p.node, kRpdo2Bytes);
+  put32(f.data, static_cast<std::uint32_t>(p.target));
+  return f;
+}
+CanFrame tpdo2_frame(const ActualPdo& p) {
+  CanFrame f = frame(kTpdo2Base + p.node, kTpdo2Bytes);
+  put32(f.data, static_cast<std::uint32_t>(p.position));
+  put32(f.data + 4, static_cast<std::uint32_t>(p.velocity));
+  return f;
+}
+
+namespace {
+// A PDO on base + node with exactly `bytes` data bytes, decoded; else nothing.
+template <class Pdo, class Decode>
+std::optional<Pdo> parse_pdo(const CanFrame& f, std::uint32_t base, std::uint8_t bytes, Decode decode) {
+  const std::uint8_t node = f.dlc == bytes ? node_on(f, base) : 0;
+  if (node == 0) return std::nullopt;
+  return decode(node, f.data);
+}
+std::int8_t mode_at(const std::uint8_t* d) { return static_cast<std::int8_t>(d[2]); }
+std::int32_t i32_at(const std::uint8_t* d) { return static_cast<std::int32_t>(get32(d)); }
+}  // namespace
+
+std::optional<ControlPdo> parse_rpdo1(const CanFrame& f) {
+  return parse_pdo<ControlPdo>(f, kRpdo1Base, kRpdo1Bytes,
+                               [](std::uint8_t n, const std::uint8_t* d) { return ControlPdo{n, get16(d), mode_at(d)}; });
+}
+std::optional<TargetPdo> parse_rpdo2(const CanFrame& f) {
+  return parse_pdo<TargetPdo>(f, kRpdo2Base, kRpdo2Bytes,
+                              [](std::uint8_t n, const std::uint8_t* d) { return TargetPdo{n, i32_at(d)}; });
+}
+std::optional<StatusPdo> parse_tpdo1(const CanFrame& f) {
+  return parse_pdo<StatusPdo>(f, kTpdo1Base, kTpdo1Bytes,
+                              [](std::uint8_t n, const std::uint8_t* d) { return StatusPdo{n, get16(d), mode_at(d)}; });
+}
+std::optional<ActualPdo> parse_tpdo2(const CanFrame& f) {
+  return parse_pdo<ActualPdo>(f, kTpdo2Base, kTpdo2Bytes, [](std::uint8_t n, const std::uint8_t* d) {
+    return ActualPdo{n, i32_at(d), i32_at(d + 4)};
+  });
 }
 
 CanFrame emcy_frame(const Emcy& e) {

@@ -2,12 +2,18 @@
 // drives to Operation enabled in cyclic synchronous position mode and to stream set-points.
 //
 // COB-IDs (the predefined connection set): SYNC 0x080, EMCY 0x080 + node, TPDO1 0x180 + node,
-// RPDO1 0x200 + node, SDO server->client 0x580 + node, client->server 0x600 + node.
-// The fixed PDO map (both 6 bytes, little-endian, sent and sampled on SYNC):
-//   RPDO1 (master -> drive): controlword 0x6040 (u16), target position 0x607A (i32, counts)
-//   TPDO1 (drive -> master): statusword 0x6041 (u16), position actual value 0x6064 (i32, counts)
-// Mode of operation 0x6060 is set once by an expedited SDO download (8 = cyclic synchronous
-// position); EMCY frames carry an error code (u16), the error register (u8) and 5 vendor bytes.
+// RPDO1 0x200 + node, TPDO2 0x280 + node, RPDO2 0x300 + node, SDO server->client 0x580 + node,
+// client->server 0x600 + node.
+// The fixed PDO map (little-endian; the master sends its RPDOs before each SYNC, the drive
+// sends both TPDOs on each SYNC):
+//   RPDO1 (master -> drive, 3 bytes): controlword 0x6040 (u16), modes of operation 0x6060 (i8)
+//   RPDO2 (master -> drive, 4 bytes): target position 0x607A (i32, counts)
+//   TPDO1 (drive -> master, 3 bytes): statusword 0x6041 (u16), modes of operation display 0x6061 (i8)
+//   TPDO2 (drive -> master, 8 bytes): position actual 0x6064 (i32, counts), velocity actual
+//                                     0x606C (i32, counts/s)
+// The mode (8 = cyclic synchronous position) travels in every RPDO1; EMCY frames carry an
+// error code (u16), the error register (u8) and 5 vendor bytes. Expedited SDO downloads and
+// their replies are here for objects outside the PDO map.
 #pragma once
 #include <cstdint>
 #include <optional>
@@ -20,13 +26,21 @@ inline constexpr std::uint32_t kSyncId = 0x080;
 inline constexpr std::uint32_t kEmcyBase = 0x080;
 inline constexpr std::uint32_t kTpdo1Base = 0x180;
 inline constexpr std::uint32_t kRpdo1Base = 0x200;
+inline constexpr std::uint32_t kTpdo2Base = 0x280;
+inline constexpr std::uint32_t kRpdo2Base = 0x300;
 inline constexpr std::uint32_t kSdoReplyBase = 0x580;
 inline constexpr std::uint32_t kSdoRequestBase = 0x600;
 
 inline constexpr std::uint16_t kObjControlword = 0x6040;
 inline constexpr std::uint16_t kObjStatusword = 0x6041;
 inline constexpr std::uint16_t kObjModeOfOperation = 0x6060;
+inline constexpr std::uint16_t kObjModeDisplay = 0x6061;
+inline constexpr std::uint16_t kObjTargetPosition = 0x607A;
+inline constexpr std::uint16_t kObjPositionActual = 0x6064;
+inline constexpr std::uint16_t kObjVelocityActual = 0x606C;
+inline constexpr std::int8_t kModeNone = 0;
 inline constexpr std::int8_t kModeCsp = 8;  // cyclic synchronous position
+const char* mode_name(std::int8_t mode);
 
 // EMCY error codes the drives here raise (CiA 301 / CiA 402).
 inline constexpr std::uint16_t kEmcyNoError = 0x0000;
@@ -106,15 +120,36 @@ PowerState apply_controlword(PowerState s, std::uint16_t cw, std::uint16_t previ
 
 // ---- frames -------------------------------------------------------------------------------
 CanFrame sync_frame();
-struct Pdo {
+// Each PDO parses only from its own COB-ID range (11-bit, node 1..127, no RTR) at its own
+// length; anything else gives nothing.
+struct ControlPdo {  // RPDO1
   std::uint8_t node;
-  std::uint16_t word;     // controlword (RPDO1) or statusword (TPDO1)
-  std::int32_t position;  // target (RPDO1) or position actual (TPDO1) [counts]
+  std::uint16_t controlword;
+  std::int8_t mode;  // modes of operation
 };
-CanFrame rpdo1_frame(const Pdo& p);
-CanFrame tpdo1_frame(const Pdo& p);
-// A well-formed PDO on base + node (11-bit, 6 bytes, node 1..127), else nothing.
-std::optional<Pdo> parse_pdo(const CanFrame& f, std::uint32_t base);
+struct TargetPdo {  // RPDO2
+  std::uint8_t node;
+  std::int32_t target;  // target position [counts]
+};
+struct StatusPdo {  // TPDO1
+  std::uint8_t node;
+  std::uint16_t statusword;
+  std::int8_t mode;  // modes of operation display
+};
+struct ActualPdo {  // TPDO2
+  std::uint8_t node;
+  std::int32_t position;  // position actual [counts]
+  std::int32_t velocity;  // velocity actual [counts/s]
+};
+inline constexpr std::uint8_t kRpdo1Bytes = 3, kRpdo2Bytes = 4, kTpdo1Bytes = 3, kTpdo2Bytes = 8;
+CanFrame rpdo1_frame(const ControlPdo& p);
+CanFrame rpdo2_frame(const TargetPdo& p);
+CanFrame tpdo1_frame(const StatusPdo& p);
+CanFrame tpdo2_frame(const ActualPdo& p);
+std::optional<ControlPdo> parse_rpdo1(const CanFrame& f);
+std::optional<TargetPdo> parse_rpdo2(const CanFrame& f);
+std::optional<StatusPdo> parse_tpdo1(const CanFrame& f);
+std::optional<ActualPdo> parse_tpdo2(const CanFrame& f);
 
 struct Emcy {
   std::uint8_t node;

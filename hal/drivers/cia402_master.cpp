@@ -20,9 +20,9 @@ const char* Cia402Master::phase_name(Phase p) {
 Status Cia402Master::attach(CanBus& bus, const Cia402DriveDesc* drives, int count, const Cia402Timing& timing,
                             std::uint64_t now_us) {
   if (count > kMaxDrives) return Error::make(Err::config, "cia402: %d drives, at most %d", count, kMaxDrives);
-  if (timing.cycle_us == 0 || timing.sdo_tries < 1)
-    return Error::make(Err::config, "cia402: cycle %u us and %d SDO tries must be positive", timing.cycle_us,
-                       timing.sdo_tries);
+  if (timing.cycle_us == 0 || timing.mode_timeout_us == 0)
+    return Error::make(Err::config, "cia402: cycle %u us and mode timeout %u us must be positive", timing.cycle_us,
+                       timing.mode_timeout_us);
   for (int i = 0; i < count; ++i) {
     if (drives[i].node < 1 || drives[i].node > 127 || !(drives[i].counts_per_unit > 0))
       return Error::make(Err::config, "cia402: drive '%s' node %d or %.3f counts per unit invalid", drives[i].name,
@@ -35,9 +35,9 @@ Status Cia402Master::attach(CanBus& bus, const Cia402DriveDesc* drives, int coun
   timing_ = timing;
   bus_ = &bus;
   now_us_ = next_sync_us_ = now_us;
-  MAGPIE_TRY(bus.subscribe(kTpdo1Base, 0x780, &Cia402Master::on_tpdo, this));
-  MAGPIE_TRY(bus.subscribe(kEmcyBase, 0x780, &Cia402Master::on_emcy, this));
-  return bus.subscribe(kSdoReplyBase, 0x780, &Cia402Master::on_sdo, this);
+  MAGPIE_TRY(bus.subscribe(kTpdo1Base, 0x780, &Cia402Master::on_tpdo1, this));
+  MAGPIE_TRY(bus.subscribe(kTpdo2Base, 0x780, &Cia402Master::on_tpdo2, this));
+  return bus.subscribe(kEmcyBase, 0x780, &Cia402Master::on_emcy, this);
 }
 
 Cia402Master::Drive* Cia402Master::find(std::uint8_t node) {
@@ -46,56 +46,65 @@ Cia402Master::Drive* Cia402Master::find(std::uint8_t node) {
   return nullptr;
 }
 
+Cia402Master::Drive* Cia402Master::from(bool well_formed, std::uint8_t node) {
+  if (!well_formed) {
+    ++bad_frames_;
+    return nullptr;
+  }
+  Drive* d = find(node);
+  if (d == nullptr) ++unknown_;
+  return d;
+}
+
 void Cia402Master::fail(Drive& d, Phase p, const Error& why) {
   d.phase = p;
   d.error = why;
   d.fault_new = true;
-  d.sdo_pending = false;
   ++d.faults;
 }
 
-void Cia402Master::on_tpdo(void* ctx, const CanFrame& f) {
+void Cia402Master::on_tpdo1(void* ctx, const CanFrame& f) {
   auto* m = static_cast<Cia402Master*>(ctx);
-  const auto p = parse_pdo(f, kTpdo1Base);
-  if (!p) {
-    ++m->bad_frames_;
-    return;
-  }
-  Drive* d = m->find(p->node);
-  if (d == nullptr) {
-    ++m->unknown_;
-    return;
-  }
-  const auto s = decode_statusword(p->word);
+  const auto p = parse_tpdo1(f);
+  Drive* d = m->from(p.has_value(), p ? p->node : 0);
+  if (d == nullptr) return;
+  const auto s = decode_statusword(p->statusword);
   if (!s) {  // a statusword no state matches: the frame is not trusted at all
     ++m->bad_frames_;
     return;
   }
-  d->statusword = p->word;
+  d->statusword = p->statusword;
   d->state = *s;
-  d->position = p->position;
-  d->pdo_heard = true;
+  d->mode = p->mode;
+  d->status_heard = true;
   if (d->phase == Phase::enabled && *s != PowerState::operation_enabled) {
     char emcy[40] = "";
     if (d->emcy_code != kEmcyNoError) std::snprintf(emcy, sizeof emcy, " (EMCY 0x%04X)", d->emcy_code);
     m->fail(*d, Phase::faulted,
             Error::make(Err::hardware, "drive node %d (%s) left operation_enabled: %s%s%s", d->desc.node, d->desc.name,
-                        power_state_name(*s), (p->word & kStatusFollowingError) ? " following error" : "", emcy));
+                        power_state_name(*s), (p->statusword & kStatusFollowingError) ? " following error" : "", emcy));
+  } else if ((d->phase == Phase::enabling || d->phase == Phase::enabled) && p->mode != kModeCsp) {
+    m->fail(*d, d->phase == Phase::enabled ? Phase::faulted : Phase::failed,
+            Error::make(Err::hardware, "drive node %d (%s) left mode %d: shows mode %d (%s)", d->desc.node,
+                        d->desc.name, kModeCsp, p->mode, mode_name(p->mode)));
   }
+}
+
+void Cia402Master::on_tpdo2(void* ctx, const CanFrame& f) {
+  auto* m = static_cast<Cia402Master*>(ctx);
+  const auto p = parse_tpdo2(f);
+  Drive* d = m->from(p.has_value(), p ? p->node : 0);
+  if (d == nullptr) return;
+  d->position = p->position;
+  d->velocity = p->velocity;
+  d->actual_heard = true;
 }
 
 void Cia402Master::on_emcy(void* ctx, const CanFrame& f) {
   auto* m = static_cast<Cia402Master*>(ctx);
   const auto e = parse_emcy(f);
-  if (!e) {
-    ++m->bad_frames_;
-    return;
-  }
-  Drive* d = m->find(e->node);
-  if (d == nullptr) {
-    ++m->unknown_;
-    return;
-  }
+  Drive* d = m->from(e.has_value(), e ? e->node : 0);
+  if (d == nullptr) return;
   d->emcy_code = e->code;
   if (e->code == kEmcyNoError) return;  // error reset: the fault itself shows in the statusword
   ++d->emcy_count;
@@ -105,63 +114,32 @@ void Cia402Master::on_emcy(void* ctx, const CanFrame& f) {
                         e->code, e->code == kEmcyFollowingError ? " following error" : "", e->error_register));
 }
 
-void Cia402Master::on_sdo(void* ctx, const CanFrame& f) {
-  auto* m = static_cast<Cia402Master*>(ctx);
-  const auto r = parse_sdo_reply(f);
-  if (!r) {
-    ++m->bad_frames_;
-    return;
-  }
-  Drive* d = m->find(r->node);
-  if (d == nullptr || !d->sdo_pending || r->index != kObjModeOfOperation || r->subindex != 0) {
-    ++m->unknown_;  // a reply nobody asked for
-    return;
-  }
-  d->sdo_pending = false;
-  if (r->abort) {
-    m->fail(*d, Phase::failed,
-            Error::make(Err::hardware, "drive node %d (%s) aborted SDO write 0x6060:00 = %d: 0x%08X %s", d->desc.node,
-                        d->desc.name, kModeCsp, r->abort_code, sdo_abort_text(r->abort_code)));
-    return;
-  }
-  d->mode = kModeCsp;
-  d->phase = Phase::enabling;
-  d->phase_since_us = m->now_us_;
-  d->resets = 0;
-}
-
 void Cia402Master::send(const CanFrame& f) {
   if (!bus_->send(f)) ++tx_dropped_;
-}
-
-void Cia402Master::send_mode(Drive& d, std::uint64_t now_us) {
-  send(sdo_write_frame(SdoWrite{d.desc.node, kObjModeOfOperation, 0, static_cast<std::uint8_t>(kModeCsp), 1}));
-  d.sdo_pending = true;
-  d.sdo_sent_us = now_us;
-  ++d.sdo_tries;
 }
 
 void Cia402Master::step_drive(Drive& d, std::uint64_t now_us) {
   switch (d.phase) {
     case Phase::waiting:
       d.controlword = kCwDisableVoltage;
-      if (d.pdo_heard && !d.silent) {
+      if (d.pdo_heard() && !d.silent) {  // from this cycle on its RPDO1 carries mode 8
         d.phase = Phase::set_mode;
         d.phase_since_us = now_us;
-        d.sdo_tries = 0;
-        send_mode(d, now_us);
       }
       break;
     case Phase::set_mode:
-      if (d.sdo_pending && now_us - d.sdo_sent_us >= timing_.sdo_timeout_us) {
-        if (d.sdo_tries < timing_.sdo_tries) {
-          send_mode(d, now_us);
-        } else {
-          fail(d, Phase::failed,
-               Error::make(Err::timeout, "drive node %d (%s): SDO write 0x6060:00 unanswered (%d tries of %u ms)",
-                           d.desc.node, d.desc.name, d.sdo_tries, timing_.sdo_timeout_us / 1000));
-        }
+      if (d.mode == kModeCsp) {
+        d.phase = Phase::enabling;
+        d.phase_since_us = now_us;
+        d.resets = 0;
+        step_drive(d, now_us);  // the walk's first controlword goes out this cycle
+        return;
       }
+      if (now_us - d.phase_since_us > timing_.mode_timeout_us)
+        fail(d, Phase::failed,
+             Error::make(Err::hardware, "drive node %d (%s) shows mode %d (%s), not %d (%s), %u ms after it was sent",
+                         d.desc.node, d.desc.name, d.mode, mode_name(d.mode), kModeCsp, mode_name(kModeCsp),
+                         timing_.mode_timeout_us / 1000));
       break;
     case Phase::enabling: {
       if (d.state == PowerState::operation_enabled) {
@@ -217,7 +195,9 @@ void Cia402Master::cycle(std::uint64_t now_us, const HeartbeatMonitor& nodes) {
   if (client_) client_(client_ctx_, now_us);
   for (int i = 0; i < count_; ++i) {
     const Drive& d = drives_[i];
-    if (d.pdo_heard) send(rpdo1_frame(Pdo{d.desc.node, d.controlword, d.target}));
+    if (!d.pdo_heard()) continue;
+    send(rpdo1_frame(ControlPdo{d.desc.node, d.controlword, kModeCsp}));
+    send(rpdo2_frame(TargetPdo{d.desc.node, d.target}));
   }
   send(sync_frame());
   ++syncs_;
@@ -232,7 +212,7 @@ void Cia402Master::enable(std::uint64_t now_us) {
     d.error = Error{};
     d.fault_new = false;
     d.resets = 0;
-    d.pdo_heard = false;  // a fresh TPDO first: the drive may have rebooted meanwhile
+    d.status_heard = d.actual_heard = false;  // fresh TPDOs first: the drive may have rebooted meanwhile
   }
 }
 

@@ -1,11 +1,14 @@
 // A small CiA 402 master: it brings each drive to Operation enabled in cyclic synchronous
 // position mode and exchanges the fixed PDOs (cia402.hpp) once per SYNC cycle.
 //
-// Per drive: wait until its heartbeat says operational and a TPDO was heard; set the mode of
-// operation (SDO write 0x6060 = 8; an abort or no reply after the tries is an error value);
+// Per drive: wait until its heartbeat says operational and both its TPDOs were heard; the mode
+// of operation (8, cyclic synchronous position) travels in every RPDO1, and the drive must show
+// it in its mode display (TPDO1) within mode_timeout_us, or it fails with the mode it shows;
 // walk the power state machine with the controlword table (fault reset on a fault, bounded
-// resets, a timeout); then stream targets. A drive that leaves Operation enabled, raises EMCY or
-// falls silent is faulted, named, and stays so until enable() walks it up again.
+// resets, a timeout); then stream targets (RPDO2). A drive that leaves Operation enabled or
+// mode 8, raises EMCY or falls silent is faulted, named, and stays so until enable() walks it
+// up again. Its state is the statusword and mode display (TPDO1), the position and velocity
+// actual values (TPDO2), all sampled by the drive on SYNC.
 #pragma once
 #include <cstdint>
 
@@ -22,10 +25,9 @@ struct Cia402DriveDesc {
 };
 
 struct Cia402Timing {
-  std::uint32_t cycle_us = 10000;          // SYNC period
-  std::uint32_t sdo_timeout_us = 100000;   // per SDO try
-  int sdo_tries = 3;
-  std::uint32_t enable_timeout_us = 500000;  // mode set -> Operation enabled
+  std::uint32_t cycle_us = 10000;            // SYNC period
+  std::uint32_t mode_timeout_us = 100000;    // first RPDO1 with mode 8 -> mode display 8
+  std::uint32_t enable_timeout_us = 500000;  // mode shown -> Operation enabled
   int fault_resets = 3;                      // per walk
 };
 
@@ -37,24 +39,24 @@ class Cia402Master {
   struct Drive {
     Cia402DriveDesc desc{};
     Phase phase = Phase::waiting;
-    bool pdo_heard = false;
+    bool status_heard = false;  // a TPDO1 since attach or enable()
+    bool actual_heard = false;  // a TPDO2 since attach or enable()
     bool silent = false;
     std::uint16_t statusword = 0;
     PowerState state = PowerState::not_ready;
-    std::int32_t position = 0;  // position actual [counts]
-    std::int32_t target = 0;    // last target sent [counts]
+    std::int8_t mode = kModeNone;  // modes of operation display (TPDO1)
+    std::int32_t position = 0;     // position actual [counts]
+    std::int32_t velocity = 0;     // velocity actual [counts/s]
+    std::int32_t target = 0;       // last target sent [counts]
     std::uint16_t controlword = 0;
-    std::int8_t mode = 0;       // as the drive confirmed it (SDO reply)
     std::uint16_t emcy_code = 0;
     std::uint32_t emcy_count = 0;
     std::uint32_t faults = 0;   // times it left Operation enabled or failed its bring-up
-    bool sdo_pending = false;
-    int sdo_tries = 0;
-    std::uint64_t sdo_sent_us = 0;
     int resets = 0;
     std::uint64_t phase_since_us = 0;
     bool fault_new = false;     // to report once (take_new_fault)
     Error error{};              // why it faulted or failed (code none otherwise)
+    bool pdo_heard() const { return status_heard && actual_heard; }
   };
   // Runs between the received frames and the SYNC cycle's sends (the arm's set-points).
   using CycleClient = void (*)(void* ctx, std::uint64_t now_us);
@@ -68,6 +70,7 @@ class Cia402Master {
   void enable(std::uint64_t now_us);
   void set_target(int i, double units);
   double position(int i) const { return drives_[i].position / drives_[i].desc.counts_per_unit; }
+  double velocity(int i) const { return drives_[i].velocity / drives_[i].desc.counts_per_unit; }
   bool all_enabled() const;
   // The first drive faulted, failed or silent, or -1.
   int first_fault() const;
@@ -76,19 +79,20 @@ class Cia402Master {
   int count() const { return count_; }
   const Drive& drive(int i) const { return drives_[i]; }
   const Cia402Timing& timing() const { return timing_; }
-  std::uint32_t bad_frames() const { return bad_frames_; }      // malformed PDO/EMCY/SDO, bad statusword
+  std::uint32_t bad_frames() const { return bad_frames_; }      // malformed PDO/EMCY, bad statusword
   std::uint32_t unknown_frames() const { return unknown_; }     // well-formed, from a node not driven here
   std::uint32_t tx_dropped() const { return tx_dropped_; }
   std::uint64_t sync_count() const { return syncs_; }
 
  private:
-  static void on_tpdo(void* ctx, const CanFrame& f);
+  static void on_tpdo1(void* ctx, const CanFrame& f);
+  static void on_tpdo2(void* ctx, const CanFrame& f);
   static void on_emcy(void* ctx, const CanFrame& f);
-  static void on_sdo(void* ctx, const CanFrame& f);
   Drive* find(std::uint8_t node);
+  // The drive a well-formed frame is from, or nullptr (counted: bad or unknown).
+  Drive* from(bool well_formed, std::uint8_t node);
   void fail(Drive& d, Phase p, const Error& why);
   void step_drive(Drive& d, std::uint64_t now_us);
-  void send_mode(Drive& d, std::uint64_t now_us);
   void send(const CanFrame& f);
 
   CanBus* bus_ = nullptr;

@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <optional>
 
 #include "tests/firmware/fixture.hpp"
 
@@ -42,14 +43,22 @@ TEST_CASE("can arm: a console arm move goes over the drive bus and the emulated 
   CHECK(f0 < 0.95);
   for (int j = 0; j < kArmJoints; ++j)
     if (std::abs(goal[j] - start[j]) > 0.1) CHECK((mid[j] - start[j]) / (goal[j] - start[j]) == Approx(f0).margin(0.03));
+  // The firmware's joint velocities are the drives' velocity actual: each joint moving the way
+  // of its goal, all at the same fraction of their distance per second (one line).
+  const hal::ArmState moving = b.fw.board().arm().state();
+  const double rate = moving.qd[2] / (goal[2] - start[2]);
+  CHECK(rate > 0.05);
+  for (int j = 0; j < kArmJoints; ++j)
+    if (std::abs(goal[j] - start[j]) > 0.1) CHECK(moving.qd[j] / (goal[j] - start[j]) == Approx(rate).epsilon(0.05));
   CHECK(final_line(b.send("wait arm 5")).rfind("ok", 0) == 0);
   const hal::ArmState truth = b.board.emu_arm().state();
   for (int j = 0; j < kArmJoints; ++j) CHECK(truth.q[j] == Approx(goal[j]).margin(2e-5));
-  CHECK(servo->rpdos > rpdos_before + 30);  // one per 10 ms cycle through the move
+  CHECK(servo->rpdos > rpdos_before + 60);  // RPDO1 and RPDO2 each 10 ms cycle through the move
   CHECK(final_line(b.send("status")).find("arm=still") != std::string::npos);
   // The firmware's report is the drives' position actual: within a count or two of the truth.
   const hal::ArmState seen = b.fw.board().arm().state();
   for (int j = 0; j < kArmJoints; ++j) CHECK(seen.q[j] == Approx(truth.q[j]).margin(2e-5));
+  for (int j = 0; j < kArmJoints; ++j) CHECK(seen.qd[j] == truth.qd[j]);  // standing: 0 counts/s
   CHECK(final_line(b.send("drives")).find("faulted=0") != std::string::npos);
   CHECK(b.fw.board().drive_master()->bad_frames() == 0);
 }
@@ -119,7 +128,7 @@ TEST_CASE("can arm: a silent joint drive faults the arm by name and a move is re
   CHECK(final_line(b.send("status")).find("arm=fault") != std::string::npos);
 }
 
-TEST_CASE("emulated joint drive: SDO aborts for anything but CSP, and a set-point jump is a following error") {
+TEST_CASE("emulated joint drive: SDO and RPDO1 take only CSP, the TPDOs carry mode, position and velocity, a jump is a following error") {
   hal::MemoryCanLink link;
   emu::EmuArm arm(emu::kEmulatorBoard.arm);
   arm.reset(emu::kEmulatorBoard.arm_home);
@@ -152,27 +161,67 @@ TEST_CASE("emulated joint drive: SDO aborts for anything but CSP, and a set-poin
   CHECK(replies[1].abort_code == co::kAbortNoObject);
   CHECK_FALSE(replies[2].abort);
   CHECK(drives.servo_of(1)->mode == co::kModeCsp);
-  // Walk node 1 up; each SYNC answers with statusword and position actual.
+  // The last TPDO1 and TPDO2 node 1 sent in what came back.
+  auto tpdos = [&](std::optional<co::StatusPdo>& t1, std::optional<co::ActualPdo>& t2) {
+    t1.reset();
+    t2.reset();
+    for (const auto& f : got) {
+      if (auto p = co::parse_tpdo1(f); p && p->node == 1) t1 = p;
+      if (auto p = co::parse_tpdo2(f); p && p->node == 1) t2 = p;
+    }
+  };
+  std::optional<co::StatusPdo> t1;
+  std::optional<co::ActualPdo> t2;
+  // Walk node 1 up; each SYNC answers with statusword + mode display and position + velocity.
+  // A mode other than 8 in RPDO1 is not taken: the display stays and enable operation is refused.
   const double cpr = emu::kJointCountsPerRad;
   const auto here = static_cast<std::int32_t>(std::lround(arm.state().q[0] * cpr));
+  step({co::nmt_frame(co::NmtCommand::reset_node, 1)});  // forget the SDO's mode
+  step({co::nmt_frame(co::NmtCommand::start, 1)});
+  REQUIRE(drives.servo_of(1)->mode == co::kModeNone);
   for (std::uint16_t cw : {co::kCwShutdown, co::kCwSwitchOn, co::kCwEnableOperation})
-    step({co::rpdo1_frame({1, cw, here}), co::sync_frame()});
+    step({co::rpdo1_frame({1, cw, 1}), co::rpdo2_frame({1, here}), co::sync_frame()});
+  step({co::sync_frame()});
+  tpdos(t1, t2);
+  REQUIRE(t1.has_value());
+  CHECK(t1->mode == co::kModeNone);
+  CHECK(co::decode_statusword(t1->statusword) == co::PowerState::switched_on);
+  for (std::uint16_t cw : {co::kCwShutdown, co::kCwSwitchOn, co::kCwEnableOperation})
+    step({co::rpdo1_frame({1, cw, co::kModeCsp}), co::rpdo2_frame({1, here}), co::sync_frame()});
   CHECK(drives.servo_of(1)->state == co::PowerState::operation_enabled);
   got.clear();
-  step({co::rpdo1_frame({1, co::kCwEnableOperation, here + 1000}), co::sync_frame()});
-  bool tpdo = false;
-  for (const auto& f : got)
-    if (auto p = co::parse_pdo(f, co::kTpdo1Base); p && p->node == 1) {
-      tpdo = true;
-      CHECK(co::decode_statusword(p->word) == co::PowerState::operation_enabled);
-      CHECK(p->position == here);  // sampled at SYNC
-    }
-  CHECK(tpdo);
+  step({co::rpdo1_frame({1, co::kCwEnableOperation, co::kModeCsp}), co::rpdo2_frame({1, here + 1000}), co::sync_frame()});
+  tpdos(t1, t2);
+  REQUIRE(t1.has_value());
+  REQUIRE(t2.has_value());
+  CHECK(co::decode_statusword(t1->statusword) == co::PowerState::operation_enabled);
+  CHECK(t1->mode == co::kModeCsp);
+  CHECK(t2->position == here);  // sampled at SYNC
+  CHECK(t2->velocity == 0);     // standing
+  // 1000 counts: within one step; the next SYNC's velocity actual is the motor's mean velocity
+  // over that cycle (one 5 ms step here).
+  got.clear();
+  step({co::sync_frame()});
+  tpdos(t1, t2);
+  REQUIRE(t2.has_value());
+  CHECK(arm.state().q[0] == Approx((here + 1000) / cpr).margin(1e-6));
+  CHECK(t2->position == std::lround(arm.state().q[0] * cpr));
+  CHECK(t2->velocity == Approx(1000 / 0.005).margin(2));  // counts per second
+  got.clear();
+  step({co::sync_frame()});
+  tpdos(t1, t2);
+  REQUIRE(t2.has_value());
+  CHECK(t2->velocity == 0);  // arrived: standing again
+  // An RPDO2 of the wrong length (the 6-byte controlword + target frame) is dropped.
+  hal::CanFrame old = co::rpdo2_frame({1, here});
+  old.dlc = 6;
+  step({old});
   step({});
-  CHECK(arm.state().q[0] == Approx((here + 1000) / cpr).margin(1e-6));  // 1000 counts: within one step
+  CHECK(arm.servo_target(0) == Approx((here + 1000) / cpr).margin(1e-12));
   // A jump of 0.5 rad: the motor cannot follow, the drive faults and says so.
   got.clear();
-  step({co::rpdo1_frame({1, co::kCwEnableOperation, here + static_cast<std::int32_t>(0.5 * cpr)}), co::sync_frame()});
+  step({co::rpdo1_frame({1, co::kCwEnableOperation, co::kModeCsp}),
+        co::rpdo2_frame({1, here + static_cast<std::int32_t>(0.5 * cpr)}), co::sync_frame()});
   step({});
   step({});
   CHECK(drives.servo_of(1)->state == co::PowerState::fault);
@@ -182,11 +231,11 @@ TEST_CASE("emulated joint drive: SDO aborts for anything but CSP, and a set-poin
     if (auto e = co::parse_emcy(f); e && e->node == 1) emcy = e->code == co::kEmcyFollowingError;
   CHECK(emcy);
   const double stopped = arm.state().q[0];
-  step({co::rpdo1_frame({1, co::kCwEnableOperation, here}), co::sync_frame()});
+  step({co::rpdo1_frame({1, co::kCwEnableOperation, co::kModeCsp}), co::rpdo2_frame({1, here}), co::sync_frame()});
   CHECK(arm.state().q[0] == Approx(stopped).margin(1e-12));  // a faulted drive follows nothing
-  // A short RPDO is dropped by the drive.
-  hal::CanFrame bad = co::rpdo1_frame({1, co::kCwFaultReset, here});
-  bad.dlc = 3;
+  // A short RPDO1 is dropped by the drive.
+  hal::CanFrame bad = co::rpdo1_frame({1, co::kCwFaultReset, co::kModeCsp});
+  bad.dlc = 2;
   step({bad});
   CHECK(drives.servo_of(1)->state == co::PowerState::fault);
 }

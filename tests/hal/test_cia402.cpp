@@ -1,6 +1,7 @@
 // The CiA 402 master against a scripted drive on an in-process bus: the walk to Operation
-// enabled in cyclic synchronous position, fault reset, SDO abort and timeout, a silent drive,
-// EMCY, and malformed PDOs, all on a simulated 5 ms tick.
+// enabled in cyclic synchronous position (the mode in RPDO1, checked in the mode display),
+// fault reset, a drive that does not show mode 8, a silent drive, EMCY, the velocity it
+// reports, and malformed PDOs, all on a simulated 5 ms tick.
 #include <catch2/catch.hpp>
 
 #include <vector>
@@ -15,10 +16,10 @@ using Phase = Cia402Master::Phase;
 
 namespace {
 
-// One drive, node 3, as the test scripts it: the table's transitions, an SDO server that
-// answers, aborts or keeps quiet, a TPDO on each SYNC while it beats.
+// One drive, node 3, as the test scripts it: the table's transitions, a mode display that
+// follows RPDO1's mode (or stays where the test put it), TPDO1 and TPDO2 on each SYNC while it
+// beats; it counts any SDO request (the master sends none).
 struct Rig {
-  enum class Sdo { answer, abort, mute };
   MemoryCanLink link;
   HeartbeatMonitor hb;
   Cia402Master m;
@@ -27,9 +28,12 @@ struct Rig {
   std::uint16_t last_cw = 0;
   bool stuck_fault = false;  // a fault reset does not clear it
   bool beating = true;
-  Sdo sdo = Sdo::answer;
+  bool takes_mode = true;  // the display follows RPDO1's mode
+  bool sends_tpdo2 = true;
+  std::int8_t mode = kModeNone;  // modes of operation display
   std::int32_t position = 1234;
-  std::vector<CanFrame> sdo_requests, rpdos;
+  std::int32_t velocity = 0;
+  std::vector<CanFrame> sdo_requests, rpdo1s, rpdo2s;
   int syncs = 0;
 
   Rig() {
@@ -52,22 +56,27 @@ struct Rig {
     auto* r = static_cast<Rig*>(ctx);
     if (f.id == kSyncId) {
       ++r->syncs;
-      (void)r->link.b().send(tpdo1_frame(Pdo{3, sw_of(r->state), r->position}));
+      (void)r->link.b().send(tpdo1_frame(StatusPdo{3, sw_of(r->state), r->mode}));
+      if (r->sends_tpdo2) (void)r->link.b().send(tpdo2_frame(ActualPdo{3, r->position, r->velocity}));
     } else if (f.id == kRpdo1Base + 3) {
-      r->rpdos.push_back(f);
-      const auto p = parse_pdo(f, kRpdo1Base);
-      PowerState next = apply_controlword(r->state, p->word, r->last_cw);
+      r->rpdo1s.push_back(f);
+      const auto p = parse_rpdo1(f);
+      REQUIRE(p.has_value());
+      if (r->takes_mode) r->mode = p->mode;
+      PowerState next = apply_controlword(r->state, p->controlword, r->last_cw);
       if (r->state == PowerState::fault && r->stuck_fault) next = PowerState::fault;
       r->state = next;
-      r->last_cw = p->word;
-      if (r->state == PowerState::operation_enabled) r->position = p->position;
+      r->last_cw = p->controlword;
+    } else if (f.id == kRpdo2Base + 3) {
+      r->rpdo2s.push_back(f);
+      const auto p = parse_rpdo2(f);
+      REQUIRE(p.has_value());
+      if (r->state == PowerState::operation_enabled) r->position = p->target;
     } else if (f.id == kSdoRequestBase + 3) {
       r->sdo_requests.push_back(f);
-      if (r->sdo == Sdo::mute) return;
-      const auto w = parse_sdo_write(f);
-      (void)r->link.b().send(sdo_reply_frame(SdoReply{3, w->index, w->subindex, r->sdo == Sdo::abort, kAbortValueRange}));
     }
   }
+  std::uint16_t cw_sent(std::size_t k) const { return parse_rpdo1(rpdo1s[k])->controlword; }
   // One 5 ms tick: the drive's frames reach the master, it cycles, its frames reach the drive.
   void tick() {
     if (beating && now % 100000 == 0) (void)link.b().send(heartbeat_frame(3, NmtState::operational));
@@ -114,34 +123,98 @@ TEST_CASE("cia402: every statusword state decodes and the controlword table walk
   CHECK(apply_controlword(PowerState::fault, kCwFaultReset, 0) == PowerState::switch_on_disabled);
 }
 
+TEST_CASE("cia402: the PDO map frames carry their objects at their COB-IDs and lengths") {
+  const CanFrame r1 = rpdo1_frame(ControlPdo{3, 0x010F, kModeCsp});
+  CHECK(r1.id == 0x203);
+  CHECK(r1.dlc == 3);
+  CHECK(std::vector<int>(r1.data, r1.data + 3) == std::vector<int>{0x0F, 0x01, 8});
+  const CanFrame r2 = rpdo2_frame(TargetPdo{3, -2});
+  CHECK(r2.id == 0x303);
+  CHECK(r2.dlc == 4);
+  CHECK(std::vector<int>(r2.data, r2.data + 4) == std::vector<int>{0xFE, 0xFF, 0xFF, 0xFF});
+  const CanFrame t1 = tpdo1_frame(StatusPdo{3, 0x1237, -1});
+  CHECK(t1.id == 0x183);
+  CHECK(t1.dlc == 3);
+  CHECK(std::vector<int>(t1.data, t1.data + 3) == std::vector<int>{0x37, 0x12, 0xFF});
+  const CanFrame t2 = tpdo2_frame(ActualPdo{3, 0x01020304, -300});
+  CHECK(t2.id == 0x283);
+  CHECK(t2.dlc == 8);
+  CHECK(std::vector<int>(t2.data, t2.data + 8) == std::vector<int>{0x04, 0x03, 0x02, 0x01, 0xD4, 0xFE, 0xFF, 0xFF});
+  // Each parses back, and only from its own COB-ID range at its own length.
+  CHECK(parse_rpdo1(r1)->mode == kModeCsp);
+  CHECK(parse_rpdo2(r2)->target == -2);
+  CHECK(parse_tpdo1(t1)->mode == -1);
+  CHECK(parse_tpdo2(t2)->velocity == -300);
+  CHECK(parse_tpdo2(t2)->position == 0x01020304);
+  CHECK_FALSE(parse_tpdo1(t2).has_value());
+  CHECK_FALSE(parse_rpdo1(r2).has_value());
+  for (CanFrame f : {r1, r2, t1, t2}) {
+    const auto parses = [](const CanFrame& g) {
+      return parse_rpdo1(g).has_value() || parse_rpdo2(g).has_value() || parse_tpdo1(g).has_value() ||
+             parse_tpdo2(g).has_value();
+    };
+    CHECK(parses(f));
+    CanFrame longer = f;
+    longer.dlc = static_cast<std::uint8_t>(f.dlc + 1);
+    CanFrame shorter = f;
+    shorter.dlc = static_cast<std::uint8_t>(f.dlc - 1);
+    CanFrame rtr = f;
+    rtr.rtr = true;
+    CanFrame broadcast = f;
+    broadcast.id &= 0x780;  // node 0
+    for (const CanFrame& g : {longer, shorter, rtr, broadcast}) CHECK_FALSE(parses(g));
+  }
+}
+
 TEST_CASE("cia402 master: a drive is set to cyclic synchronous position and walked to operation enabled") {
   Rig r;
   r.run_ms(100);
-  REQUIRE(r.sdo_requests.size() == 1);
-  const CanFrame& w = r.sdo_requests[0];
-  CHECK(w.dlc == 8);
-  CHECK(w.data[0] == 0x2F);  // expedited download of one byte
-  CHECK(w.data[1] == 0x60);
-  CHECK(w.data[2] == 0x60);
-  CHECK(w.data[3] == 0x00);
-  CHECK(w.data[4] == kModeCsp);
+  CHECK(r.sdo_requests.empty());  // the mode travels in RPDO1
+  REQUIRE_FALSE(r.rpdo1s.empty());
+  for (const CanFrame& f : r.rpdo1s) CHECK(parse_rpdo1(f)->mode == kModeCsp);
+  CHECK(r.rpdo2s.size() == r.rpdo1s.size());  // both RPDOs each cycle
   CHECK(r.d().phase == Phase::enabled);
-  CHECK(r.d().mode == kModeCsp);
+  CHECK(r.d().mode == kModeCsp);  // as the drive displays it
   CHECK(r.state == PowerState::operation_enabled);
   std::vector<std::uint16_t> cws;
-  for (const CanFrame& f : r.rpdos) {
-    const std::uint16_t cw = parse_pdo(f, kRpdo1Base)->word;
-    if (cws.empty() || cws.back() != cw) cws.push_back(cw);
-  }
+  for (std::size_t k = 0; k < r.rpdo1s.size(); ++k)
+    if (cws.empty() || cws.back() != r.cw_sent(k)) cws.push_back(r.cw_sent(k));
   CHECK(cws == std::vector<std::uint16_t>{kCwDisableVoltage, kCwShutdown, kCwSwitchOn, kCwEnableOperation});
   // Held where it was when enabled; then a set-point goes out in counts.
   CHECK(r.d().target == 1234);
+  CHECK(parse_rpdo2(r.rpdo2s.back())->target == 1234);
   r.m.set_target(0, 1.5);
   r.run_ms(10);
+  CHECK(parse_rpdo2(r.rpdo2s.back())->target == 1500);
   CHECK(r.position == 1500);
   CHECK(r.m.position(0) == Approx(1.5));
   CHECK(r.syncs >= 10);  // one SYNC per 10 ms cycle
   CHECK(r.syncs <= 11);
+}
+
+TEST_CASE("cia402 master: the velocity actual the drive reports is the drive's velocity in units per second") {
+  Rig r;
+  r.velocity = -2500;
+  r.run_ms(30);
+  CHECK(r.d().velocity == -2500);
+  CHECK(r.m.velocity(0) == Approx(-2.5));
+  r.velocity = 700;
+  r.run_ms(10);
+  CHECK(r.m.velocity(0) == Approx(0.7));
+}
+
+TEST_CASE("cia402 master: a drive heard only on TPDO1 waits and gets no RPDO until its TPDO2 comes") {
+  Rig r;
+  r.sends_tpdo2 = false;
+  r.run_ms(100);
+  CHECK(r.d().phase == Phase::waiting);
+  CHECK(r.d().status_heard);
+  CHECK_FALSE(r.d().pdo_heard());
+  CHECK(r.rpdo1s.empty());
+  CHECK(r.rpdo2s.empty());
+  r.sends_tpdo2 = true;
+  r.run_ms(100);
+  CHECK(r.d().phase == Phase::enabled);
 }
 
 TEST_CASE("cia402 master: a drive found in fault gets a fault reset edge, and one stuck in fault fails after three") {
@@ -160,8 +233,8 @@ TEST_CASE("cia402 master: a drive found in fault gets a fault reset edge, and on
   CHECK(std::string(stuck.d().error.text) == "drive node 3 (joint3) still in fault after 3 fault resets (EMCY 0x0000)");
   int edges = 0;
   std::uint16_t prev = 0;
-  for (const CanFrame& f : stuck.rpdos) {
-    const std::uint16_t cw = parse_pdo(f, kRpdo1Base)->word;
+  for (std::size_t k = 0; k < stuck.rpdo1s.size(); ++k) {
+    const std::uint16_t cw = stuck.cw_sent(k);
     if ((cw & kCwFaultReset) && !(prev & kCwFaultReset)) ++edges;
     prev = cw;
   }
@@ -171,28 +244,42 @@ TEST_CASE("cia402 master: a drive found in fault gets a fault reset edge, and on
   CHECK(stuck.m.take_new_fault() == -1);  // reported once
 }
 
-TEST_CASE("cia402 master: an SDO abort of the mode write fails the drive with the abort code") {
+TEST_CASE("cia402 master: a drive that does not show mode 8 is never enabled and fails with the mode it shows") {
   Rig r;
-  r.sdo = Rig::Sdo::abort;
+  r.takes_mode = false;
+  r.mode = 1;  // profile position
   r.run_ms(200);
   CHECK(r.d().phase == Phase::failed);
   CHECK(r.d().error.code == Err::hardware);
   CHECK(std::string(r.d().error.text) ==
-        "drive node 3 (joint3) aborted SDO write 0x6060:00 = 8: 0x06090030 value range exceeded");
+        "drive node 3 (joint3) shows mode 1 (profile position), not 8 (cyclic synchronous position), 100 ms after it "
+        "was sent");
+  CHECK(r.d().mode == 1);
   CHECK(r.state == PowerState::switch_on_disabled);  // never walked on
+  for (std::size_t k = 0; k < r.rpdo1s.size(); ++k) CHECK(r.cw_sent(k) != kCwEnableOperation);
+  CHECK(r.m.take_new_fault() == 0);
+  // Once it takes the mode, enable walks it up.
+  r.takes_mode = true;
+  r.m.enable(r.now);
+  r.run_ms(100);
+  CHECK(r.d().phase == Phase::enabled);
+  CHECK(r.d().mode == kModeCsp);
 }
 
-TEST_CASE("cia402 master: an unanswered SDO is tried three times and then a timeout error") {
+TEST_CASE("cia402 master: a drive that leaves mode 8 while enabled is faulted with the mode it shows") {
   Rig r;
-  r.sdo = Rig::Sdo::mute;
-  r.run_ms(250);
-  CHECK(r.d().phase == Phase::set_mode);
-  CHECK(r.sdo_requests.size() == 3);
-  r.run_ms(200);
-  CHECK(r.d().phase == Phase::failed);
-  CHECK(r.d().error.code == Err::timeout);
-  CHECK(std::string(r.d().error.text) == "drive node 3 (joint3): SDO write 0x6060:00 unanswered (3 tries of 100 ms)");
-  CHECK(r.sdo_requests.size() == 3);
+  r.run_ms(100);
+  REQUIRE(r.d().phase == Phase::enabled);
+  r.takes_mode = false;
+  r.mode = 9;
+  r.run_ms(10);
+  CHECK(r.d().phase == Phase::faulted);
+  CHECK(std::string(r.d().error.text) == "drive node 3 (joint3) left mode 8: shows mode 9 (cyclic synchronous velocity)");
+  CHECK(r.m.take_new_fault() == 0);
+  r.m.set_target(0, 9.0);
+  r.run_ms(20);
+  CHECK(r.cw_sent(r.rpdo1s.size() - 1) == kCwSwitchOn);  // disable operation
+  CHECK(r.position != 9000);
 }
 
 TEST_CASE("cia402 master: a drive that falls silent is faulted by name and enable walks it up once heard") {
@@ -227,36 +314,45 @@ TEST_CASE("cia402 master: an EMCY faults an enabled drive and its error code is 
   // Faulted: the master stops enabling it (disable operation) and takes no set-points.
   r.m.set_target(0, 9.0);
   r.run_ms(20);
-  CHECK(parse_pdo(r.rpdos.back(), kRpdo1Base)->word == kCwSwitchOn);
+  CHECK(r.cw_sent(r.rpdo1s.size() - 1) == kCwSwitchOn);
   CHECK(r.position != 9000);
 }
 
-TEST_CASE("cia402 master: malformed and short PDO frames are counted and change nothing") {
+TEST_CASE("cia402 master: PDO frames of the wrong length, RTR or a bad statusword are counted and change nothing") {
   Rig r;
+  r.velocity = 40;
   r.run_ms(100);
   REQUIRE(r.d().phase == Phase::enabled);
   const auto before = r.d();
-  CanFrame short_pdo = tpdo1_frame(Pdo{3, 0x0218, 777});
-  short_pdo.dlc = 4;
-  CanFrame rtr = tpdo1_frame(Pdo{3, 0x0218, 777});
+  CanFrame short_tpdo1 = tpdo1_frame(StatusPdo{3, 0x0218, 1});
+  short_tpdo1.dlc = 2;
+  CanFrame old_tpdo1 = tpdo1_frame(StatusPdo{3, 0x0218, 1});  // the 6-byte statusword + position frame
+  old_tpdo1.dlc = 6;
+  CanFrame short_tpdo2 = tpdo2_frame(ActualPdo{3, 777, 5});
+  short_tpdo2.dlc = 6;
+  CanFrame long_tpdo2 = tpdo2_frame(ActualPdo{3, 777, 5});
+  long_tpdo2.dlc = 7;
+  CanFrame rtr = tpdo2_frame(ActualPdo{3, 777, 5});
   rtr.rtr = true;
-  CanFrame bad_sw = tpdo1_frame(Pdo{3, 0x0001, 777});  // no state has this statusword
+  CanFrame bad_sw = tpdo1_frame(StatusPdo{3, 0x0001, kModeCsp});  // no state has this statusword
   CanFrame short_emcy = emcy_frame(Emcy{3, kEmcyOverCurrent, 1});
   short_emcy.dlc = 2;
-  CanFrame short_sdo = sdo_reply_frame(SdoReply{3, kObjModeOfOperation, 0, true, kAbortNoObject});
-  short_sdo.dlc = 3;
-  for (const CanFrame& f : {short_pdo, rtr, bad_sw, short_emcy, short_sdo}) (void)r.link.b().send(f);
+  for (const CanFrame& f : {short_tpdo1, old_tpdo1, short_tpdo2, long_tpdo2, rtr, bad_sw, short_emcy})
+    (void)r.link.b().send(f);
   r.link.b().run(64, 0);
   r.link.a().run(0, 64);
-  CHECK(r.m.bad_frames() == 5);
+  CHECK(r.m.bad_frames() == 7);
   CHECK(r.d().phase == Phase::enabled);
   CHECK(r.d().position == before.position);
+  CHECK(r.d().velocity == 40);
   CHECK(r.d().statusword == before.statusword);
+  CHECK(r.d().mode == kModeCsp);
   CHECK(r.d().emcy_count == 0);
-  // A well-formed PDO from a node not driven here is counted apart.
-  (void)r.link.b().send(tpdo1_frame(Pdo{9, 0x0237, 5}));
+  // Well-formed PDOs from a node not driven here are counted apart.
+  (void)r.link.b().send(tpdo1_frame(StatusPdo{9, 0x0237, kModeCsp}));
+  (void)r.link.b().send(tpdo2_frame(ActualPdo{9, 5, 5}));
   r.link.b().run(64, 0);
   r.link.a().run(0, 64);
-  CHECK(r.m.unknown_frames() == 1);
+  CHECK(r.m.unknown_frames() == 2);
   CHECK(r.d().position == before.position);
 }
