@@ -215,6 +215,21 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // to agree (banana p90 at seed 2 2.99, drill 80.0 -> 79.97 at seed 1), one plain step (apple
   // 80.3, drill 79.8), 8 directions (banana p90 3.47), 2 mm steps (banana 4.32).
   mc.expand.enabled = true;
+  // Seeds verified where they stand, weak (unfitted) ones too, the unverified ones dropped, the
+  // windows judged about their shading plane, and 4 plain steps instead of 2
+  // (ExpandParams::verify_seeds, weak_seeds, drop_unverified, detrend): on the banana at seed 2
+  // 357 of the 552 expanded points over 3 mm off had grown from dense points already over 3 mm
+  // off, and a smooth shading ramp passed NCC at depths 5-10 mm off. 134 views, seed 2, side
+  // by side with the expansion as it was (coverage %, p90 mm): banana 92.5 -> 91.5 (3.32 ->
+  // 2.32), apple 77.7 -> 84.4, drill 80.0 -> 80.4. Not taken: the plain test in 8 views with
+  // half of them agreeing, for candidates too (banana 2.45, drill 80.0); every view agreeing for
+  // candidates too (drill 78.5); 2 plain steps and no weak seeds: banana 2.64 but apple 76.5,
+  // drill 76.8; weak seeds judged without the shading plane: banana 4.07, drill 80.0.
+  mc.expand.detrend = true;
+  mc.expand.verify_seeds = true;
+  mc.expand.weak_seeds = true;
+  mc.expand.drop_unverified = true;
+  mc.expand.plain_generations = 4;
   mc.max_points = cfg.max_points;
   mc.crop = cfg.segment;
   mc.crop_centre = cfg.object;

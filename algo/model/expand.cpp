@@ -23,6 +23,41 @@ double ncc(const float* a, const float* b, int n) {
   return (sab - sa * sb / n) / std::sqrt(va * vb);
 }
 
+// A (2h+1)^2 window's least-squares plane over its pixel offsets (mean + gx dx + gy dy) and
+// the spread left about it.
+struct WindowFit {
+  double mean = 0, gx = 0, gy = 0;
+  double res_var = 0;  // per sample, about the plane
+};
+
+WindowFit fit_window(const float* a, int h) {
+  const int W = 2 * h + 1, n = W * W;
+  double s = 0, s2 = 0, sx = 0, sy = 0;
+  for (int dy = -h, k = 0; dy <= h; ++dy)
+    for (int dx = -h; dx <= h; ++dx, ++k) {
+      const double v = a[k];
+      s += v, s2 += v * v, sx += v * dx, sy += v * dy;
+    }
+  const double sdd = W * h * (h + 1) * (2 * h + 1) / 3.0;  // sum of dx^2 over the window
+  WindowFit f;
+  f.mean = s / n;
+  f.gx = sx / sdd, f.gy = sy / sdd;
+  f.res_var = std::max(0.0, (s2 - s * f.mean - f.gx * sx - f.gy * sy) / n);
+  return f;
+}
+
+// NCC of two windows' residuals about their planes (a shading ramp correlates with any shift of
+// itself along the ramp, so it says nothing of the depth); -1 when either is flat.
+double ncc_detrended(const float* a, const WindowFit& fa, const float* b, const WindowFit& fb, int h) {
+  const int W = 2 * h + 1, n = W * W;
+  double sab = 0;
+  for (int k = 0; k < n; ++k) sab += double(a[k]) * b[k];
+  const double sdd = W * h * (h + 1) * (2 * h + 1) / 3.0;
+  const double cov = sab - n * fa.mean * fb.mean - sdd * (fa.gx * fb.gx + fa.gy * fb.gy);
+  if (fa.res_var <= 1e-9 || fb.res_var <= 1e-9) return -1;
+  return cov / (n * std::sqrt(fa.res_var * fb.res_var));
+}
+
 void mean_std(const float* a, int n, double& mean, double& sd) {
   double s = 0, s2 = 0;
   for (int k = 0; k < n; ++k) s += a[k], s2 += double(a[k]) * a[k];
@@ -35,7 +70,7 @@ void mean_std(const float* a, int n, double& mean, double& sd) {
 PatchExpander::PatchExpander(std::pmr::vector<pc::OrientedPoint>& pts, std::span<const ExpandView> views,
                              const Intrinsics& K, const ExpandParams& p, const ExpandFloor& floor,
                              std::span<const float> seed_offsets, std::pmr::memory_resource* mr)
-    : pts_(pts), views_(views), offsets_(seed_offsets.size() == pts.size() ? seed_offsets : std::span<const float>()), K_(K), p_(p), floor_(floor), mr_(mr), bits_(mr), gen_(mr), reach_(mr) {
+    : pts_(pts), views_(views), offsets_(seed_offsets.size() == pts.size() ? seed_offsets : std::span<const float>()), K_(K), p_(p), floor_(floor), mr_(mr), bits_(mr), drop_(mr), gen_(mr), reach_(mr) {
   original_ = pts_.size();
   const int W = 2 * p_.half_window + 1;
   ref_.resize(static_cast<std::size_t>(W * W));
@@ -111,6 +146,7 @@ void PatchExpander::unit() {
         return;
       }
       bits_.assign((cells + 63) / 64, 0);
+      if (p_.drop_unverified) drop_.assign((original_ + 63) / 64, 0);
       gen_.reserve(std::min(p_.max_new, pts_.capacity() - pts_.size()));
       reach_.reserve(gen_.capacity());
       phase_ = Phase::mark;
@@ -127,7 +163,21 @@ void PatchExpander::unit() {
     }
     case Phase::grow: {
       for (int k = 0; k < p_.chunk && next_ < pts_.size(); ++k) grow_from(next_++);
-      if (next_ >= pts_.size() || pts_.size() >= pts_.capacity() || pts_.size() - original_ >= p_.max_new) phase_ = Phase::done;
+      if (next_ >= pts_.size() || pts_.size() >= pts_.capacity() || pts_.size() - original_ >= p_.max_new) {
+        next_ = 0;
+        phase_ = st_.dropped > 0 ? Phase::compact : Phase::done;
+      }
+      return;
+    }
+    case Phase::compact: {
+      // The original points judged off the surface go; the rest keep their order.
+      const std::size_t end = std::min(pts_.size(), next_ + 8192);
+      for (; next_ < end; ++next_)
+        if (next_ >= original_ || !((drop_[next_ >> 6] >> (next_ & 63)) & 1u)) pts_[write_++] = pts_[next_];
+      if (next_ >= pts_.size()) {
+        pts_.resize(write_);
+        phase_ = Phase::done;
+      }
       return;
     }
     case Phase::done: return;
@@ -141,12 +191,17 @@ void PatchExpander::grow_from(std::size_t i) {
   Vec3 n(q.nx, q.ny, q.nz);
   if (n.squaredNorm() < 1e-12) return;
   n.normalize();
+  bool must_verify = p_.verify_seeds && i < original_;
   if (i < original_ && !offsets_.empty()) {
     if (std::isnan(offsets_[i])) {
-      ++st_.weak_seeds;
-      return;
+      if (!p_.weak_seeds) {
+        ++st_.weak_seeds;
+        return;
+      }
+      must_verify = true;  // not fitted at the refit's radius: it seeds from where it is if its views agree
+    } else {
+      x += static_cast<double>(offsets_[i]) * n;  // onto its neighbours' plane
     }
-    x += static_cast<double>(offsets_[i]) * n;  // onto its neighbours' plane
   }
   const int gen = i < original_ ? 0 : gen_[i - original_];
   const int reach = i < original_ ? 0 : reach_[i - original_];
@@ -173,11 +228,29 @@ void PatchExpander::grow_from(std::size_t i) {
   }
   seed_ = x;
   Vec3 u = n.unitOrthogonal(), w = n.cross(u);
+  bool verified = !must_verify;
   for (int d = 0; d < p_.directions; ++d) {
     if (pts_.size() >= pts_.capacity() || pts_.size() - original_ >= p_.max_new) return;
     const double a = 2 * kPi * d / p_.directions;
     const Vec3 X = x + p_.step_m * (std::cos(a) * u + std::sin(a) * w);
     if (occupied(X) || occupied(X + p_.cell_m * n) || occupied(X - p_.cell_m * n)) continue;
+    if (!verified) {
+      // The seed itself must hold in the views facing it: a point the dense pair placed a few
+      // mm off the surface finds no depth near its own where the other views agree.
+      const Judgement j = judge(x, n, true, true);
+      const bool ok = j.verdict == Verdict::textured ? std::abs(j.shift) <= p_.verify_max_shift : j.verdict == Verdict::plain;
+      if (!ok) {
+        ++st_.unverified_seeds;
+        // No depth near it (textured) or not all its views (plain) agree: off the surface.
+        const bool off = j.verdict == Verdict::ncc_fail || j.verdict == Verdict::plain_fail;
+        if (i < original_ && p_.drop_unverified && off) {
+          drop_[i >> 6] |= std::uint64_t{1} << (i & 63);
+          ++st_.dropped;
+        }
+        return;
+      }
+      verified = true;
+    }
     ++st_.candidates;
     if (desk_like(X, n)) {
       ++st_.rej_desk;
@@ -234,7 +307,34 @@ bool PatchExpander::sample(int v, const Vec3* Y, float* out) const {
 
 bool PatchExpander::try_candidate(const Vec3& X, const Vec3& n, int gen, Vec3& out, int& out_gen, int& ref) {
   ++st_.tried;
-  // The views that face the candidate and hold it in their image, most frontal first.
+  const Judgement j = judge(X, n, gen < p_.plain_generations, false);
+  ref = j.ref;
+  switch (j.verdict) {
+    case Verdict::no_views: ++st_.rej_views; return false;
+    case Verdict::plain_fail: ++st_.rej_plain; return false;
+    case Verdict::ncc_fail: ++st_.rej_ncc; return false;
+    case Verdict::depth_edge: ++st_.rej_edge; return false;
+    case Verdict::plain:
+      out = X;
+      out_gen = gen + 1;
+      ++st_.plain;
+      return true;
+    case Verdict::textured:
+      if (p_.max_plane_gap_m > 0 && std::abs(n.dot(j.at - seed_)) > p_.max_plane_gap_m) {
+        ++st_.rej_gap;
+        return false;
+      }
+      out = j.at;
+      out_gen = 0;
+      ++st_.textured;
+      return true;
+  }
+  return false;
+}
+
+PatchExpander::Judgement PatchExpander::judge(const Vec3& X, const Vec3& n, bool plain_allowed, bool seed) {
+  Judgement j;
+  // The views that face the point and hold it in their image, most frontal first.
   const double cos_max = std::cos(deg2rad(p_.max_view_deg));
   order_.clear();
   const int h = p_.half_window;
@@ -249,16 +349,14 @@ bool PatchExpander::try_candidate(const Vec3& X, const Vec3& n, int gen, Vec3& o
     if (px < h + 3 || py < h + 3 || px >= g.cols - h - 3 || py >= g.rows - h - 3) continue;
     order_.emplace_back(-c, static_cast<int>(v));
   }
-  if (static_cast<int>(order_.size()) < 1 + p_.min_views) {
-    ++st_.rej_views;
-    return false;
-  }
+  if (static_cast<int>(order_.size()) < 1 + p_.min_views) return j;
   const std::size_t keep = std::min(order_.size(), static_cast<std::size_t>(1 + p_.max_views));
   std::partial_sort(order_.begin(), order_.begin() + static_cast<std::ptrdiff_t>(keep), order_.end());
   order_.resize(keep);
-  ref = order_[0].second;
-  const BaCamera& rc = views_[static_cast<std::size_t>(ref)].cam;
-  const Vec3& C = centres_[static_cast<std::size_t>(ref)];
+  const double share = seed ? p_.seed_plain_share : 0.0;
+  j.ref = order_[0].second;
+  const BaCamera& rc = views_[static_cast<std::size_t>(j.ref)].cam;
+  const Vec3& C = centres_[static_cast<std::size_t>(j.ref)];
   const Vec3 xc = rc.R * X + rc.t;
   const double px = K_.fx * xc.x() / xc.z() + K_.cx, py = K_.fy * xc.y() / xc.z() + K_.cy;
   // The window's rays in the world frame, put on the plane through P with normal n.
@@ -272,34 +370,33 @@ bool PatchExpander::try_candidate(const Vec3& X, const Vec3& n, int gen, Vec3& o
       }
   };
   place(X);
-  if (!sample(ref, Y_.data(), ref_.data())) {
-    ++st_.rej_views;
-    return false;
-  }
+  if (!sample(j.ref, Y_.data(), ref_.data())) return j;
   double rmean, rsd;
   mean_std(ref_.data(), N, rmean, rsd);
+  const WindowFit rf = fit_window(ref_.data(), h);
+  if (p_.detrend) rsd = std::sqrt(rf.res_var);
   if (rsd < p_.min_texture) {
     // Plain: the same plain patch in the other views (a Lambertian surface's grey level does
     // not change with the view), within the chain's reach of a textured point.
-    if (gen >= p_.plain_generations) {
-      ++st_.rej_plain;
-      return false;
-    }
-    int agree = 0;
+    j.verdict = Verdict::plain_fail;
+    if (!plain_allowed) return j;
+    int agree = 0, sampled = 0;
     for (std::size_t k = 1; k < order_.size(); ++k) {
       if (!sample(order_[k].second, Y_.data(), other_.data())) continue;
+      ++sampled;
       double m, sd;
       mean_std(other_.data(), N, m, sd);
-      agree += sd < p_.plain_max_std && std::abs(m - rmean) <= p_.plain_mean_tol;
+      if (p_.detrend) {
+        // The same shading ramp, sampled at the same surface points, from every side.
+        const WindowFit of = fit_window(other_.data(), h);
+        agree += std::sqrt(of.res_var) < p_.plain_max_std && std::abs(of.mean - rf.mean) <= p_.plain_mean_tol &&
+                 h * std::abs(of.gx - rf.gx) <= p_.plain_mean_tol && h * std::abs(of.gy - rf.gy) <= p_.plain_mean_tol;
+      } else {
+        agree += sd < p_.plain_max_std && std::abs(m - rmean) <= p_.plain_mean_tol;
+      }
     }
-    if (agree < p_.min_views) {
-      ++st_.rej_plain;
-      return false;
-    }
-    out = X;
-    out_gen = gen + 1;
-    ++st_.plain;
-    return true;
+    if (agree >= p_.min_views && agree >= share * sampled) j.verdict = Verdict::plain, j.at = X;
+    return j;
   }
   // Textured: the depth along the reference ray where most views agree (then the best mean).
   const Vec3 ray = (X - C).normalized();
@@ -313,28 +410,19 @@ bool PatchExpander::try_candidate(const Vec3& X, const Vec3& n, int gen, Vec3& o
     double sum = 0;
     for (std::size_t k = 1; k < order_.size(); ++k) {
       if (!sample(order_[k].second, Y_.data(), other_.data())) continue;
-      const double c = ncc(ref_.data(), other_.data(), N);
+      const double c = p_.detrend ? ncc_detrended(ref_.data(), rf, other_.data(), fit_window(other_.data(), h), h)
+                                  : ncc(ref_.data(), other_.data(), N);
       agree += c >= p_.min_ncc;
       sum += c;
     }
     if (agree > best_n || (agree == best_n && sum > best_s)) best_n = agree, best_s = sum, best = P, best_k = s;
   }
-  if (best_n < p_.min_views) {
-    ++st_.rej_ncc;
-    return false;
-  }
-  if (p_.reject_depth_edge && p_.depth_steps > 0 && std::abs(best_k) == p_.depth_steps) {
-    ++st_.rej_edge;
-    return false;
-  }
-  if (p_.max_plane_gap_m > 0 && std::abs(n.dot(best - seed_)) > p_.max_plane_gap_m) {
-    ++st_.rej_gap;
-    return false;
-  }
-  out = best;
-  out_gen = 0;
-  ++st_.textured;
-  return true;
+  j.shift = best_k;
+  j.at = best;
+  if (best_n < p_.min_views) j.verdict = Verdict::ncc_fail;
+  else if (p_.reject_depth_edge && p_.depth_steps > 0 && std::abs(best_k) == p_.depth_steps) j.verdict = Verdict::depth_edge;
+  else j.verdict = Verdict::textured;
+  return j;
 }
 
 }  // namespace magpie::model

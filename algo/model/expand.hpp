@@ -14,14 +14,19 @@
 //    in at least min_views other views too, with its mean grey level within plain_mean_tol of
 //    the reference's; the candidate stays on its seed's plane, and a chain of plain candidates
 //    ends after plain_generations steps from the last textured (or original) point.
+// With verify_seeds an original point seeds only once the same judgement, made where it
+// stands, agrees (and with drop_unverified one its views contradict leaves the model); with
+// detrend the windows are judged about their shading plane (a smooth ramp matches itself at
+// any depth along it).
 // A candidate below the floor (the desk plane, or the model's lowest point without one) or
 // outside the crop is not tried. Accepted points take their seed's normal and the reference
 // view's colour, are appended to the model and seed candidates of their own (one queue).
 //
 // Resumable: step() marks the occupancy of the points in chunks, then expands seeds in chunks
-// until the budget's deadline. Memory: the occupancy bits over the points' bounding box (plus
-// a margin) and a byte per new point from the given resource; new points only up to the
-// model vector's reserved capacity and max_new.
+// until the budget's deadline, then removes the dropped points in chunks. Memory: the
+// occupancy bits over the points' bounding box (plus a margin), a bit per original point and
+// two bytes per new point from the given resource; new points only up to the model vector's
+// reserved capacity and max_new.
 #pragma once
 #include <cstdint>
 #include <memory_resource>
@@ -54,6 +59,13 @@ struct ExpandParams {
   // seed 2 (3.32 -> 2.95; seed 1 2.91 -> 2.73) but covers the drill 81.4 -> 80.3 % (seed 2
   // 80.0 -> 77.0) and the apple 84.7 -> 84.0 (seed 2 77.7 -> 76.1); 0.8 mm: banana 3.03 at seed 2.
   double max_plane_gap_m = 0;
+  // Judge each window about its least-squares plane of grey levels (its shading ramp): the
+  // texture is the spread left about that plane, the NCC is taken of what is left, and a plain
+  // window must show the same plane (mean and slopes within plain_mean_tol over the half
+  // window) in the other views. A smooth ramp correlates with any shift of itself along the
+  // ramp, so its plain NCC says nothing of the depth: the banana's smooth shading grew sheets
+  // 5-10 mm off its surface that passed NCC 0.8 in two views.
+  bool detrend = false;
   double plain_mean_tol = 2.0;  // plain: grey-level mean difference allowed between views
   double plain_max_std = 4.0;   // plain: the other views' windows must vary less than this
   int plain_generations = 2;    // plain steps allowed after a textured or original point
@@ -69,6 +81,21 @@ struct ExpandParams {
   // Refit and judge the whole model again (PointRefiner) when points were added: a new point
   // has its seed's normal, and one that no neighbour's plane agrees with goes.
   bool refine_after = false;
+  // Seed verification: an original point seeds only when the views facing it agree where it
+  // stands, as a candidate would be judged there: textured, the best depth of the search
+  // within verify_max_shift steps of it; plain, seed_plain_share of the other views sampled
+  // plain with its mean (and slopes). Most expanded points off the surface grew from dense
+  // points already off it (the banana at seed 2: 357 of the 552 over 3 mm).
+  bool verify_seeds = false;
+  int verify_max_shift = 2;
+  double seed_plain_share = 1.0;
+  // An original point the refit did not fit within its radius (a sparse neighbourhood: the
+  // lower sides, where growth is most needed) seeds too, from where it stands, when verified.
+  bool weak_seeds = false;
+  // A seed whose views disagree (textured: no depth of the search agrees; plain: not every view
+  // sampled agrees) is off the surface: it leaves the model.
+  bool drop_unverified = false;
+
   std::size_t max_new = 40000;  // points added at most
   double floor_margin_m = 0.002;// candidates stay this far above the desk plane
   int chunk = 64;               // seeds between deadline checks
@@ -77,7 +104,7 @@ struct ExpandParams {
 struct ExpandStats {
   long seeds = 0, candidates = 0, tried = 0;
   long textured = 0, plain = 0;            // accepted
-  long rej_desk = 0, rej_views = 0, rej_ncc = 0, rej_plain = 0, rej_floor = 0, rej_edge = 0, rej_gap = 0, rej_reach = 0, weak_seeds = 0;
+  long rej_desk = 0, rej_views = 0, rej_ncc = 0, rej_plain = 0, rej_floor = 0, rej_edge = 0, rej_gap = 0, rej_reach = 0, weak_seeds = 0, unverified_seeds = 0, dropped = 0;
   bool skipped = false;                    // grid too large or no room for new points
   double us = 0;                           // by the budget's clock (0 without one)
 };
@@ -107,10 +134,19 @@ class PatchExpander {
   const ExpandStats& stats() const { return st_; }
 
  private:
-  enum class Phase { bounds, mark, grow, done };
+  enum class Phase { bounds, mark, grow, compact, done };
   void unit();
   void grow_from(std::size_t i);
   bool try_candidate(const Vec3& X, const Vec3& n, int gen, Vec3& out, int& out_gen, int& ref);
+  // What the views facing X say of a surface patch there with normal n (no counters touched).
+  enum class Verdict { no_views, plain_fail, ncc_fail, depth_edge, plain, textured };
+  struct Judgement {
+    Verdict verdict = Verdict::no_views;
+    Vec3 at = Vec3::Zero();  // textured: the best depth's point; plain: X
+    int ref = -1;            // the reference view
+    int shift = 0;           // textured: the best depth's step along the reference ray
+  };
+  Judgement judge(const Vec3& X, const Vec3& n, bool plain_allowed, bool seed);
   Vec3 seed_ = Vec3::Zero();  // the seed of the candidate being tried (on its plane)
   bool cell_of(const Vec3& x, std::size_t& c) const;
   bool occupied(const Vec3& x) const;
@@ -132,11 +168,12 @@ class PatchExpander {
   ExpandStats st_;
   std::pmr::memory_resource* mr_;
   Phase phase_ = Phase::bounds;
-  std::size_t next_ = 0, original_ = 0;
+  std::size_t next_ = 0, original_ = 0, write_ = 0;
   Vec3 lo_ = Vec3::Zero();
   int dims_[3] = {0, 0, 0};
   double floor_min_ = 0;  // without a plane: the lowest point's height along `up`
   std::pmr::vector<std::uint64_t> bits_;
+  std::pmr::vector<std::uint64_t> drop_;  // original points judged off the surface
   std::pmr::vector<std::uint8_t> gen_;    // per new point: plain steps since a textured one
   std::pmr::vector<std::uint8_t> reach_;  // per new point: steps from an original point
   std::vector<Vec3> centres_;

@@ -14,7 +14,8 @@
 //          see it, best viewing angle; where the surface no kept view sees lies),
 //          --elevations A,B,C (the three rings' elevations, degrees; default the capture plan's).
 // Environment: BENCH_* override the firmware's modeling configuration (tune_from_env);
-// BENCH_DUMP=FILE writes each model point (x y height-above-desk nx ny nz distance-to-truth r g b).
+// BENCH_DUMP=FILE writes each model point (x y height-above-desk nx ny nz distance-to-truth r g b,
+// outside (1) or inside (-1) the true surface, normal error in degrees).
 #include <opencv2/core.hpp>
 
 #include <cstdio>
@@ -104,6 +105,12 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_EXPAND_DESK_LIKE_M")) c.expand.desk_like_m = std::atof(e);
   if (const char* e = std::getenv("BENCH_EXPAND_REFINE")) c.expand.refine_after = std::atoi(e) != 0;
   if (const char* e = std::getenv("BENCH_EXPAND_MAX_PLANE_GAP_M")) c.expand.max_plane_gap_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_DETREND")) c.expand.detrend = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_EXPAND_VERIFY_SEEDS")) c.expand.verify_seeds = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_EXPAND_VERIFY_MAX_SHIFT")) c.expand.verify_max_shift = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_SEED_PLAIN_SHARE")) c.expand.seed_plain_share = std::atof(e);
+  if (const char* e = std::getenv("BENCH_EXPAND_WEAK_SEEDS")) c.expand.weak_seeds = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_EXPAND_DROP_UNVERIFIED")) c.expand.drop_unverified = std::atoi(e) != 0;
   if (const char* e = std::getenv("BENCH_EXPAND_MAX_NEW")) c.expand.max_new = static_cast<std::size_t>(std::atol(e));
 }
 
@@ -209,9 +216,16 @@ int main(int argc, char** argv) {
         if (const char* dump = std::getenv("BENCH_DUMP")) {
           if (std::FILE* df = std::fopen(dump, "w")) {
             for (const auto& p : r.model) {
-              Vec3 tn;
-              const double d = truth.distance(Vec3(p.x, p.y, p.z), &tn);
-              std::fprintf(df, "%g %g %g %g %g %g %g %d %d %d\n", p.x, p.y, p.z - (*scene)->table_z, p.nx, p.ny, p.nz, d, p.r, p.g, p.b);
+              Vec3 tn, q;
+              const Vec3 x(p.x, p.y, p.z), m(p.nx, p.ny, p.nz);
+              const double d = truth.distance(x, &tn, &q);
+              // Outside the true surface (+1) or inside it (-1), by the nearest face's normal;
+              // the normal's error in degrees (-1 without one).
+              const int side = tn.dot(x - q) >= 0 ? 1 : -1;
+              const double err = tn.squaredNorm() > 0 && m.squaredNorm() > 0
+                                     ? rad2deg(std::acos(std::clamp(tn.dot(m.normalized()), -1.0, 1.0))) : -1.0;
+              std::fprintf(df, "%g %g %g %g %g %g %g %d %d %d %d %.1f\n", p.x, p.y, p.z - (*scene)->table_z, p.nx, p.ny, p.nz, d,
+                           p.r, p.g, p.b, side, err);
             }
             std::fclose(df);
           }
@@ -241,9 +255,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld; long flat triangles %d; plain pixels vouched %ld\n",
                    m.dense.projected_used, m.dense.projected_accepted, m.dense.flat_used, m.dense.vouched);
       std::fprintf(stderr, "  refine: %ld points, %ld refit (%ld wide), %ld isolated, %ld off surface, %ld in weak layers (%ld of %ld cells)\n", m.refine.points, m.refine.refit, m.refine.refit_wide, m.refine.isolated, m.refine.off_surface, m.refine.layered, m.refine.layers.cells_marked, m.refine.layers.cells);
-      std::fprintf(stderr, "  expand: %.3f s, %s%ld seeds, %ld candidates (%ld tried), added %ld textured %ld plain; rejected desk-like %ld views %ld ncc %ld plain %ld floor %ld depth edge %ld plane gap %ld reach %ld, weak seeds %ld\n",
+      std::fprintf(stderr, "  expand: %.3f s, %s%ld seeds, %ld candidates (%ld tried), added %ld textured %ld plain; rejected desk-like %ld views %ld ncc %ld plain %ld floor %ld depth edge %ld plane gap %ld reach %ld, weak seeds %ld, unverified seeds %ld (%ld dropped)\n",
                    m.expand.us * 1e-6, m.expand.skipped ? "skipped, " : "", m.expand.seeds, m.expand.candidates, m.expand.tried, m.expand.textured,
-                   m.expand.plain, m.expand.rej_desk, m.expand.rej_views, m.expand.rej_ncc, m.expand.rej_plain, m.expand.rej_floor, m.expand.rej_edge, m.expand.rej_gap, m.expand.rej_reach, m.expand.weak_seeds);
+                   m.expand.plain, m.expand.rej_desk, m.expand.rej_views, m.expand.rej_ncc, m.expand.rej_plain, m.expand.rej_floor, m.expand.rej_edge, m.expand.rej_gap, m.expand.rej_reach, m.expand.weak_seeds, m.expand.unverified_seeds, m.expand.dropped);
       if (m.expand.textured + m.expand.plain > 0)
         std::fprintf(stderr, "  refine after expansion: %ld points, %ld isolated, %ld off surface, %ld in weak layers\n",
                      m.refine_after_expand.points, m.refine_after_expand.isolated, m.refine_after_expand.off_surface,

@@ -155,10 +155,11 @@ class SurfaceTruth {
   }
 
   // Distance to the nearest face (capped at kMax) and that face's outward normal.
-  double distance(const Vec3& p, Vec3* normal = nullptr) const {
+  double distance(const Vec3& p, Vec3* normal = nullptr, Vec3* closest = nullptr) const {
     const auto c = cell_of(p);
     double best = kMax;
     int best_f = -1;
+    Vec3 best_q = p;
     const int rmax = static_cast<int>(std::ceil(kMax / kCell)) + 1;
     for (int r = 0; r <= rmax; ++r) {
       for (int z = c[2] - r; z <= c[2] + r; ++z)
@@ -167,8 +168,9 @@ class SurfaceTruth {
             if (std::max({std::abs(x - c[0]), std::abs(y - c[1]), std::abs(z - c[2])}) != r) continue;
             if (x < 0 || y < 0 || z < 0 || x >= dims_[0] || y >= dims_[1] || z >= dims_[2]) continue;
             for (int f : cells_[index(x, y, z)]) {
-              const double d = (p - closest_on_triangle(p, vert(f, 0), vert(f, 1), vert(f, 2))).norm();
-              if (d < best) best = d, best_f = f;
+              const Vec3 q = closest_on_triangle(p, vert(f, 0), vert(f, 1), vert(f, 2));
+              const double d = (p - q).norm();
+              if (d < best) best = d, best_f = f, best_q = q;
             }
           }
       // Faces in cells further out are at least r cells away (also for points off the grid:
@@ -176,6 +178,7 @@ class SurfaceTruth {
       if (best <= r * kCell) break;
     }
     if (normal) *normal = best_f >= 0 ? normals_[static_cast<std::size_t>(best_f)] : Vec3::Zero();
+    if (closest) *closest = best_q;
     return best;
   }
 
