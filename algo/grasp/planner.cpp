@@ -26,6 +26,11 @@ inline float dot3(float a0, float a1, float a2, float b0, float b1, float b2) { 
 
 }  // namespace
 
+double finger_clearance(double h, const Vec3& x) {
+  const double grid = std::max(0.6 * h, 0.002);
+  return std::max(grid, 0.5 * h * (std::abs(x.x()) + std::abs(x.y()) + std::abs(x.z())) + 0.1 * h);
+}
+
 // Per-pad contact counts and normal sums over the voxels added so far (see generate()).
 struct GraspPlanner::ContactSums {
   int count[2] = {0, 0};
@@ -448,8 +453,8 @@ void GraspPlanner::generate(std::int32_t a) {
   const Vec3 p = seed.p.cast<double>();
   const Vec3 x = -seed.n.cast<double>();  // close against the seed's normal
   // Where the line leaves the object: the opposite side must be within the opening.
-  // Fingers open this much beyond the contacts: more than half a voxel cube, so the contact
-  // voxels themselves are not a collision.
+  // Fingers open at least this much beyond the contacts (finger_clearance along a grid axis):
+  // no candidate of this seed is wider than max_w, whatever its seat.
   const double clearance = std::max(0.6 * m.h, 0.002);
   const double max_w = g.max_opening - 2 * clearance;
   double t_last = 0;
@@ -607,7 +612,11 @@ void GraspPlanner::generate(std::int32_t a) {
     }
     const double smin = std::min(smin_c, smin_r), smax = std::max(smax_c, smax_r);
     const double width = smax - smin;
-    if (width > max_w) continue;
+    // The fingers open finger_clearance beyond the contacts along the seat the candidate closes
+    // along (its float axis, as verify() builds the hand).
+    const Vec3 seat_f = seat.cast<float>().cast<double>();
+    const double open_extra = 2 * finger_clearance(m.h, seat_f);
+    if (width + open_extra > g.max_opening) continue;
     stats_.candidates += n_want;
     const double area = std::min(minus, plus) * voxel_area;
     const double f1 = 1 - clamp01(area / pad_area);
@@ -647,7 +656,7 @@ void GraspPlanner::generate(std::int32_t a) {
       if (p_.seen_only && unseen_side(zs)) continue;
       cand[s] = Candidate{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
                           static_cast<float>(f1), static_cast<float>(f2), 0.0f};
-      alive[s] = certain[s] || !hand_collides_quick(hand_boxes(g, pose_of(cand[s]), cand[s].width + 2 * clearance,
+      alive[s] = certain[s] || !hand_collides_quick(hand_boxes(g, pose_of(cand[s]), cand[s].width + open_extra,
                                                                 p_.pregrasp_back),
                                                      m, kQuickPalmSamples);
       if (!alive[s]) ++stats_.collisions, ++stats_.quick_collisions;
@@ -680,7 +689,7 @@ void GraspPlanner::generate(std::int32_t a) {
       Candidate c = cand[s];
       if (certain[s]) {  // only when checking certificates: it must collide
         stats_.certificate_broken +=
-            !hand_collides(hand_boxes(g, pose_of(c), c.width + 2 * clearance, p_.pregrasp_back), m, h);
+            !hand_collides(hand_boxes(g, pose_of(c), c.width + open_extra, p_.pregrasp_back), m, h);
         ++stats_.certificate_checked;
         stats_.axis_certificate_checked += by_axis[s];
         continue;
@@ -792,8 +801,7 @@ void GraspPlanner::verify(const Candidate& c) {
     return;
   }
   const HandPose pose = pose_of(c);
-  const double clearance = std::max(0.6 * m_->h, 0.002);
-  const auto boxes = hand_boxes(g, pose, c.width + 2 * clearance, p_.pregrasp_back);
+  const auto boxes = hand_boxes(g, pose, c.width + 2 * finger_clearance(m_->h, pose.closing), p_.pregrasp_back);
   if (hand_collides(boxes, *m_, *h_)) {
     ++stats_.collisions;
     return;

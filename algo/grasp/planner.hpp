@@ -118,6 +118,15 @@ struct PlannerParams {
   IkParams ik;
 };
 
+// How far the fingers open beyond the contacts on each side for a hand closing along the unit
+// vector x, on a model of voxel edge h: more than a voxel cube reaches along x (half a voxel
+// times |x|_1: half a voxel along a grid axis, up to 0.87 of one along a cube diagonal), so the
+// contact voxels themselves are no collision, with a tenth of a voxel to spare; at least 0.6
+// voxel and 2 mm. With 0.6 voxel for every axis (what a grid axis needs) the contact voxels' own
+// cubes reached 0.4 mm into the fingers of a hand closing at 60 degrees to the grid: on the YCB
+// banana's and apple's mission models every candidate collided.
+double finger_clearance(double h, const Vec3& x);
+
 // The rule seen_only applies (the mission checks planned grasps with the same one).
 inline bool approaches_from_unseen_side(const Vec3& approach, const Vec2& seen_dir) {
   return approach.head<2>().dot(seen_dir) < -0.1 && approach.z() > -0.8;

@@ -209,3 +209,41 @@ TEST_CASE("planned grasps of a low box keep the arm clear of the desk", "[grasp]
     CHECK(grasp::arm_clear_of_desk(kBoard.arm, scene, wb, g.joints));
   }
 }
+
+TEST_CASE("a box turned off the voxel grid is grasped across its narrow side, the fingers clear of its voxels",
+          "[grasp][planner][clearance]") {
+  // The fingers open beyond the contacts by more than a contact voxel's cube reaches along the
+  // closing axis: half a voxel along a grid axis, up to 0.87 of one along a cube diagonal. With
+  // 0.6 voxel for every axis the contact voxels' own cubes reached into the fingers of a hand
+  // closing at 45-60 degrees to the grid, and such a box got no grasp across its narrow side.
+  for (double yaw_deg : {0.0, 30.0, 45.0, 60.0}) {
+    INFO("yaw " << yaw_deg << " degrees");
+    grasp::SampleParams sp;
+    sp.at = Vec3(0.8, 0.0, 0.4);
+    sp.seed = 7;
+    auto pts = grasp::sample_box(0.05, 0.12, 0.10, sp);
+    const Eigen::Matrix3f r = Eigen::AngleAxisf(static_cast<float>(deg2rad(yaw_deg)), Eigen::Vector3f::UnitZ()).toRotationMatrix();
+    for (auto& q : pts) {
+      const Eigen::Vector3f p = r * Eigen::Vector3f(q.x - 0.8f, q.y, q.z) + Eigen::Vector3f(0.8f, 0, 0);
+      const Eigen::Vector3f n = r * Eigen::Vector3f(q.nx, q.ny, q.nz);
+      q.x = p.x(), q.y = p.y(), q.z = p.z(), q.nx = n.x(), q.ny = n.y(), q.nz = n.z();
+    }
+    auto e = plan(pts, 0.4, true);
+    REQUIRE(e->state == StepState::done);
+    const auto gs = e->job->planner().grasps();
+    REQUIRE_FALSE(gs.empty());
+    // Across the 50 mm side (the 120 mm one does not fit 85 mm, the 100 mm height neither).
+    const Vec3 narrow = r.cast<double>() * Vec3::UnitX();
+    CHECK(std::abs(gs[0].closing.dot(narrow)) > 0.97);
+    CHECK(gs[0].width == Approx(0.05).margin(0.006));
+    // The hand as the planner checked it: open by the width and the clearance each side, which
+    // at this yaw is more than the cube's reach along the closing axis.
+    const Vec3 x = gs[0].closing;
+    const double reach = 0.5 * kBoard.voxel_size * (std::abs(x.x()) + std::abs(x.y()) + std::abs(x.z()));
+    CHECK(grasp::finger_clearance(kBoard.voxel_size, x) > reach);
+    CHECK(grasp::finger_clearance(kBoard.voxel_size, x) >= 0.6 * kBoard.voxel_size);
+    const auto boxes = grasp::hand_boxes(kBoard.gripper, {gs[0].center, gs[0].closing, gs[0].approach},
+                                         gs[0].width + 2 * grasp::finger_clearance(kBoard.voxel_size, x), 0.10);
+    CHECK_FALSE(grasp::hand_collides(boxes, e->job->model(), e->job->hierarchy()));
+  }
+}

@@ -232,6 +232,24 @@ TEST_CASE("mission: a can whose narrow side faces the robot is grasped across it
   CHECK(outside == 0);
 }
 
+namespace {
+
+// A YCB object alone on the default scene's desk (everything else is the default scene's),
+// the mission told where it stands; the emulator's true world judges. Empty when the data is
+// missing is the caller's to skip loudly.
+std::string ycb_mission(Booted& b, const std::string& rel, const char* tag, const char* start) {
+  const std::string file = magpie::test::temp_dir(tag) + "/scene.json";
+  std::ofstream(file) << "{\"name\":\"" << tag << "\",\"object\":{\"mesh\":\"" << magpie::test::data_path(rel)
+                      << "\",\"x\":-0.15,\"y\":0}}\n";
+  const std::string loaded = b.send("scene load " + file);
+  INFO(loaded);
+  REQUIRE(final_line(loaded).rfind("ok scene loaded", 0) == 0);
+  b.send(start);
+  return b.send("mission wait 1800", kMissionTicks);
+}
+
+}  // namespace
+
 TEST_CASE("mission: the mustard bottle is picked with a grasp whose way in keeps the hand off it", "[mission]") {
   // The arm moves joint-linearly: from home to the best grasp's pre-grasp the open hand swept
   // through the bottle's neck (the emulator's true mesh: hand/object collision). The motions
@@ -241,19 +259,40 @@ TEST_CASE("mission: the mustard bottle is picked with a grasp whose way in keeps
   Booted b(1, fresh_storage("mission-mustard"));
   std::string why;
   REQUIRE(b.boot(why));
-  // The object alone: everything else is the default scene's.
-  const std::string file = magpie::test::temp_dir("mission-mustard") + "/scene.json";
-  std::ofstream(file) << "{\"name\":\"mustard\",\"object\":{\"mesh\":\"" << magpie::test::data_path(rel)
-                      << "\",\"x\":-0.15,\"y\":0}}\n";
-  const std::string loaded = b.send("scene load " + file);
-  INFO(loaded);
-  REQUIRE(final_line(loaded).rfind("ok scene loaded", 0) == 0);
-  b.send("mission start 1.05 0 0.546");
-  const std::string out = b.send("mission wait 1800", kMissionTicks);
+  const std::string out = ycb_mission(b, rel, "mission-mustard", "mission start 1.05 0 0.546");
   INFO(out);
   CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
   CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
   CHECK(std::string(b.board.world().first_collision()) == "none");
+}
+
+TEST_CASE("mission: the banana and the apple are closed across at an angle to the voxel grid and reach the person",
+          "[mission][clearance]") {
+  // Every closing axis across the banana runs at about 60 degrees to the planner's voxel grid,
+  // and round the apple most do: with fingers opened 0.6 voxel beyond the contacts whatever the
+  // axis, the contact voxels' own cubes reached into the fingers and every candidate collided
+  // ("planning: no grasp"). The fingers now open beyond a cube's reach along the axis.
+  struct Object {
+    const char* rel;
+    const char* tag;
+    const char* start;
+  };
+  for (const Object& o : {Object{"ycb/011_banana/textured.obj", "mission-banana", "mission start 1.05 0 0.469"},
+                          Object{"ycb/013_apple/textured.obj", "mission-apple", "mission start 1.05 0 0.486"}}) {
+    INFO(o.rel);
+    if (!magpie::test::data_exists(o.rel)) {
+      WARN("SKIPPED: test data not found at " << magpie::test::data_path(o.rel));
+      continue;
+    }
+    Booted b(1, fresh_storage(o.tag));
+    std::string why;
+    REQUIRE(b.boot(why));
+    const std::string out = ycb_mission(b, o.rel, o.tag, o.start);
+    INFO(out);
+    CHECK(out.find("# mission plan voxels=") != std::string::npos);  // planned (no "no grasp")
+    CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
+    CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+  }
 }
 
 TEST_CASE("mission: black camera frames end it with an error naming the camera", "[mission]") {

@@ -15,6 +15,14 @@
 // or both (PlannerParams::scope, the paper's scope; inexact) and --hier sets the hierarchy's
 // thresholds (HierarchyParams: similar-normal angle, A voxels of 8 per B cell, B cells of 8 per C).
 //
+// Measured 2026-12-22 09:20 with the fingers opened beyond the contacts by a voxel cube's reach
+// along the closing axis (finger_clearance; was 0.6 voxel on every axis): thread CPU, three runs
+// interleaved with main's build (in brackets), medians: hier total cracker box 19.7 (20.4), soup
+// 10.9 (8.6), mustard 7.5 (8.6), meat 6.3 (6.4), banana 3.8 (3.7), apple 4.1 (4.1), drill 11.3
+// (11.6), built-in box 8.0 (8.0), can 9.1 (7.0), bottle 7.9 (8.3) ms: the 20 ms target met in all
+// three runs (main 20.1-20.4: missed in all three). Best F changed where hands close off the grid:
+// mustard 1.3786 -> 0.5683, apple 0.5247 -> 0.5094, built-in bottle 0.8890 -> 0.7255, the other
+// eight the same; gap 0.00 % on all 11, 7/7 YCB top grasps hold on the true mesh, arena 4.6 MiB.
 // Measured 2026-12-22 06:30, looking for the ratio of 7 with the best F within 1 % (issue 5): none
 // found. --census: on nine of the ten objects the optimum is one seed's alone, the next seed's
 // best grasp 3.1-16.4 % worse (built-in box 0.46 %), 0-10 seeds with a grasp within 1 cm of it
