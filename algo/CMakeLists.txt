@@ -2,7 +2,7 @@
 add_library(magpie_algo_core STATIC core/result.cpp core/arena.cpp core/json.cpp core/joint_line.cpp)
 target_link_libraries(magpie_algo_core PUBLIC magpie_deps)
 
-add_library(magpie_algo_kinematics STATIC kinematics/forward.cpp)
+add_library(magpie_algo_kinematics STATIC kinematics/forward.cpp kinematics/payload.cpp)
 target_link_libraries(magpie_algo_kinematics PUBLIC magpie_algo_core)
 
 add_library(magpie_algo_image STATIC image/png_io.cpp)

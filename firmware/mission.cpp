@@ -23,6 +23,9 @@ const char* mission_state_name(MissionState s) {
     case MissionState::pregrasp: return "pregrasp";
     case MissionState::approach: return "approach";
     case MissionState::close: return "close";
+    case MissionState::weigh: return "weigh";
+    case MissionState::replan: return "replan";
+    case MissionState::set_down: return "set_down";
     case MissionState::lift: return "lift";
     case MissionState::verify: return "verify";
     case MissionState::carry: return "carry";
@@ -51,6 +54,9 @@ double timeout_of(MissionState s) {
     case MissionState::pregrasp: return 30;
     case MissionState::approach: return 30;
     case MissionState::close: return 6;
+    case MissionState::weigh: return 10;
+    case MissionState::replan: return 300;
+    case MissionState::set_down: return 30;
     case MissionState::lift: return 15;
     case MissionState::verify: return 2;
     case MissionState::carry: return 150;
@@ -69,6 +75,19 @@ constexpr double kHoldForPersonS = 1.0;   // the person takes hold before the ja
 constexpr int kFrameRetries = 3;
 constexpr double kFarDriveLimitS = 60;      // to the far standoff, before the far leg is dropped
 constexpr double kWaypointReachedM = 0.08;  // a route waypoint counts as passed this close
+// Weighing the held object: the arm still with the object on the desk, then lifted by the
+// first kWeighLiftSteps postures of the lift path (10 cm in kPathSteps: 3.3 cm) and still again;
+// the torques of each posture averaged from kWeighAverageFromS to kWeighSettleS after it is
+// reached (20 readings at 50 Hz: the 0.05 N m sensor noise down to 0.011).
+constexpr double kWeighSettleS = 0.5;
+constexpr double kWeighAverageFromS = 0.1;
+constexpr int kWeighLiftSteps = 2;
+// Weighed more than the grasp was planned to hold (Grasp::hold_mass) by this share: planned
+// again for the weighed mass (the estimate's error on the YCB objects is under 2 %).
+constexpr double kWeighMargin = 0.10;
+// The re-planned best grasp is the one in the hand (the planner's own near-duplicate test).
+constexpr double kSameGraspM = 0.01;
+constexpr double kSameGraspDeg = 20;
 
 }  // namespace
 
@@ -117,6 +136,9 @@ Status Mission::start(const Vec3& object) {
   work_.set_object(object);
   work_.begin_mission();
   error_ = Error{};
+  weigh_ = Weighing{};
+  replanned_ = false;
+  arm_weight_.reset();
   for (auto& t : state_us_) t = 0;
   started_us_ = now();
   state_ = MissionState::idle;
@@ -235,10 +257,21 @@ bool Mission::job_finished(const char* what) {
 void Mission::tick() {
   if (!active()) return;
   // A lost object first: a falling object may then touch the arm, and the drop is the cause.
-  const bool carrying = state_ == MissionState::lift || state_ == MissionState::verify ||
+  const bool carrying = state_ == MissionState::weigh || state_ == MissionState::replan ||
+                        state_ == MissionState::lift || state_ == MissionState::verify ||
                         state_ == MissionState::carry || (state_ == MissionState::handover && step_ < 3);
   if (carrying && !holding()) {
     const hal::GripperState g = fw_.board().gripper().state();
+    if (state_ == MissionState::weigh && work_.motion().grasp.hold_mass > 0) {
+      // Lost as it left the desk, before it could be weighed: heavier than the grasp was planned
+      // to hold, or held further from its centre of mass than the model put it.
+      fw_.emit("mission weigh lost the object as it left the desk: it weighs more than the %.3f kg the grasp was "
+               "planned to hold (model %.3f kg), or its weight sits further off than the model's",
+               work_.motion().grasp.hold_mass, work_.planned_mass());
+      fail(Err::hardware, "weigh: object dropped as it left the desk (over the %.2f kg planned): contact %d,%d",
+           work_.motion().grasp.hold_mass, g.contact[0] ? 1 : 0, g.contact[1] ? 1 : 0);
+      return;
+    }
     fail(Err::hardware, "%s: object dropped (slipped out of the hand): contact %d,%d width %.1f mm",
          mission_state_name(state_), g.contact[0] ? 1 : 0, g.contact[1] ? 1 : 0, g.width * 1000);
     return;
@@ -331,7 +364,10 @@ void Mission::step_state() {
         // Back round the desk to the near standoff first, the way the base came.
         const Pose2& near = work_.standoff(0);
         const double clearance = work_.site().map.clearance(Vec2(near.x, near.y)) - b.desc().base.radius;
-        if (drive_route(work_.far_route(), true, near, clearance)) step_ = 1;
+        if (drive_route(work_.far_route(), true, near, clearance)) {
+          step_ = 1;
+          work_.back_on_near_side();  // a second approach (after a set-down) starts from here
+        }
         return;
       }
       if (step_ <= 1) {
@@ -389,13 +425,22 @@ void Mission::step_state() {
       }
       const hal::GripperState g = b.gripper().state();
       if (g.contact[0] && g.contact[1] && g.force[0] > 0) {
-        enter(MissionState::lift);
+        enter(MissionState::weigh);
       } else if (!g.moving && in_state_s() > 0.5) {
         fail(Err::infeasible, "close: the jaws closed on nothing (width %.1f mm, contact %d,%d)", g.width * 1000,
              g.contact[0] ? 1 : 0, g.contact[1] ? 1 : 0);
       }
       return;
     }
+    case MissionState::weigh:
+      step_weigh();
+      return;
+    case MissionState::replan:
+      step_replan();
+      return;
+    case MissionState::set_down:
+      step_set_down();
+      return;
     case MissionState::lift:
       if (!holding()) {
         fail(Err::hardware, "lift: object slipped out of the hand while lifting (contact lost)");
@@ -445,6 +490,210 @@ void Mission::step_state() {
   }
 }
 
+// ---- weighing ---------------------------------------------------------------------------------
+bool Mission::average_torque(kin::TorqueReading& into) {
+  const hal::ArmState a = fw_.board().arm().state();
+  const double t = static_cast<double>(now() - mark_us_) * 1e-6;
+  if (t >= kWeighAverageFromS) {
+    for (int j = 0; j < kArmJoints; ++j) into.tau[static_cast<std::size_t>(j)] += a.tau[static_cast<std::size_t>(j)];
+    ++tau_samples_;
+  }
+  if (t < kWeighSettleS || tau_samples_ == 0) return false;
+  for (double& v : into.tau) v /= tau_samples_;
+  into.q = a.q;
+  return true;
+}
+
+void Mission::step_weigh() {
+  const hal::ArmState a = fw_.board().arm().state();
+  switch (step_) {
+    case 0:
+      if (!entered_) {
+        entered_ = true;
+        mark_us_ = now();
+        tau_samples_ = 0;
+        before_lift_ = kin::TorqueReading{};
+        if (!a.has_torque) {
+          ++weigh_.count;
+          weigh_.measured = false;
+          std::snprintf(weigh_.note, sizeof weigh_.note, "skipped: the arm measures no joint torque");
+          fw_.emit("mission weigh skipped: the arm measures no joint torque (the mass is not checked)");
+          enter(MissionState::lift);
+          return;
+        }
+      }
+      if (!average_torque(before_lift_)) return;
+      step_ = 1;
+      return;
+    case 1: {
+      JointPath up = work_.motion().lift;
+      up.count = std::min(up.count, kWeighLiftSteps);
+      if (!follow(up, "weighing lift")) return;
+      step_ = 2;
+      mark_us_ = now();
+      tau_samples_ = 0;
+      lifted_ = kin::TorqueReading{};
+      return;
+    }
+    case 2:
+      if (!average_torque(lifted_)) return;
+      decide_on_weight();
+      return;
+    default:
+      return;
+  }
+}
+
+void Mission::continue_lift() {
+  enter(MissionState::lift);
+  path_step_ = std::min(work_.motion().lift.count, kWeighLiftSteps);  // those are reached
+}
+
+void Mission::decide_on_weight() {
+  hal::Board& b = fw_.board();
+  const hal::BoardDesc& d = b.desc();
+  const GraspMotion& m = work_.motion();
+  const double max_force = b.gripper().model().max_force;
+  ++weigh_.count;
+  weigh_.model_mass = work_.planned_mass();
+  weigh_.hold_mass = m.grasp.hold_mass;
+  weigh_.force = kGripForce;
+  // The arm's own weight as fitted during the capture (the nominal one without enough postures).
+  weigh_.fit_postures = arm_weight_.postures() >= kin::ArmWeightFit::kMinPostures ? arm_weight_.postures() : 0;
+  auto est = kin::estimate_payload(arm_weight_.calibrated(d.arm), before_lift_, lifted_,
+                                   d.gripper.flange_to_tip - 0.5 * d.gripper.pad_length);
+  if (!est) {
+    weigh_.measured = false;
+    std::snprintf(weigh_.note, sizeof weigh_.note, "failed: %.140s", est.error().text);
+    fw_.emit("mission weigh failed: %s (carrying on as planned)", est.error().text);
+    continue_lift();
+    return;
+  }
+  weigh_.measured = true;
+  weigh_.estimate = *est;
+  const double kg = est->mass;
+  char model[48], hold[48];
+  if (weigh_.model_mass > 0) std::snprintf(model, sizeof model, "model %.3f kg", weigh_.model_mass);
+  else std::snprintf(model, sizeof model, "model unknown: library grasps");
+  if (weigh_.hold_mass > 0) std::snprintf(hold, sizeof hold, ", grasp planned to hold %.3f kg", weigh_.hold_mass);
+  else hold[0] = '\0';
+  fw_.emit("mission weigh mass=%.3f kg (%s%s) sigma=%.3f kg com_offset=%.0f,%.0f mm residual=%.3f Nm arm_fit=%d",
+           kg, model, hold, est->mass_sigma, est->com_offset.x() * 1000, est->com_offset.y() * 1000, est->residual_rms,
+           weigh_.fit_postures);
+  // Squeezed harder for a heavier object than planned, in proportion, up to the gripper's limit.
+  if (weigh_.model_mass > 0 && kg > weigh_.model_mass) weigh_.force = std::min(max_force, kGripForce * kg / weigh_.model_mass);
+  const bool over = weigh_.hold_mass > 0 && kg > weigh_.hold_mass * (1 + kWeighMargin);
+  if (over && !replanned_) {
+    // Held firmly meanwhile; planned again for what it weighs.
+    replanned_ = true;
+    weigh_.force = max_force;
+    (void)b.gripper().command(0, weigh_.force);
+    std::snprintf(weigh_.note, sizeof weigh_.note, "over the grasp's %.3f kg: re-planning for %.3f kg", weigh_.hold_mass, kg);
+    fw_.emit("mission weigh %s", weigh_.note);
+    work_.set_plan_mass(kg);
+    enter(MissionState::replan);
+    return;
+  }
+  if (over) weigh_.force = max_force;
+  if (weigh_.force != kGripForce) (void)b.gripper().command(0, weigh_.force);
+  std::snprintf(weigh_.note, sizeof weigh_.note, "%s, squeezing at %.0f N",
+                over ? "over the grasp planned for it, re-planned once already" : "within what the grasp holds",
+                weigh_.force);
+  fw_.emit("mission weigh %s", weigh_.note);
+  continue_lift();
+}
+
+void Mission::step_replan() {
+  if (step_ == 0) {
+    if (fw_.job_running()) return;
+    work_.request(MissionWork::Kind::plan);
+    if (fw_.start_job(&work_).ok()) step_ = 1;
+    return;
+  }
+  if (!work_.done()) return;
+  if (work_.detail()[0]) fw_.emit("mission replan %s", work_.detail());
+  const double kg = weigh_.estimate.mass;
+  if (!work_.result().ok()) {
+    // No planned grasp holds the weighed mass; the one in the hand does hold it (it is lifted
+    // and still): carried on that one at the gripper's full force.
+    std::snprintf(weigh_.note, sizeof weigh_.note, "no planned grasp holds %.3f kg: carrying on with the one in the hand at %.0f N",
+                  kg, weigh_.force);
+    fw_.emit("mission weigh %s (%s)", weigh_.note, work_.result().message());
+    continue_lift();
+    return;
+  }
+  const grasp::Grasp& g = work_.grasps()[0];
+  const grasp::Grasp& held = work_.motion().grasp;
+  const double cos_same = std::cos(deg2rad(kSameGraspDeg));
+  if ((g.center - held.center).norm() < kSameGraspM && g.approach.dot(held.approach) > cos_same &&
+      std::abs(g.closing.dot(held.closing)) > cos_same) {
+    std::snprintf(weigh_.note, sizeof weigh_.note, "the grasp planned for %.3f kg is the one in the hand: carrying on at %.0f N",
+                  kg, weigh_.force);
+    fw_.emit("mission weigh %s", weigh_.note);
+    continue_lift();
+    return;
+  }
+  std::snprintf(weigh_.note, sizeof weigh_.note, "set down for the grasp planned for %.3f kg (F=%.3f, holds %.3f kg)", kg,
+                g.F, g.hold_mass);
+  fw_.emit("mission weigh %s", weigh_.note);
+  enter(MissionState::set_down);
+}
+
+void Mission::step_set_down() {
+  hal::Board& b = fw_.board();
+  const GraspMotion& m = work_.motion();
+  switch (step_) {
+    case 0:
+      // Back down the postures of the weighing lift to the grasp posture.
+      down_ = JointPath{};
+      for (int i = std::min(m.lift.count, kWeighLiftSteps) - 2; i >= 0; --i)
+        down_.q[static_cast<std::size_t>(down_.count++)] = m.lift.q[static_cast<std::size_t>(i)];
+      down_.q[static_cast<std::size_t>(down_.count++)] = m.approach[kApproachSteps - 1];
+      path_step_ = 0;
+      step_ = 3;
+      [[fallthrough]];
+    case 3: {
+      if (!follow(down_, "set-down")) return;
+      (void)b.gripper().command(b.gripper().model().max_opening, 0);
+      step_ = 1;
+      return;
+    }
+    case 1: {
+      const hal::GripperState g = b.gripper().state();
+      if (g.moving || g.contact[0] || g.contact[1]) return;
+      // Out the way the hand came in: the approach backwards, the pre-grasp (and above it).
+      down_ = JointPath{};
+      for (int k = kApproachSteps - 2; k >= 0; --k) down_.q[static_cast<std::size_t>(down_.count++)] = m.approach[static_cast<std::size_t>(k)];
+      down_.q[static_cast<std::size_t>(down_.count++)] = m.pre;
+      if (m.has_above) down_.q[static_cast<std::size_t>(down_.count++)] = m.above;
+      path_step_ = 0;
+      step_ = 2;
+      return;
+    }
+    case 2:
+      if (!follow(down_, "retreat")) return;
+      enter(MissionState::stow);  // then to the new grasp's base pose, as the first time
+      return;
+    default:
+      return;
+  }
+}
+
+void Mission::describe_weighing(char* out, std::size_t n) const {
+  if (weigh_.count == 0) {
+    std::snprintf(out, n, "weigh none (nothing weighed this mission)");
+  } else if (!weigh_.measured) {
+    std::snprintf(out, n, "weigh count=%d %s", weigh_.count, weigh_.note);
+  } else {
+    const kin::PayloadEstimate& e = weigh_.estimate;
+    std::snprintf(out, n,
+                  "weigh count=%d mass=%.3fkg sigma=%.3fkg model=%.3fkg hold=%.3fkg com_offset=%.1f,%.1fmm residual=%.3fNm "
+                  "arm_fit=%d force=%.1fN %s",
+                  weigh_.count, e.mass, e.mass_sigma, weigh_.model_mass, weigh_.hold_mass, e.com_offset.x() * 1000,
+                  e.com_offset.y() * 1000, e.residual_rms, weigh_.fit_postures, weigh_.force, weigh_.note);
+  }
+}
+
 void Mission::track_frames() {
   // The slot is free: the frame's job has just finished. Should it not be, the frame is tracked
   // when the next one is asked for (capture_frame catches up first).
@@ -482,11 +731,16 @@ void Mission::step_capture() {
       arm_goal_settle_us_ = now();
       return;
     }
-    case 3:  // settle, then ask for the frame
+    case 3: {  // settle, then ask for the frame
       if (static_cast<double>(now() - arm_goal_settle_us_) * 1e-6 < kSettleS || fw_.job_running()) return;
       work_.request(MissionWork::Kind::capture_frame);
-      if (fw_.start_job(&work_).ok()) step_ = 4;
+      if (!fw_.start_job(&work_).ok()) return;
+      step_ = 4;
+      // The arm still, the hand empty: a posture for the fit of the arm's own weight.
+      if (const hal::ArmState a = fw_.board().arm().state(); a.has_torque)
+        arm_weight_.add(fw_.board().desc().arm, kin::TorqueReading{a.q, a.tau});
       return;
+    }
     case 4: {
       if (!work_.done()) return;
       const int v = static_cast<int>(mark_us_);

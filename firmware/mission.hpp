@@ -12,6 +12,7 @@
 #include "algo/core/geometry.hpp"
 #include "algo/core/result.hpp"
 #include "algo/core/robot_model.hpp"
+#include "algo/kinematics/payload.hpp"
 #include "firmware/command.hpp"
 #include "firmware/mission_work.hpp"
 
@@ -32,6 +33,9 @@ enum class MissionState {
   pregrasp,        // 10 cm back along the approach
   approach,        // in to the grasp
   close,
+  weigh,           // still, lifted a few cm, still again: the held object's mass from the joint torques
+  replan,          // job: the grasps planned again for the weighed mass (the object held meanwhile)
+  set_down,        // the object back where it stood, the hand out the way it came (then stow)
   lift,
   verify,
   carry,           // arm to the carry pose, back off, drive to the person
@@ -43,6 +47,18 @@ enum class MissionState {
 };
 const char* mission_state_name(MissionState s);
 constexpr int kMissionStates = static_cast<int>(MissionState::aborted) + 1;
+
+// The last weighing of the held object (`mission weigh`, `mission status`).
+struct Weighing {
+  int count = 0;                 // weighings this mission (a re-grasp weighs again)
+  bool measured = false;         // the last one gave an estimate
+  char note[160] = "none";       // why not, or what was done about it
+  kin::PayloadEstimate estimate;
+  double model_mass = 0;         // the mass the grasp was planned for [kg] (0: library grasps)
+  double hold_mass = 0;          // what the planner's hold check allowed that grasp [kg] (0: unknown)
+  double force = 0;              // the squeeze after weighing, per finger [N]
+  int fit_postures = 0;          // still postures the arm's own weight was fitted on (0: nominal)
+};
 
 class Mission {
  public:
@@ -65,6 +81,8 @@ class Mission {
   Firmware& firmware() { return fw_; }
   ObjectLibrary& library() { return work_.library(); }
   void describe(char* out, std::size_t n) const;
+  const Weighing& weighing() const { return weigh_; }
+  void describe_weighing(char* out, std::size_t n) const;
 
  private:
   void enter(MissionState s);
@@ -88,6 +106,13 @@ class Mission {
   void track_frames();  // the mission's job tracks the frames captured so far
   void step_carry();
   void step_handover();
+  void step_weigh();
+  void step_replan();
+  void step_set_down();
+  // Sums the arm's measured torques from kWeighAverageFromS into the state (false: still settling).
+  bool average_torque(kin::TorqueReading& into);
+  void decide_on_weight();
+  void continue_lift();  // the rest of the lift path from the weighing height
 
   Firmware& fw_;
   MissionWork work_;
@@ -109,6 +134,12 @@ class Mission {
   int frame_retries_ = 0;
   Pose2 handover_goal_;
   std::uint64_t wait_timeout_us_ = 0;  // `mission wait`
+  Weighing weigh_;
+  kin::TorqueReading before_lift_, lifted_;
+  kin::ArmWeightFit arm_weight_;  // the arm's own weight, fitted at the capture's still viewpoints
+  int tau_samples_ = 0;
+  bool replanned_ = false;  // once a mission: the weighed mass was planned for
+  JointPath down_;          // set_down: back to the grasp posture, then out along the approach
   friend struct MissionCommands;
 };
 

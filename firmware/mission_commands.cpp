@@ -1,6 +1,7 @@
 // Console commands of the mission and the object library:
 //   mission start X Y Z | mission status | mission abort | mission wait [TIMEOUT_S]
 //   mission export FILE.ply (the last mission's object model, once it has ended)
+//   mission weigh (the last weighing of the held object)
 //   library list | library show ID | library forget ID
 #include <cstdio>
 
@@ -44,7 +45,7 @@ struct MissionCommands {
 
   static Status cmd_mission(void* ctx, const Args& a, Reply& out, Pending& later) {
     Mission& m = of(ctx);
-    constexpr const char* kUsage = "mission start X Y Z | status | abort | wait [TIMEOUT_S] | export FILE.ply";
+    constexpr const char* kUsage = "mission start X Y Z | status | abort | wait [TIMEOUT_S] | export FILE.ply | weigh";
     if (a.n == 4 && a[0] == "start") {
       double v[3];
       static const char* kNames[] = {"X", "Y", "Z"};
@@ -63,9 +64,18 @@ struct MissionCommands {
         const double secs = m.state_seconds(st);
         if (secs > 0) out.line("phase %s %.3f", mission_state_name(st), secs);
       }
+      char w[320];
+      m.describe_weighing(w, sizeof w);
+      out.line("%s", w);
       char d[320];
       m.describe(d, sizeof d);
       out.summary("mission %s", d);
+      return {};
+    }
+    if (a.n == 1 && a[0] == "weigh") {
+      char w[320];
+      m.describe_weighing(w, sizeof w);
+      out.summary("%s", w);
       return {};
     }
     if (a.n == 1 && a[0] == "abort") {
@@ -153,7 +163,7 @@ struct MissionCommands {
 
 namespace {
 constexpr Command kMissionCommands[] = {
-    {"mission", "mission start X Y Z | status | abort | wait [T] | export FILE.ply",
+    {"mission", "mission start X Y Z | status | abort | wait [T] | export FILE.ply | weigh",
      "pick-and-carry: model the object at X Y Z, grasp it, hand it to the person", &MissionCommands::cmd_mission},
     {"library", "library list | show ID | forget ID", "object library: stored models and grasps",
      &MissionCommands::cmd_library},

@@ -55,6 +55,8 @@ void MissionWork::begin_mission() {
   stored_ = nullptr;
   hit_similarity_ = 0;
   ngrasps_ = 0;
+  plan_mass_ = 0;
+  planned_mass_ = 0;
   points_ = {};
   views_ = capture::CapturePlan{};
   frames_ = 0;
@@ -414,6 +416,7 @@ StepState MissionWork::do_plan(const Budget& b) {
     req.voxel.voxel = d.voxel_size;
     req.voxel.table_z = site_.desk.height;
     req.voxel.min_closing_points = kMinClosingPoints;
+    req.voxel.mass = plan_mass_;
     req.default_scene = false;
     // The planner's base poses stand in front of the desk's near (-x) edge, facing +x.
     const nav::Rect& desk = site_.desk.rect;
@@ -434,6 +437,8 @@ StepState MissionWork::do_plan(const Budget& b) {
     req.planner.top_k = kMaxMissionGrasps;
     req.planner.pull = kHandoverPullN;
     req.planner.pull_dir = Vec2(1, 0);  // the base poses face +x (above)
+    nkept_ = ngrasps_;
+    std::copy(grasps_.begin(), grasps_.begin() + ngrasps_, kept_.begin());
     plan_.emplace();
     if (Status s = plan_->start(points_, req, {&d.arm, &d.gripper, &d.base}, **a); !s) {
       result_ = Error::make(s.code(), "planning: %s", s.message());
@@ -446,13 +451,19 @@ StepState MissionWork::do_plan(const Budget& b) {
   ngrasps_ = 0;
   for (const grasp::Grasp& g : pl.grasps())
     if (ngrasps_ < kMaxMissionGrasps) grasps_[static_cast<std::size_t>(ngrasps_++)] = g;
-  std::snprintf(detail_, sizeof detail_, "voxels=%zu candidates=%d grasps=%d best_F=%.3f pull=%.1fN weak=%d",
+  const double mass = plan_->model().mass.mass;
+  std::snprintf(detail_, sizeof detail_, "voxels=%zu candidates=%d grasps=%d best_F=%.3f pull=%.1fN weak=%d mass=%.3fkg%s",
                 plan_->model().voxels.size(), pl.stats().candidates, ngrasps_, ngrasps_ ? grasps_[0].F : 0.0,
-                kHandoverPullN, pl.stats().weak);
+                kHandoverPullN, pl.stats().weak, mass, plan_mass_ > 0 ? " (weighed)" : " (model)");
   if (s == StepState::failed || ngrasps_ == 0) {
-    result_ = Error::make(Err::infeasible, "planning: no grasp (%s)", pl.reason());
+    result_ = Error::make(Err::infeasible, "planning: no grasp for %.3f kg (%s)", mass, pl.reason());
+    if (plan_mass_ > 0 && nkept_ > 0) {  // the grasps of the plan before stay (see set_plan_mass)
+      ngrasps_ = nkept_;
+      std::copy(kept_.begin(), kept_.begin() + nkept_, grasps_.begin());
+    }
     return StepState::failed;
   }
+  planned_mass_ = mass;
   return StepState::done;
 }
 

@@ -97,6 +97,10 @@ class MissionWork : public BackgroundJob {
 
   // Inputs
   void set_object(const Vec3& p) { object_ = p; }
+  // The mass the next plan is made for [kg] (the held object weighed); 0: the model's volume
+  // times the density prior. A plan for a given mass that finds no grasp keeps the grasps of
+  // the plan before it (the one in the hand still holds).
+  void set_plan_mass(double kg) { plan_mass_ = kg; }
   void begin_mission();  // forgets everything of the previous mission
 
   // Results
@@ -120,6 +124,10 @@ class MissionWork : public BackgroundJob {
   // The base set off for the far side (and may stand anywhere along far_route): it goes back
   // along that route before anything else.
   bool at_far_side() const { return went_far_; }
+  void back_on_near_side() { went_far_ = false; }
+  // The mass the last plan was made for (the model's, or the one given) [kg]; 0 when the
+  // grasps came from the library.
+  double planned_mass() const { return planned_mass_; }
   // The way the camera looked at the object while capturing the near leg: grasps reach in
   // from this side or from above.
   Vec2 seen_direction() const { return (object_.head<2>() - Vec2(standoffs_[0].x, standoffs_[0].y)).normalized(); }
@@ -201,6 +209,10 @@ class MissionWork : public BackgroundJob {
   std::uint32_t points_resets_ = 0;  // the modeling arena's reset count when points_ was filled
   std::array<grasp::Grasp, kMaxMissionGrasps> grasps_{};
   int ngrasps_ = 0;
+  double plan_mass_ = 0;
+  double planned_mass_ = 0;
+  std::array<grasp::Grasp, kMaxMissionGrasps> kept_{};  // a plan's grasps while the next one runs
+  int nkept_ = 0;
   GraspMotion motion_;
 };
 

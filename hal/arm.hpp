@@ -10,6 +10,10 @@ struct ArmState {
   JointVector q{};        // measured joint positions [rad]
   JointVector qd{};       // measured joint velocities [rad/s]
   JointVector target{};   // last accepted target
+  // Measured joint torques [N m] (the motors' holding torque, positive about each joint's
+  // axis; algo/kinematics/payload.hpp), valid only where the arm measures them.
+  JointVector tau{};
+  bool has_torque = false;
   bool moving = false;
   bool fault = false;     // a drive faulted or froze
   bool collision = false; // a link touches the desk or the object

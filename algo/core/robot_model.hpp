@@ -41,6 +41,13 @@ struct ArmModel {
   // Links 2..6 as capsules of this radius between successive DH frame origins: what the
   // planner keeps off the desk and the emulator collides [m].
   double link_radius = 0.04;
+  // The arm's own weight as the joints carry it (algo/kinematics/payload.hpp): link i
+  // (1..5) a point mass at the midpoint between the origins of DH frames i and i+1, link 6
+  // at the flange, and the tool (the hand) at tool_com_z along the flange's z [kg, m].
+  // Nominal values: what the joint torques of an arm holding nothing are predicted from.
+  std::array<double, kArmJoints> link_mass{};
+  double tool_mass = 0;
+  double tool_com_z = 0;
 };
 
 // Parallel-jaw gripper, hand frame: x = closing axis, z = approach (palm -> fingertips).

@@ -241,7 +241,7 @@ GraspPlanner::Entry GraspPlanner::pop() {
 
 bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, const Vec3& zaxis,
                                          std::span<const Contact> contacts, const Vec2& c_minus,
-                                         const Vec2& c_plus) const {
+                                         const Vec2& c_plus, double& use) const {
   // The pads' friction must carry the weight the way the emulator's judge demands on the true
   // mesh: tangential load and the torque about the grasp axis on the friction ellipse,
   //   (f_t / 2 mu N)^2 + (tau / mu N (rho- + rho+))^2 <= hold_limit^2,
@@ -264,6 +264,8 @@ bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, cons
   // A lone 5 mm voxel still presses a small square: its own mean radius is 0.38 h.
   const double self = 0.38 * m.h;
   const double lever = rho[0] / count[0] + rho[1] / count[1] + 2 * self / std::sqrt(double(count[0] + count[1]));
+  // `use`: the largest share of its limit any test took (a grasp that passes: at most 1).
+  use = 0;
   const int n_loads = p_.pull > 0 ? 4 : 1;  // the weight alone, then with the pull at -spread, 0, +spread
   const double base_angle = std::atan2(p_.pull_dir.y(), p_.pull_dir.x()), spread = deg2rad(p_.pull_spread_deg);
   for (int load = 0; load < n_loads; ++load) {
@@ -281,6 +283,7 @@ bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, cons
     const double rt = f_t / (2 * p_.friction * normal), rr = tau_axis / (p_.friction * normal * lever);
     const double limit = load == 0 ? p_.hold_limit : p_.pull_limit;
     if (rt * rt + rr * rr > limit * limit) return false;
+    use = std::max(use, std::sqrt(rt * rt + rr * rr) / limit);
     if (tilt <= 1e-12) continue;
     const Vec3 d3 = x.cross(tau_perp / tilt);
     const Vec2 dir(d3.dot(yaxis), d3.dot(zaxis));
@@ -292,6 +295,7 @@ bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, cons
     }
     const double tilt_capacity = normal * std::min(ext[0][0] + ext[1][1], ext[0][1] + ext[1][0]);
     if (tilt > p_.tilt_limit * tilt_capacity) return false;
+    if (tilt_capacity > 0) use = std::max(use, tilt / (p_.tilt_limit * tilt_capacity));
   }
   return true;
 }
@@ -655,7 +659,7 @@ void GraspPlanner::generate(std::int32_t a) {
       // unseen side once seated).
       if (p_.seen_only && unseen_side(zs)) continue;
       cand[s] = Candidate{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
-                          static_cast<float>(f1), static_cast<float>(f2), 0.0f};
+                          static_cast<float>(f1), static_cast<float>(f2), 0.0f, 0.0f};
       alive[s] = certain[s] || !hand_collides_quick(hand_boxes(g, pose_of(cand[s]), cand[s].width + open_extra,
                                                                 p_.pregrasp_back),
                                                      m, kQuickPalmSamples);
@@ -678,8 +682,9 @@ void GraspPlanner::generate(std::int32_t a) {
     };
     for (std::size_t i = 0; i < ncore; ++i) contact_yz(core[i]);
     for (std::size_t j = 0; j < nr; ++j) contact_yz(ring[ring_in[j]]);
+    double hold_use = 0;
     if (!holds_against_gravity(seat, centre, z_seat, footprint_.first(nc), Vec2(sy[0], sz[0]) / minus,
-                               Vec2(sy[1], sz[1]) / plus)) {
+                               Vec2(sy[1], sz[1]) / plus, hold_use)) {
       stats_.weak += n_alive;
       continue;
     }
@@ -687,6 +692,7 @@ void GraspPlanner::generate(std::int32_t a) {
       if (!alive[s]) continue;
       const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
       Candidate c = cand[s];
+      c.hold_use = static_cast<float>(hold_use);
       if (certain[s]) {  // only when checking certificates: it must collide
         stats_.certificate_broken +=
             !hand_collides(hand_boxes(g, pose_of(c), c.width + open_extra, p_.pregrasp_back), m, h);
@@ -824,6 +830,7 @@ void GraspPlanner::verify(const Candidate& c) {
   out.F1 = c.F1;
   out.F2 = c.F2;
   out.F3 = 1 - clamp01(reach->manipulability / p_.manip_ref);
+  out.hold_mass = c.hold_use > 0 ? m_->mass.mass / c.hold_use : 0.0;
   out.F = fc + p_.w3 * out.F3;
   if (census) census->best_f = std::min(census->best_f, static_cast<float>(out.F));
   if (p_.exhaustive && p_.manip_bound != nullptr) stats_.bound_broken += out.F3 < f3_lower(pose);

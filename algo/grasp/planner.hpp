@@ -136,6 +136,11 @@ struct Grasp {
   Vec3 center, approach, closing;
   double width = 0;
   double F = 0, F1 = 0, F2 = 0, F3 = 0;
+  // The mass the planner's hold check would still pass this grasp at (its friction ellipse,
+  // tilt and pull limits): the model mass over the largest share of a limit it used there
+  // (the tests scale with the load; with a pull, weight and pull scaled together) [kg]. 0: not
+  // known (a grasp read from a file).
+  double hold_mass = 0;
   Pose2 base;
   JointVector joints{};
 };
@@ -185,6 +190,7 @@ class GraspPlanner {
     Eigen::Vector3f center, closing, approach;
     float width, F1, F2;
     float F3_lb;  // lower bound on F3 (0 without a bound table)
+    float hold_use;  // the largest share of a hold limit the model's weight uses (Grasp::hold_mass)
   };
   struct Entry {
     float key;
@@ -218,7 +224,8 @@ class GraspPlanner {
   float f2_lower(const Vec3& q, const Vec3& x, double cone, double radius) const;
   float cell_bound(const Cell& c) const;
   bool holds_against_gravity(const Vec3& x, const Vec3& centre, const Vec3& zaxis,
-                             std::span<const Contact> contacts, const Vec2& c_minus, const Vec2& c_plus) const;
+                             std::span<const Contact> contacts, const Vec2& c_minus, const Vec2& c_plus,
+                             double& use) const;
   float seed_bound(const Voxel& v) const;
   double f3_lower(const HandPose& pose) const;
   bool palm_certain(const Vec3& p, const Vec3& x, const Vec3& z, double turn, double max_w) const;

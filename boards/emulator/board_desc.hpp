@@ -23,7 +23,12 @@ inline constexpr hal::BoardDesc kEmulatorBoard{
          }},
          .mount_height = 0.40,
          .mount_x = 0.10,
-         .link_radius = 0.04},
+         .link_radius = 0.04,
+         // xarm6.urdf.xacro's link masses; the hand a 0.8 kg parallel jaw 60 mm ahead of
+         // the flange (the emulated arm is built a few per cent off these, world.cpp).
+         .link_mass = {2.16, 1.71, 1.38, 1.70, 1.17, 0.17},
+         .tool_mass = 0.80,
+         .tool_com_z = 0.060},
     .gripper = {.max_opening = 0.085,
                 .pad_length = 0.030,
                 .pad_width = 0.020,

@@ -116,6 +116,11 @@ void EmuArm::step_servo(double dt) {
   st_.moving = moving;
 }
 
+void EmuArm::set_torque(const JointVector& holding) {
+  for (int i = 0; i < kArmJoints; ++i) st_.tau[i] = holding[i] + torque_noise_(torque_rng_);
+  st_.has_torque = true;
+}
+
 // ---- gripper -------------------------------------------------------------------------------
 EmuGripper::EmuGripper(const GripperModel& m) : model_(m) {
   st_.width = st_.target_width = drive_ = m.max_opening;

@@ -66,10 +66,18 @@ class EmuArm : public hal::Arm {
   bool servo_mode() const { return servo_; }
   void set_servo_target(int j, double q) { servo_target_[j] = q; }
   double servo_target(int j) const { return servo_target_[j]; }
+  // Joint torque sensing: the static holding torques the world computes for the arm's posture
+  // and what it carries, plus each joint sensor's noise (kTorqueNoiseNm, one standard
+  // deviation, drawn afresh every step from a seeded generator: the same run reads the same).
+  static constexpr double kTorqueNoiseNm = 0.05;
+  void seed_torque_noise(std::uint64_t seed) { torque_rng_.seed(seed); }
+  void set_torque(const JointVector& holding);
 
  private:
   ArmModel model_;
   hal::ArmState st_;
+  std::mt19937_64 torque_rng_{1};
+  std::normal_distribution<double> torque_noise_{0.0, kTorqueNoiseNm};
   int frozen_ = -1;
   JointLine line_;  // the move in progress (algo/core/joint_line.hpp)
   bool servo_ = false;

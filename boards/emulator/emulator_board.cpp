@@ -17,6 +17,7 @@ EmulatorBoard::EmulatorBoard(const EmulatorOptions& opt)
       view_(std::make_unique<WorldRender>(kEmulatorBoard.camera)),
       can_arm_(kEmulatorBoard.arm) {
   arm_.reset(kEmulatorBoard.arm_home);
+  arm_.seed_torque_noise(opt.seed * 1000003u + 0x7a75u);
   camera_.set_renderer(&EmulatorBoard::on_render, this);
   clock_.set_stepper(&EmulatorBoard::on_step, this);
   // The board's own node table: a failure is a bug in it, and the drives then stay off the bus
@@ -95,6 +96,7 @@ void EmulatorBoard::step_physics(std::uint64_t now_us, double dt) {
   can_drives_.step(now_us);
   arm_.step(dt);
   world_.step(dt, arm_, gripper_, wheels_.true_pose());
+  arm_.set_torque(world_.holding_torques(arm_.state().q, wheels_.true_pose()));
   if (world_.loaded()) {
     wheels_.step(dt, [this](double x, double y) { return world_.base_blocked(x, y); });
   } else {

@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "algo/kinematics/forward.hpp"
+#include "algo/kinematics/payload.hpp"
 #include "algo/mesh/builtin_objects.hpp"
 #include "algo/mesh/mass_properties.hpp"
 
@@ -77,6 +78,24 @@ double point_segment_distance(const Vec3& p, const Vec3& a, const Vec3& b) {
 }
 
 }  // namespace
+
+World::World(const hal::BoardDesc& desc) : desc_(desc), built_arm_(desc.arm) {
+  // The emulated arm is not built exactly to its description: each link and the hand weigh a
+  // few per cent more or less than the nominal masses the firmware predicts its torques from.
+  constexpr std::array<double, kArmJoints> kBuilt{1.04, 0.97, 1.03, 0.96, 1.05, 0.98};
+  for (int i = 0; i < kArmJoints; ++i) built_arm_.link_mass[static_cast<std::size_t>(i)] *= kBuilt[static_cast<std::size_t>(i)];
+  built_arm_.tool_mass *= 1.03;
+}
+
+JointVector World::holding_torques(const JointVector& q, const Pose2& base) const {
+  const kin::LinkFrames f = kin::link_frames(built_arm_, q);
+  JointVector tau = kin::arm_weight_torques(built_arm_, f);
+  if (loaded_ && state_ == ObjectState::held) {
+    const Vec3 com = arm_base_to_world(base).inverse(Eigen::Isometry) * object_com_world();
+    kin::add_point_load(f, kArmJoints, com, body_.mass, tau);
+  }
+  return tau;
+}
 
 Status World::load(const Scene& scene) {
   scene_ = scene;

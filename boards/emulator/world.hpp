@@ -22,13 +22,19 @@ const char* object_state_name(ObjectState s);
 
 class World {
  public:
-  explicit World(const hal::BoardDesc& desc) : desc_(desc) {}
+  explicit World(const hal::BoardDesc& desc);
   // Builds or loads the object's mesh, its mass and centre of mass, and sets it on the desk
   // by its lowest vertex. Allocates (init time only).
   Status load(const Scene& scene);
   bool loaded() const { return loaded_; }
 
   void step(double dt, EmuArm& arm, EmuGripper& gripper, const Pose2& base);
+  // The joints' static holding torques [N m] at posture q on the base's true pose: the arm's
+  // own links and hand as built (a few per cent off the description's nominal masses), and
+  // the object while it is lifted in the hand (its TRUE mass at its TRUE centre of mass). No
+  // dynamics: the firmware reads them with the arm still.
+  JointVector holding_torques(const JointVector& q, const Pose2& base) const;
+  const ArmModel& built_arm() const { return built_arm_; }
   // Whether the base footprint (a disc) at x, y meets a wall, an obstacle or the desk.
   bool base_blocked(double x, double y) const;
 
@@ -70,6 +76,7 @@ class World {
   bool near_object(const Pose3& hand, double margin) const;
 
   const hal::BoardDesc& desc_;
+  ArmModel built_arm_;  // desc_.arm with the link and hand masses the emulated arm really has
   Scene scene_;
   mesh::Mesh mesh_;
   GraspBody body_;

@@ -38,6 +38,8 @@ ArmState CanArm::state() const {
   s.q = actual();
   for (int j = 0; j < kArmJoints; ++j) s.qd[j] = master_.velocity(j);  // the drives' velocity actual
   s.target = target_;
+  // No torque actual: the fixed PDO map's TPDO2 carries position and velocity only
+  // (has_torque stays false, and the mission does not weigh what it holds).
   s.fault = master_.first_fault() >= 0;
   bool moving = !ready_ || pending_ || !line_.done();
   for (int j = 0; j < kArmJoints && !moving; ++j) moving = std::abs(target_[j] - s.q[j]) > kInPosition;

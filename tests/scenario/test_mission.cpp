@@ -69,6 +69,15 @@ void load_ycb_scene(Booted& b, const std::string& rel, const char* dir) {
   REQUIRE(final_line(loaded).rfind("ok scene loaded", 0) == 0);
 }
 
+// The mass the mission weighed last (`mission weigh`), -1 when it gave none.
+double weighed_mass(Booted& b) {
+  const std::string w = final_line(b.send("mission weigh"));
+  INFO(w);
+  const std::size_t at = w.find(" mass=");
+  if (w.rfind("ok weigh", 0) != 0 || at == std::string::npos) return -1;
+  return std::atof(w.c_str() + at + std::strlen(" mass="));
+}
+
 }  // namespace
 
 TEST_CASE("emulator camera: a frame's noise follows its sequence number, not the board time", "[mission]") {
@@ -134,6 +143,11 @@ TEST_CASE("mission: pick-and-carry on the default scene, then the library is reu
   CHECK(out.find("# mission plan voxels=") != std::string::npos);
   CHECK(b.fw.mission().state_seconds(magpie::fw::MissionState::model) > 0);
   CHECK(b.fw.mission().library().count() == 1);
+  // It weighed the box in the hand from the joint torques: within 10 % of the TRUE mass.
+  CHECK(out.find("# mission weigh mass=") != std::string::npos);
+  const double weighed = weighed_mass(b), truth = b.board.world().object_mass();
+  INFO("weighed " << weighed << " kg, true " << truth << " kg");
+  CHECK(std::abs(weighed - truth) < 0.10 * truth);
 
   // Same object, same place again: the library entry is found and modeling is skipped.
   // Reloading rebuilds the renderer's assets in the console task (an overrun it reports).
@@ -264,6 +278,10 @@ TEST_CASE("mission: the mustard bottle is picked with a grasp whose way in keeps
   CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
   CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
   CHECK(std::string(b.board.world().first_collision()) == "none");
+  // Weighed in the hand: within 10 % of the bottle's TRUE (published) mass.
+  const double weighed = weighed_mass(b), truth = b.board.world().object_mass();
+  INFO("weighed " << weighed << " kg, true " << truth << " kg");
+  CHECK(std::abs(weighed - truth) < 0.10 * truth);
 }
 
 TEST_CASE("mission: the banana and the apple are closed across at an angle to the voxel grid and reach the person",
