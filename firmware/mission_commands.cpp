@@ -2,6 +2,7 @@
 //   mission start X Y Z | mission status | mission abort | mission wait [TIMEOUT_S]
 //   mission export FILE.ply (the last mission's object model, once it has ended)
 //   mission weigh (the last weighing of the held object)
+//   mission prior [DENSITY] (the density prior of the model's mass, kg/m3; default 500)
 //   library list | library show ID | library forget ID
 #include <cstdio>
 
@@ -45,7 +46,8 @@ struct MissionCommands {
 
   static Status cmd_mission(void* ctx, const Args& a, Reply& out, Pending& later) {
     Mission& m = of(ctx);
-    constexpr const char* kUsage = "mission start X Y Z | status | abort | wait [TIMEOUT_S] | export FILE.ply | weigh";
+    constexpr const char* kUsage =
+        "mission start X Y Z | status | abort | wait [TIMEOUT_S] | export FILE.ply | weigh | prior [DENSITY]";
     if (a.n == 4 && a[0] == "start") {
       double v[3];
       static const char* kNames[] = {"X", "Y", "Z"};
@@ -70,6 +72,17 @@ struct MissionCommands {
       char d[320];
       m.describe(d, sizeof d);
       out.summary("mission %s", d);
+      return {};
+    }
+    if ((a.n == 1 || a.n == 2) && a[0] == "prior") {
+      if (a.n == 2) {
+        if (m.active()) return Error::make(Err::busy, "mission prior: a mission is running (state %s)", mission_state_name(m.state()));
+        auto d = parse_double(a[1], "DENSITY");
+        if (!d) return d.error();
+        if (!(*d >= 50 && *d <= 5000)) return Error::make(Err::out_of_range, "density %.1f outside [50, 5000] kg/m3", *d);
+        m.work().set_density_prior(*d);
+      }
+      out.summary("mission prior density=%.0fkg/m3", m.work().density_prior());
       return {};
     }
     if (a.n == 1 && a[0] == "weigh") {
@@ -163,7 +176,7 @@ struct MissionCommands {
 
 namespace {
 constexpr Command kMissionCommands[] = {
-    {"mission", "mission start X Y Z | status | abort | wait [T] | export FILE.ply | weigh",
+    {"mission", "mission start X Y Z | status | abort | wait [T] | export FILE.ply | weigh | prior [D]",
      "pick-and-carry: model the object at X Y Z, grasp it, hand it to the person", &MissionCommands::cmd_mission},
     {"library", "library list | show ID | forget ID", "object library: stored models and grasps",
      &MissionCommands::cmd_library},

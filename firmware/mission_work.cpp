@@ -417,6 +417,7 @@ StepState MissionWork::do_plan(const Budget& b) {
     req.voxel.table_z = site_.desk.height;
     req.voxel.min_closing_points = kMinClosingPoints;
     req.voxel.mass = plan_mass_;
+    req.voxel.density = density_;
     req.default_scene = false;
     // The planner's base poses stand in front of the desk's near (-x) edge, facing +x.
     const nav::Rect& desk = site_.desk.rect;

@@ -101,6 +101,9 @@ class MissionWork : public BackgroundJob {
   // times the density prior. A plan for a given mass that finds no grasp keeps the grasps of
   // the plan before it (the one in the hand still holds).
   void set_plan_mass(double kg) { plan_mass_ = kg; }
+  // The density prior of a plan made for no given mass [kg/m^3] (`mission prior`; it stays set).
+  void set_density_prior(double kg_m3) { density_ = kg_m3; }
+  double density_prior() const { return density_; }
   void begin_mission();  // forgets everything of the previous mission
 
   // Results
@@ -210,6 +213,7 @@ class MissionWork : public BackgroundJob {
   std::array<grasp::Grasp, kMaxMissionGrasps> grasps_{};
   int ngrasps_ = 0;
   double plan_mass_ = 0;
+  double density_ = grasp::VoxelParams{}.density;
   double planned_mass_ = 0;
   std::array<grasp::Grasp, kMaxMissionGrasps> kept_{};  // a plan's grasps while the next one runs
   int nkept_ = 0;

@@ -241,7 +241,7 @@ GraspPlanner::Entry GraspPlanner::pop() {
 
 bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, const Vec3& zaxis,
                                          std::span<const Contact> contacts, const Vec2& c_minus,
-                                         const Vec2& c_plus, double& use) const {
+                                         const Vec2& c_plus, double& hold_weight) const {
   // The pads' friction must carry the weight the way the emulator's judge demands on the true
   // mesh: tangential load and the torque about the grasp axis on the friction ellipse,
   //   (f_t / 2 mu N)^2 + (tau / mu N (rho- + rho+))^2 <= hold_limit^2,
@@ -264,15 +264,28 @@ bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, cons
   // A lone 5 mm voxel still presses a small square: its own mean radius is 0.38 h.
   const double self = 0.38 * m.h;
   const double lever = rho[0] / count[0] + rho[1] / count[1] + 2 * self / std::sqrt(double(count[0] + count[1]));
-  // `use`: the largest share of its limit any test took (a grasp that passes: at most 1).
-  use = 0;
+  // `hold_weight`: the largest weight [N] every test would still pass with the same pull (for a
+  // grasp that passes, at least the model's): each test is quadratic in the weight w (the loads
+  // are linear in it), the tilt's capacity taken in the direction it tips at the model's weight.
+  hold_weight = 1e9;
+  auto largest_within = [](double a, double b, double c) {  // largest w with a w^2 + b w + c <= 0
+    if (a <= 1e-18) return b > 1e-18 ? -c / b : 1e9;
+    const double disc = b * b - 4 * a * c;
+    return disc < 0 ? 0.0 : (-b + std::sqrt(disc)) / (2 * a);
+  };
+  const Vec3 down(0, 0, -1), r = m.mass.com - centre, rxd = r.cross(down);
+  const Vec3 t1 = down - down.dot(x) * x;
+  const double a1 = x.dot(rxd);
+  const Vec3 p1 = rxd - a1 * x;
+  const double k1 = 2 * p_.friction * normal, k2 = p_.friction * normal * lever;
   const int n_loads = p_.pull > 0 ? 4 : 1;  // the weight alone, then with the pull at -spread, 0, +spread
   const double base_angle = std::atan2(p_.pull_dir.y(), p_.pull_dir.x()), spread = deg2rad(p_.pull_spread_deg);
   for (int load = 0; load < n_loads; ++load) {
-    Vec3 f(0, 0, -weight);
+    Vec3 f(0, 0, -weight), pull = Vec3::Zero();
     if (load > 0) {
       const double a = base_angle + (load - 2) * spread;
-      f += p_.pull * Vec3(std::cos(a), std::sin(a), 0);
+      pull = p_.pull * Vec3(std::cos(a), std::sin(a), 0);
+      f += pull;
     }
     const Vec3 tau = (m.mass.com - centre).cross(f);
     const double tau_axis = std::abs(tau.dot(x));
@@ -283,7 +296,11 @@ bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, cons
     const double rt = f_t / (2 * p_.friction * normal), rr = tau_axis / (p_.friction * normal * lever);
     const double limit = load == 0 ? p_.hold_limit : p_.pull_limit;
     if (rt * rt + rr * rr > limit * limit) return false;
-    use = std::max(use, std::sqrt(rt * rt + rr * rr) / limit);
+    const Vec3 t0 = pull - pull.dot(x) * x, rxp = r.cross(pull);
+    const double a0 = x.dot(rxp);
+    hold_weight = std::min(hold_weight, largest_within(t1.squaredNorm() / (k1 * k1) + a1 * a1 / (k2 * k2),
+                                                       2 * t1.dot(t0) / (k1 * k1) + 2 * a1 * a0 / (k2 * k2),
+                                                       t0.squaredNorm() / (k1 * k1) + a0 * a0 / (k2 * k2) - limit * limit));
     if (tilt <= 1e-12) continue;
     const Vec3 d3 = x.cross(tau_perp / tilt);
     const Vec2 dir(d3.dot(yaxis), d3.dot(zaxis));
@@ -295,7 +312,9 @@ bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, cons
     }
     const double tilt_capacity = normal * std::min(ext[0][0] + ext[1][1], ext[0][1] + ext[1][0]);
     if (tilt > p_.tilt_limit * tilt_capacity) return false;
-    if (tilt_capacity > 0) use = std::max(use, tilt / (p_.tilt_limit * tilt_capacity));
+    const Vec3 p0 = rxp - a0 * x;
+    const double cap = p_.tilt_limit * tilt_capacity;
+    hold_weight = std::min(hold_weight, largest_within(p1.squaredNorm(), 2 * p1.dot(p0), p0.squaredNorm() - cap * cap));
   }
   return true;
 }
@@ -682,9 +701,9 @@ void GraspPlanner::generate(std::int32_t a) {
     };
     for (std::size_t i = 0; i < ncore; ++i) contact_yz(core[i]);
     for (std::size_t j = 0; j < nr; ++j) contact_yz(ring[ring_in[j]]);
-    double hold_use = 0;
+    double hold_weight = 0;
     if (!holds_against_gravity(seat, centre, z_seat, footprint_.first(nc), Vec2(sy[0], sz[0]) / minus,
-                               Vec2(sy[1], sz[1]) / plus, hold_use)) {
+                               Vec2(sy[1], sz[1]) / plus, hold_weight)) {
       stats_.weak += n_alive;
       continue;
     }
@@ -692,7 +711,7 @@ void GraspPlanner::generate(std::int32_t a) {
       if (!alive[s]) continue;
       const Vec3 zs = s == 0 ? z_seat : Vec3(-z_seat);
       Candidate c = cand[s];
-      c.hold_use = static_cast<float>(hold_use);
+      c.hold_mass = static_cast<float>(std::min(hold_weight, 1e9) / 9.81);
       if (certain[s]) {  // only when checking certificates: it must collide
         stats_.certificate_broken +=
             !hand_collides(hand_boxes(g, pose_of(c), c.width + open_extra, p_.pregrasp_back), m, h);
@@ -830,7 +849,7 @@ void GraspPlanner::verify(const Candidate& c) {
   out.F1 = c.F1;
   out.F2 = c.F2;
   out.F3 = 1 - clamp01(reach->manipulability / p_.manip_ref);
-  out.hold_mass = c.hold_use > 0 ? m_->mass.mass / c.hold_use : 0.0;
+  out.hold_mass = c.hold_mass;
   out.F = fc + p_.w3 * out.F3;
   if (census) census->best_f = std::min(census->best_f, static_cast<float>(out.F));
   if (p_.exhaustive && p_.manip_bound != nullptr) stats_.bound_broken += out.F3 < f3_lower(pose);

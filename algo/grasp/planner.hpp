@@ -136,10 +136,10 @@ struct Grasp {
   Vec3 center, approach, closing;
   double width = 0;
   double F = 0, F1 = 0, F2 = 0, F3 = 0;
-  // The mass the planner's hold check would still pass this grasp at (its friction ellipse,
-  // tilt and pull limits): the model mass over the largest share of a limit it used there
-  // (the tests scale with the load; with a pull, weight and pull scaled together) [kg]. 0: not
-  // known (a grasp read from a file).
+  // The largest mass the planner's hold tests would still pass this grasp at (friction
+  // ellipse, tilt, the same handover pull), the centre of mass where the model has it; the
+  // tilt's capacity as in the direction it tips at the model's mass [kg]. 0: not known (a
+  // grasp read from a file).
   double hold_mass = 0;
   Pose2 base;
   JointVector joints{};
@@ -190,7 +190,7 @@ class GraspPlanner {
     Eigen::Vector3f center, closing, approach;
     float width, F1, F2;
     float F3_lb;  // lower bound on F3 (0 without a bound table)
-    float hold_use;  // the largest share of a hold limit the model's weight uses (Grasp::hold_mass)
+    float hold_mass;  // Grasp::hold_mass [kg]
   };
   struct Entry {
     float key;
@@ -225,7 +225,7 @@ class GraspPlanner {
   float cell_bound(const Cell& c) const;
   bool holds_against_gravity(const Vec3& x, const Vec3& centre, const Vec3& zaxis,
                              std::span<const Contact> contacts, const Vec2& c_minus, const Vec2& c_plus,
-                             double& use) const;
+                             double& hold_weight) const;
   float seed_bound(const Voxel& v) const;
   double f3_lower(const HandPose& pose) const;
   bool palm_certain(const Vec3& p, const Vec3& x, const Vec3& z, double turn, double max_w) const;
