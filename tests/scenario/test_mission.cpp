@@ -313,6 +313,31 @@ TEST_CASE("mission: the banana and the apple are closed across at an angle to th
   }
 }
 
+TEST_CASE("mission: the power drill, too heavy for its one grasp, is lost as it leaves the desk and the mission says so",
+          "[mission]") {
+  // The drill's model weighs about half the true 0.895 kg; its one planned grasp cannot hold the
+  // true weight even squeezed at the gripper's 40 N, so the weighing lift loses it at once.
+  // Judged by the emulator's true world: the drill stays on the desk, never with the person.
+  const std::string rel = "ycb/035_power_drill/textured.obj";
+  MAGPIE_REQUIRE_DATA(rel);
+  Booted b(1, fresh_storage("mission-drill"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  const std::string file = magpie::test::temp_dir("mission-drill") + "/scene.json";
+  std::ofstream(file) << "{\"name\":\"drill\",\"object\":{\"mesh\":\"" << magpie::test::data_path(rel)
+                      << "\",\"x\":-0.15,\"y\":0}}\n";
+  const std::string loaded = b.send("scene load " + file);
+  INFO(loaded);
+  REQUIRE(final_line(loaded).rfind("ok scene loaded", 0) == 0);
+  b.send("mission start 1.05 0 0.479");
+  const std::string out = b.send("mission wait 1800", kMissionTicks);
+  INFO(out);
+  CHECK(final_line(out).rfind("error:11 mission failed: weigh: object dropped as it left the desk", 0) == 0);
+  CHECK(out.find("# mission weigh lost the object as it left the desk") != std::string::npos);
+  CHECK(b.board.world().object_state() != magpie::emu::ObjectState::with_person);
+  CHECK(b.board.world().last_verdict().reason == magpie::emu::GraspReason::slips_rotation);
+}
+
 TEST_CASE("mission: black camera frames end it with an error naming the camera", "[mission]") {
   Booted b(1, fresh_storage("mission-black"));
   std::string why;
