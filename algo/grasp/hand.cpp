@@ -118,9 +118,23 @@ bool box_hits_voxels(const Box& b, const VoxelModel& m, const Hierarchy& h) {
   // verified); the 10 um margin only ever keeps more cells, and the double test after it
   // lets the same cells through to their B children as before.
   constexpr std::size_t kChunk = 64;
+  // (The box in plain floats: with the matrix and vectors read through Eigen inside the loop it
+  // stayed scalar, "control flow in loop".)
   const Eigen::Matrix3f rt = b.axes.transpose().cast<float>();
-  const Eigen::Vector3f centre = b.centre.cast<float>(), half = b.half.cast<float>();
+  const float r00 = rt(0, 0), r01 = rt(0, 1), r02 = rt(0, 2), r10 = rt(1, 0), r11 = rt(1, 1), r12 = rt(1, 2),
+              r20 = rt(2, 0), r21 = rt(2, 1), r22 = rt(2, 2);
+  const float bx = static_cast<float>(b.centre.x()), by = static_cast<float>(b.centre.y()),
+              bz = static_cast<float>(b.centre.z());
+  const float hx = static_cast<float>(b.half.x()), hy = static_cast<float>(b.half.y()),
+              hz = static_cast<float>(b.half.z());
   const float reach_f = static_cast<float>(inflate) + 1e-5f;
+  // How far a point at coordinate t along a box axis lies outside the slab |t| <= half:
+  // max(|t| - half, 0), written (o + |o|) / 2, which is exactly that (doubling and halving are
+  // exact; a negative o gives 0) and which the vectoriser takes (max or a select it does not).
+  auto outside = [](float t, float half) {
+    const float o = std::abs(t) - half;
+    return (o + std::abs(o)) * 0.5f;
+  };
   const std::size_t n_c = h.c.size();
   for (std::size_t c0 = 0; c0 < n_c; c0 += kChunk) {
     const std::size_t nk = std::min(kChunk, n_c - c0);
@@ -130,12 +144,11 @@ bool box_hits_voxels(const Box& b, const VoxelModel& m, const Hierarchy& h) {
     const float* cz = h.c_z.data() + c0;
     const float* cr = h.c_r.data() + c0;
     for (std::size_t k = 0; k < nk; ++k) {
-      const float dx = cx[k] - centre.x(), dy = cy[k] - centre.y(), dz = cz[k] - centre.z();
-      float out2 = 0;
-      for (int i = 0; i < 3; ++i) {
-        const float o = std::max(std::abs(rt(i, 0) * dx + rt(i, 1) * dy + rt(i, 2) * dz) - half[i], 0.0f);
-        out2 += o * o;
-      }
+      const float dx = cx[k] - bx, dy = cy[k] - by, dz = cz[k] - bz;
+      const float o0 = outside(r00 * dx + r01 * dy + r02 * dz, hx);
+      const float o1 = outside(r10 * dx + r11 * dy + r12 * dz, hy);
+      const float o2 = outside(r20 * dx + r21 * dy + r22 * dz, hz);
+      const float out2 = ((0.0f + o0 * o0) + o1 * o1) + o2 * o2;
       const float reach = cr[k] + reach_f;
       near[k] = out2 <= reach * reach;
     }

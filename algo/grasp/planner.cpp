@@ -95,7 +95,7 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
     if (!a) return a.error();
     *dst = *a;
   }
-  for (std::span<float>* dst : {&ring_x_, &ring_u_, &ring_v_, &ring_off_}) {
+  for (std::span<float>* dst : {&ring_x_, &ring_u_, &ring_v_}) {
     auto a = uninit_array<float>(arena, n);
     if (!a) return a.error();
     *dst = *a;
@@ -104,9 +104,11 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   if (!solid) return solid.error();
   solid_.build(m, *solid);
   const std::size_t n_c = h.c.size();
-  auto hit = uninit_array<std::uint8_t>(arena, n_c);
-  if (!hit) return hit.error();
-  c_hit_ = *hit;
+  for (std::span<std::int32_t>* dst : {&c_hit_, &c_hits_}) {
+    auto a = uninit_array<std::int32_t>(arena, n_c);
+    if (!a) return a.error();
+    *dst = *a;
+  }
   for (std::span<float>* dst : {&a_px_, &a_py_, &a_pz_, &a_nx_, &a_ny_, &a_nz_}) {
     auto a = uninit_array<float>(arena, h.order.size());
     if (!a) return a.error();
@@ -321,24 +323,27 @@ bool GraspPlanner::holds_against_gravity(const Vec3& x, const Vec3& centre, cons
 
 // Which C cells' bounding spheres meet the cylinder of `line` (c_hit_), all at once from their
 // packed spheres: a loop the compiler vectorises. A float test with a 10 um margin only ever
-// keeps more cells; the voxel test in gather() decides.
+// keeps more cells; the voxel test in gather() decides. The distance across the line is taken
+// as |q|^2 - (q . x)^2 rather than from the two axes across it: one dot product instead of
+// three, and few enough constants to stay in registers (with sixteen SSE registers the
+// three-axis loop spilled). Its rounding (about 1e-8 m^2 here) is far inside the margin's
+// (at least 8e-7 m^2 on the squared reach), so the same cells pass.
 void GraspPlanner::cull_cells(const Line& line) {
   const std::size_t n_c = c_hit_.size();
-  const float xa = line.x.x(), xb = line.x.y(), xc = line.x.z(), ua = line.u.x(), ub = line.u.y(), uc = line.u.z(),
-              va = line.v.x(), vb = line.v.y(), vc = line.v.z(), px = line.p.x(), py = line.p.y(), pz = line.p.z(),
-              x_lo = line.x_lo, x_hi = line.x_hi;
+  const float xa = line.x.x(), xb = line.x.y(), xc = line.x.z(), px = line.p.x(), py = line.p.y(),
+              pz = line.p.z(), x_lo = line.x_lo, x_hi = line.x_hi;
   const float reach0 = static_cast<float>(line.rho_cell) + 1e-5f;
   const float* cx = h_->c_x.data();
   const float* cy = h_->c_y.data();
   const float* cz = h_->c_z.data();
   const float* cr = h_->c_r.data();
-  std::uint8_t* hit = c_hit_.data();
+  std::int32_t* hit = c_hit_.data();
   for (std::size_t i = 0; i < n_c; ++i) {
     const float qx = cx[i] - px, qy = cy[i] - py, qz = cz[i] - pz, r = cr[i] + 1e-5f;
     const float along = qx * xa + qy * xb + qz * xc;
-    const float across_u = qx * ua + qy * ub + qz * uc, across_v = qx * va + qy * vb + qz * vc;
+    const float across2 = (qx * qx + qy * qy + qz * qz) - along * along;
     const float reach = reach0 + r;
-    hit[i] = (along >= x_lo - r) & (along <= x_hi + r) & (across_u * across_u + across_v * across_v <= reach * reach);
+    hit[i] = (along >= x_lo - r) & (along <= x_hi + r) & (across2 <= reach * reach);
   }
 }
 
@@ -369,8 +374,8 @@ GraspPlanner::Gathered GraspPlanner::gather(const Line& line) {
   auto gather_range = [&](std::int32_t first, std::int32_t end) {
     constexpr std::int32_t kChunk = 64;
     // Local arrays: the compiler sees they alias nothing, so the test loop vectorises.
-    float tx[kChunk], tu[kChunk], tv[kChunk], tnx[kChunk], tnu[kChunk], tnv[kChunk];
-    std::int32_t to_core[kChunk], to_ring[kChunk], core_list[kChunk], ring_list[kChunk];
+    float tx[kChunk], tu[kChunk], tv[kChunk], core_off[kChunk];
+    std::int32_t kept[kChunk], in_core[kChunk], kept_list[kChunk];
     for (std::int32_t a0 = first; a0 < end; a0 += kChunk) {
       const std::int32_t na = std::min(kChunk, end - a0);
       const float* ax = a_px_.data() + a0;
@@ -379,54 +384,60 @@ GraspPlanner::Gathered GraspPlanner::gather(const Line& line) {
       const float* nx = a_nx_.data() + a0;
       const float* ny = a_ny_.data() + a0;
       const float* nz = a_nz_.data() + a0;
-      // The cylinder test and the line-frame coordinates for every voxel, kept or not: no
-      // branches, four voxels at a time.
+      // The cylinder test and the line-frame position for every voxel, kept or not: no
+      // branches, four voxels at a time. (The normal only for those kept, below: a third of
+      // those tested on the cracker box, and a loop with fewer constants than registers.)
       for (std::int32_t k = 0; k < na; ++k) {
         const float qx = ax[k] - px, qy = ay[k] - py, qz = az[k] - pz;
         const float xl = dot3(qx, qy, qz, xa, xb, xc), qu = dot3(qx, qy, qz, ua, ub, uc),
                     qv = dot3(qx, qy, qz, va, vb, vc);
         const float r2 = qu * qu + qv * qv;
         tx[k] = xl, tu[k] = qu, tv[k] = qv;
-        tnx[k] = dot3(nx[k], ny[k], nz[k], xa, xb, xc);
-        tnu[k] = dot3(nx[k], ny[k], nz[k], ua, ub, uc);
-        tnv[k] = dot3(nx[k], ny[k], nz[k], va, vb, vc);
-        const bool kept = !(xl < x_lo) & !(xl > x_hi) & !(r2 > rp2);
-        to_core[k] = kept & (r2 <= rc2);
-        to_ring[k] = kept & !(r2 <= rc2);
+        kept[k] = !(xl < x_lo) & !(xl > x_hi) & !(r2 > rp2);
+        in_core[k] = r2 <= rc2;
+        core_off[k] = r2 <= rc2 ? 0.0f : kInf;  // for the core's extent: x + 0 is x
       }
-      // Which of them are core and which ring, in order (indices stored unconditionally, the
-      // counts advanced by the test), then each list copied out: the core in order from the
-      // front of core_, the ring from the back of ring_ down (ring_first..end is then the
-      // reverse of the order met, as ring_footprint() and the contact sums have it).
-      std::int32_t nc = 0, nr = 0;
+      // The kept ones in order (indices stored unconditionally, the count advanced by the
+      // test), then each copied out with its normal in the line frame into both the core and
+      // the ring, only the count of its own advanced (no branch on core or ring, which follows
+      // the surface): the core in order from the front of core_, the ring from the back of
+      // ring_ down (ring_first..end is then the reverse of the order met, as ring_footprint()
+      // and the contact sums have it). Neither write runs past its array: a kept voxel not yet
+      // counted leaves room for itself in both.
+      std::int32_t nk = 0;
       for (std::int32_t k = 0; k < na; ++k) {
-        core_list[nc] = k, ring_list[nr] = k;
-        nc += to_core[k], nr += to_ring[k];
+        kept_list[nk] = k;
+        nk += kept[k];
       }
-      for (std::int32_t j = 0; j < nc; ++j) {
-        const std::int32_t k = core_list[j];
-        core_[ncore + j] = Local{tx[k], tu[k], tv[k], tnx[k], tnu[k], tnv[k]};
-        core_min = std::min(core_min, tx[k]);
-        core_max = std::max(core_max, tx[k]);
-      }
-      ncore += nc;
-      for (std::int32_t j = 0; j < nr; ++j) {
-        const std::int32_t k = ring_list[j];
-        const std::size_t r = ring_first - 1 - j;
-        ring_[r] = Local{tx[k], tu[k], tv[k], tnx[k], tnu[k], tnv[k]};
+      for (std::int32_t j = 0; j < nk; ++j) {
+        const std::int32_t k = kept_list[j];
+        const Local l{tx[k], tu[k], tv[k], dot3(nx[k], ny[k], nz[k], xa, xb, xc), dot3(nx[k], ny[k], nz[k], ua, ub, uc),
+                      dot3(nx[k], ny[k], nz[k], va, vb, vc)};
+        core_[ncore] = l;
+        const std::size_t r = ring_first - 1;
+        ring_[r] = l;
         ring_x_[r] = tx[k], ring_u_[r] = tu[k], ring_v_[r] = tv[k];
+        ncore += in_core[k];
+        ring_first -= 1 - in_core[k];
+        core_min = std::min(core_min, tx[k] + core_off[k]);
+        core_max = std::max(core_max, tx[k] - core_off[k]);
       }
-      ring_first -= nr;
     }
   };
-  for (std::size_t ci = 0; ci < n_c;) {
-    if (!c_hit_[ci]) {
-      ++ci;
-      continue;
-    }
+  // The hit cells listed in order (indices stored unconditionally, the count advanced by the
+  // test: no branch per cell, a tenth of them are hit), then their voxels a run of consecutive
+  // cells at a time.
+  std::int32_t* hits = c_hits_.data();
+  std::size_t nh = 0;
+  for (std::size_t ci = 0; ci < n_c; ++ci) {
+    hits[nh] = static_cast<std::int32_t>(ci);
+    nh += c_hit_[ci];
+  }
+  for (std::size_t j = 0; j < nh;) {
+    std::int32_t ci = hits[j];
     const std::int32_t first = h.c[ci].a_first;
     std::int32_t end = first + h.c[ci].a_count;
-    for (++ci; ci < n_c && c_hit_[ci] && h.c[ci].a_first == end; ++ci) end += h.c[ci].a_count;
+    for (++j; j < nh && hits[j] == ci + 1 && h.c[ci + 1].a_first == end; ++j) end += h.c[++ci].a_count;
     gather_range(first, end);
   }
   gv.ncore = ncore, gv.ring_first = ring_first, gv.core_min = core_min, gv.core_max = core_max;
@@ -440,27 +451,26 @@ std::size_t GraspPlanner::ring_footprint(const Gathered& gv, float c, float s, f
   const float* v = ring_v_.data();
   std::int32_t* in = ring_mask_.data();
   // The pad rectangle |z| <= l/2, |y| <= w/2 in the approach's frame, for every ring voxel:
-  // no branches, so it vectorises. A voxel outside is pushed 1e30 off the line for the extent
-  // (x + 0 is x; the sign of a zero extent changes nothing below).
-  float* off = ring_off_.data();
+  // no branches, so it vectorises.
   for (std::size_t i = first; i < end; ++i) {
     const float zl = c * u[i] + s * v[i];
     const float yl = s * u[i] - c * v[i];
-    const bool inside = (std::abs(zl) <= hl) & (std::abs(yl) <= hw);
-    in[i] = inside;
-    off[i] = inside ? 0.0f : 1e30f;
+    in[i] = (std::abs(zl) <= hl) & (std::abs(yl) <= hw);
   }
   // The members in order (indices stored unconditionally, the count advanced by the test),
-  // and the extent with min and max rather than a branch on membership.
-  float lo = gv.core_min, hi = gv.core_max;
+  // then the footprint's extent over them alone (about 40 % of the ring; min and max do not
+  // depend on the order).
   std::size_t n = 0;
   std::int32_t* out = ring_in_.data();
-  const float* x = ring_x_.data();
   for (std::size_t i = first; i < end; ++i) {
     out[n] = static_cast<std::int32_t>(i);
     n += in[i];
-    lo = std::min(lo, x[i] + off[i]);
-    hi = std::max(hi, x[i] - off[i]);
+  }
+  float lo = gv.core_min, hi = gv.core_max;
+  const float* x = ring_x_.data();
+  for (std::size_t j = 0; j < n; ++j) {
+    lo = std::min(lo, x[out[j]]);
+    hi = std::max(hi, x[out[j]]);
   }
   xmin = lo, xmax = hi;
   return n;

@@ -271,15 +271,15 @@ class GraspPlanner {
   std::size_t nheap_ = 0;
   std::span<Local> core_, ring_;
   std::span<float> ring_x_, ring_u_, ring_v_;  // the ring's (x, u, v) again, contiguous for ring_footprint
-  std::span<std::int32_t> ring_mask_;  // per ring voxel: inside the current footprint (0 / 1) ...
-  std::span<float> ring_off_;          // ... and 0 or 1e30 for its extent
+  std::span<std::int32_t> ring_mask_;  // per ring voxel: inside the current footprint (0 / 1)
   std::span<Contact> footprint_;
   std::span<std::int32_t> ring_in_;  // the ring voxels inside the current footprint
   // The A voxels' positions and normals in Hierarchy::order (the order gather() visits them
   // in), one array per coordinate: the cylinder test runs over them four at a time.
   std::span<float> a_px_, a_py_, a_pz_, a_nx_, a_ny_, a_nz_;
   SolidCount solid_;  // the model's solid cells over boxes, for palm_axis_certain
-  std::span<std::uint8_t> c_hit_;  // cull_cells(): the C cells whose sphere meets the line's cylinder
+  std::span<std::int32_t> c_hit_;  // cull_cells(): per C cell, whether its sphere meets the line's cylinder
+  std::span<std::int32_t> c_hits_;  // gather(): the indices of those that do
   std::span<std::int32_t> b_of_, c_of_;  // check_bounds: each A voxel's B and C cell
   std::size_t cursor_ = 0;  // exhaustive: next A voxel
   std::int32_t seed_ = -1;  // the A voxel generate() is at (for the census)

@@ -145,17 +145,18 @@ Result<Reach> best_reach(const ArmModel& arm, const BaseModel& base_model, const
     const JointVector seeds[3] = {warm ? *warm : nominal(0, yaw_t), nominal(0, yaw_t), nominal(1, yaw_t)};
     auto qg = solve_ik(arm, tg, std::span<const JointVector>(seeds).subspan(warm ? 0 : 1), p);
     if (!qg || !arm_clear_of_desk(arm, scene, wb, *qg)) continue;  // before the pre-grasp's solve
+    // A base pose whose grasp cannot beat the best one so far is not taken whatever its
+    // pre-grasp: no pre-grasp solve for it (the same answer, one solve fewer).
+    const double w = kin::manipulability(arm, *qg);
+    if (found && !(w > best.manipulability)) continue;
     const JointVector pre_seed[1] = {*qg};
     auto qp = solve_ik(arm, tp, pre_seed, p);
     if (!qp || !arm_clear_of_desk(arm, scene, wb, *qp)) continue;
-    const double w = kin::manipulability(arm, *qg);
-    if (!found || w > best.manipulability) {
-      best.manipulability = w;
-      best.base = b;
-      best.q = *qg;
-      best.q_pre = *qp;
-      found = true;
-    }
+    best.manipulability = w;
+    best.base = b;
+    best.q = *qg;
+    best.q_pre = *qp;
+    found = true;
   }
   if (!found) return Error::make(Err::infeasible, "grasp unreachable from every allowed base pose (or the arm would meet the desk)");
   return best;
