@@ -32,14 +32,17 @@ double finger_clearance(double h, const Vec3& x) {
 }
 
 // Per-pad contact counts and normal sums over the voxels added so far (see generate()).
+// pressed: of them, those within area_band of the pad's extreme (pressed_of), for F1.
 struct GraspPlanner::ContactSums {
   int count[2] = {0, 0};
+  int pressed[2] = {0, 0};
   double nx[2] = {0, 0}, nu[2] = {0, 0}, nv[2] = {0, 0};
-  template <class SideOf>
-  void add(const Local& l, const SideOf& side_of) {
+  template <class SideOf, class PressedOf>
+  void add(const Local& l, const SideOf& side_of, const PressedOf& pressed_of) {
     bool at_minus, at_plus;
     side_of(l, at_minus, at_plus);
     count[0] += at_minus, count[1] += at_plus;
+    pressed[0] += at_minus & pressed_of(l, 0), pressed[1] += at_plus & pressed_of(l, 1);
     const double w[2] = {double(at_minus), double(at_plus)};
     const double n_x = l.nx, n_u = l.nu, n_v = l.nv;
     for (int side = 0; side < 2; ++side) nx[side] += w[side] * n_x, nu[side] += w[side] * n_u, nv[side] += w[side] * n_v;
@@ -59,6 +62,9 @@ Status GraspPlanner::start(const VoxelModel& m, const Hierarchy& h, const Robot&
   scene_ = scene;
   scene_.desk_top_z = m.table_z;  // the desk that closes the model's unseen bottom keeps the arm off it too
   p_ = p;
+  if (!(p.contact_band > 0 && p.contact_band <= 2 && p.area_band > 0 && p.area_band <= p.contact_band))
+    return Error::make(Err::out_of_range, "planner: contact_band %g, area_band %g voxels: need 0 < area <= contact <= 2",
+                       p.contact_band, p.area_band);
   cos_cone_ = std::cos(deg2rad(p.contact_cone_deg));
   cos_seat_ = std::cos(deg2rad(p.max_patch_lean_deg));
   if (!(p.max_seat_turn_deg >= 0 && p.max_seat_turn_deg < 90))
@@ -532,7 +538,7 @@ void GraspPlanner::generate(std::int32_t a) {
 
   const double pad_area = g.pad_length * g.pad_width;
   const double voxel_area = m.h * m.h;
-  const float band = static_cast<float>(m.h);
+  const float band = static_cast<float>(p_.contact_band * m.h), area_band = static_cast<float>(p_.area_band * m.h);
   // Approaches k and k + n/2 are opposite (z -> -z, exactly: see start()). The pad footprint
   // |y| <= w/2, |z| <= l/2 is symmetric under that flip (y and z both change sign), so both
   // have the same footprint, width, contacts, F1, F2 and friction verdict (the contacts'
@@ -546,6 +552,7 @@ void GraspPlanner::generate(std::int32_t a) {
   const std::int32_t* ring_in = ring_in_.data();
   Contact* foot = footprint_.data();
   float core_lo = std::numeric_limits<float>::quiet_NaN(), core_hi = core_lo;  // extent of core_sums
+  float core_lo_area = core_lo, core_hi_area = core_lo;
   ContactSums core_sums;
   for (int k = 0; k < n_pass; ++k) {
     const double cp = approach_cos_[k], sp = approach_sin_[k];
@@ -579,7 +586,7 @@ void GraspPlanner::generate(std::int32_t a) {
         want[s] = p_.check_certificates;
       }
     if (!want[0] && !want[1]) continue;
-    // Contact voxels per pad (within a voxel of the pad's extreme, normal facing the pad):
+    // Contact voxels per pad (within contact_band of the pad's extreme, normal facing the pad):
     // their counts and normal sums here, their pad-plane (y, z) for the torsion estimate only
     // once a side has passed the early collision test (contacts_yz(), below).
     // Branch-free (which pad a voxel touches follows the surface, not a pattern the branch
@@ -591,18 +598,20 @@ void GraspPlanner::generate(std::int32_t a) {
       at_minus = (l.x <= lo_band) & (l.nx <= -cos_cone);
       at_plus = !at_minus & (l.x >= hi_band) & (l.nx >= cos_cone);
     };
+    const float lo_area = xmin + area_band, hi_area = xmax - area_band;
+    auto pressed_of = [&](const Local& l, int side) { return side == 0 ? l.x <= lo_area : l.x >= hi_area; };
     // Patch normal sums in the (x, u, v) frame per pad, as plain doubles (small Eigen vectors
     // built per voxel went through memory here): the core's first, then the ring's members.
     // The core's part depends on the footprint only through its extent (lo_band, hi_band),
     // which most approaches of a seed share: kept from the last approach with the same extent,
     // the same additions in the same order, so the same sums.
-    if (!(lo_band == core_lo && hi_band == core_hi)) {
-      core_lo = lo_band, core_hi = hi_band;
+    if (!(lo_band == core_lo && hi_band == core_hi && lo_area == core_lo_area && hi_area == core_hi_area)) {
+      core_lo = lo_band, core_hi = hi_band, core_lo_area = lo_area, core_hi_area = hi_area;
       core_sums = ContactSums{};
-      for (std::size_t i = 0; i < ncore; ++i) core_sums.add(core[i], side_of);
+      for (std::size_t i = 0; i < ncore; ++i) core_sums.add(core[i], side_of, pressed_of);
     }
     ContactSums sums = core_sums;
-    for (std::size_t j = 0; j < nr; ++j) sums.add(ring[ring_in[j]], side_of);
+    for (std::size_t j = 0; j < nr; ++j) sums.add(ring[ring_in[j]], side_of, pressed_of);
     const int minus = sums.count[0], plus = sums.count[1];
     const double* snx = sums.nx;
     const double* snu = sums.nu;
@@ -651,7 +660,7 @@ void GraspPlanner::generate(std::int32_t a) {
     const double open_extra = 2 * finger_clearance(m.h, seat_f);
     if (width + open_extra > g.max_opening) continue;
     stats_.candidates += n_want;
-    const double area = std::min(minus, plus) * voxel_area;
+    const double area = std::min(sums.pressed[0], sums.pressed[1]) * voxel_area;
     const double f1 = 1 - clamp01(area / pad_area);
     const Vec3 centre = p + 0.5 * (smin + smax) * seat;
     double d_axis, d_line;

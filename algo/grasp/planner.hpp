@@ -1,7 +1,7 @@
 // Grasp search (the paper's §4): minimise F = w1 F1 + w2 F2 + w3 F3 over contact seeds P1,
 // approach directions and base poses. Lower F is better; each term is in [0, 1]:
-//   F1 = 1 - min(1, A / pad area), A = the smaller pad's contact area (A voxels in the pad
-//        rectangle, within one voxel of the pad plane, normal facing the pad within a cone);
+//   F1 = 1 - min(1, A / pad area), A = the smaller pad's pressed area (A voxels in the pad
+//        rectangle, within area_band of the pad plane, normal facing the pad within a cone);
 //   F2 = 0.5 min(1, d_axis / L) + 0.5 min(1, d_com / L), d_axis = the weight's moment arm about
 //        the closing axis (|z_up . (x × (com - P1))|), d_com = |com - P1|, L = max opening;
 //   F3 = 1 - min(1, w / w_ref), w = sqrt(det(J J^T)) at the grasp for the best allowed base pose.
@@ -51,6 +51,20 @@ struct PlannerParams {
   double w1 = 1, w2 = 1, w3 = 1;
   int approach_samples = 8;         // around the closing axis (45 degree steps)
   double contact_cone_deg = 30;     // a contact voxel's normal within this of the pad normal
+  // [voxels] A voxel within contact_band of the pad's extreme (the footprint's most protruding
+  // voxel mean) touches the pad: the patches the seat, the friction check and "both pads touch"
+  // are judged on. F1's area counts only those within area_band: a rubber pad presses about
+  // 1 mm of the surface and the voxel means of a face lie within about a millimetre of it, so half
+  // a voxel is what the area needs, while the seat's mean normal and the friction check keep
+  // their whole-voxel patches (the hold limits are set for them). With F1 from the whole voxel a
+  // step of less than a voxel is not seen: the YCB potted meat can's top grasp, whose pads press
+  // only the lid's rim (2-3 mm proud of the body over its top 8 mm), was a full pad (F1 0) and
+  // slipped at the handover (true patches 45 and 27 mm2); with area_band 0.5 its F1 is 0.71 and
+  // a grasp across the body wins. Measured and not kept: both at 0.5 (the seat and the friction
+  // check on half-voxel patches too): the banana's best grasp, one voxel on a pad, has none there
+  // and the next one's fingers met the true fruit on the way down.
+  double contact_band = 1.0;
+  double area_band = 0.5;
   double max_patch_lean_deg = 12;   // each contact patch's mean normal within this of the closing axis
   // The seat may turn the closing axis at most this far from the seed's line (the seed voxel's
   // normal); the seed and cell bounds allow for exactly this turn (see f2_lower in

@@ -90,8 +90,9 @@ TEST_CASE("the top grasp planned on each YCB object holds it on the true mesh", 
 
 TEST_CASE("the paper's seed scope builds only the kept cells' seeds and never beats the exact optimum",
           "[grasp][true_mesh][scope]") {
-  // Banana and cracker box: the kept C cells lose both optima (an edge, a curved end), the
-  // kept B cells keep them (see bench_grasp --scope).
+  // Banana and cracker box: the kept C cells lose the banana's optimum (a curved end; the
+  // cracker box's edge too while F1 counted the whole contact band, not since area_band), the
+  // kept B cells keep both (see bench_grasp --scope).
   int planned = 0;
   for (const auto& o : test::kYcbObjects) {
     if (std::string(o.name) != "011_banana" && std::string(o.name) != "003_cracker_box") continue;
@@ -124,7 +125,8 @@ TEST_CASE("the paper's seed scope builds only the kept cells' seeds and never be
       if (!gs.empty()) CHECK(gs[0].F >= optimum - 1e-9);  // a subset of the seeds cannot do better
       if (scope == grasp::SeedScope::kept_c) {
         REQUIRE_FALSE(gs.empty());
-        CHECK(gs[0].F > optimum * 1.01);  // measured: the kept C cells miss the optimum here
+        // measured: the kept C cells miss the banana's optimum
+        if (std::string(o.name) == "011_banana") CHECK(gs[0].F > optimum * 1.01);
       }
       if (scope == grasp::SeedScope::kept_b && !gs.empty()) kept_b_best = gs[0].F;
     }

@@ -50,7 +50,7 @@ struct Planned {
 
 std::unique_ptr<Planned> plan(const std::vector<pc::OrientedPoint>& pts, double mass, bool exhaustive,
                               const grasp::ManipBound* bound, bool check_certificates = false,
-                              bool check_bounds = false) {
+                              bool check_bounds = false, double area_band = grasp::PlannerParams{}.area_band) {
   auto p = std::make_unique<Planned>();
   grasp::PlanRequest req;
   req.voxel.voxel = kBoard.voxel_size;
@@ -61,7 +61,7 @@ std::unique_ptr<Planned> plan(const std::vector<pc::OrientedPoint>& pts, double 
   req.planner.manip_bound = bound;
   req.planner.check_certificates = check_certificates;
   req.planner.check_bounds = check_bounds;
-  req.planner.check_bounds = check_bounds;
+  req.planner.area_band = area_band;
   REQUIRE(p->job.start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, p->arena).ok());
   REQUIRE(p->job.step(Budget::unlimited()) == StepState::done);
   return p;
@@ -157,7 +157,15 @@ TEST_CASE("the F3 bound and the palm certificate hold on every YCB candidate, th
     REQUIRE_FALSE(h0->job.planner().grasps().empty());
     CHECK(fh == Approx(h0->job.planner().grasps()[0].F).margin(1e-9));
     CHECK(h->job.planner().stats().verified <= h0->job.planner().stats().verified);
-    pruned += h->job.planner().stats().bounded;
+    // The bound prunes only near the best grasp: with F1's area over the whole contact band (a
+    // voxel, as before area_band) it kept 8 candidates of these objects from collision and IK,
+    // with half a voxel (the default) none. Its pruning is checked where it has any.
+    auto hw = plan(pts, o.mass, false, bound, false, false, 1.0);
+    auto hw0 = plan(pts, o.mass, false, nullptr, false, false, 1.0);
+    REQUIRE_FALSE(hw->job.planner().grasps().empty());
+    REQUIRE_FALSE(hw0->job.planner().grasps().empty());
+    CHECK(hw->job.planner().grasps()[0].F == Approx(hw0->job.planner().grasps()[0].F).margin(1e-9));
+    pruned += h->job.planner().stats().bounded + hw->job.planner().stats().bounded;
     ++tested;
   }
   if (tested == 0) WARN("SKIPPED: no YCB object found under " << test::data_dir());

@@ -247,3 +247,79 @@ TEST_CASE("a box turned off the voxel grid is grasped across its narrow side, th
     CHECK_FALSE(grasp::hand_collides(boxes, e->job->model(), e->job->hierarchy()));
   }
 }
+
+TEST_CASE("a lid's rim under the top of the pads is a small pressed area, not a full pad", "[grasp][planner][contact]") {
+  // A 50 x 100 x 70 mm body under a rim 2.5 mm proud of it on every side, 8 mm tall: the rim is
+  // within a voxel of the pads' extreme but the body below it is 2.5 mm back, beyond what a pad
+  // presses. Grasps closing across the 50 mm whose pads reach the rim press the rim only: F1
+  // counts the voxels within area_band (half a voxel) of the extreme. With the area counted
+  // over the whole contact band (a voxel) such grasps had a full pad.
+  std::vector<pc::OrientedPoint> pts;
+  std::uint64_t state = 12345;
+  auto uniform = [&] {  // deterministic, [0, 1)
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) / 9007199254740992.0;
+  };
+  const Vec3 at(0.8, 0.0, 0.4);
+  auto face = [&](const Vec3& c, const Vec3& n, const Vec3& u, const Vec3& v, double su, double sv) {
+    const int nu = static_cast<int>(su / 0.002), nv = static_cast<int>(sv / 0.002);
+    for (int i = 0; i < nu; ++i)
+      for (int j = 0; j < nv; ++j) {
+        const Vec3 p = at + c + ((i + uniform()) / nu - 0.5) * su * u + ((j + uniform()) / nv - 0.5) * sv * v;
+        pts.push_back({static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()),
+                       static_cast<float>(n.x()), static_cast<float>(n.y()), static_cast<float>(n.z())});
+      }
+  };
+  const double bx = 0.025, by = 0.05, bh = 0.07, rx = 0.0275, ry = 0.0525, rh = 0.008;
+  for (double s : {-1.0, 1.0}) {
+    face({s * bx, 0, bh / 2}, {s, 0, 0}, Vec3::UnitY(), Vec3::UnitZ(), 2 * by, bh);
+    face({0, s * by, bh / 2}, {0, s, 0}, Vec3::UnitX(), Vec3::UnitZ(), 2 * bx, bh);
+    face({s * rx, 0, bh + rh / 2}, {s, 0, 0}, Vec3::UnitY(), Vec3::UnitZ(), 2 * ry, rh);
+    face({0, s * ry, bh + rh / 2}, {0, s, 0}, Vec3::UnitX(), Vec3::UnitZ(), 2 * rx, rh);
+  }
+  face({0, 0, bh + rh}, Vec3::UnitZ(), Vec3::UnitX(), Vec3::UnitY(), 2 * rx, 2 * ry);
+  auto plan_with = [&](double area_band) {
+    auto p = std::make_unique<Planned>();
+    grasp::PlanRequest req;
+    req.voxel.table_z = 0.4;
+    req.planner.exhaustive = true;
+    req.planner.manip_ref = manip_ref();
+    req.planner.top_k = 16;
+    req.planner.nms_distance = 0.004;
+    req.planner.area_band = area_band;
+    REQUIRE(p->job->start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, p->arena).ok());
+    p->state = p->job->step(Budget::unlimited());
+    REQUIRE(p->state == StepState::done);
+    return p;
+  };
+  // Grasps across the 50 mm side whose pads reach the rim (their top edge above its lower edge)
+  // and 15 mm below it.
+  auto on_rim = [&](const grasp::Grasp& g) {
+    const double half = 0.5 * kBoard.gripper.pad_length;
+    const double top = g.center.z() + half * std::abs(g.approach.z()), bottom = g.center.z() - half * std::abs(g.approach.z());
+    return std::abs(g.closing.x()) > 0.97 && std::abs(g.approach.z()) > 0.9 && top > at.z() + bh + 0.002 &&
+           bottom < at.z() + bh - 0.015;
+  };
+  auto pressed = plan_with(0.5), whole = plan_with(1.0);
+  int rim_pressed = 0, rim_whole = 0;
+  for (const auto& g : pressed->job->planner().grasps())
+    if (on_rim(g)) {
+      ++rim_pressed;
+      INFO("rim grasp at z " << g.center.z() << " F1 " << g.F1);
+      CHECK(g.F1 >= 0.5);
+    }
+  for (const auto& g : whole->job->planner().grasps())
+    if (on_rim(g)) {
+      ++rim_whole;
+      INFO("rim grasp (whole band) at z " << g.center.z() << " F1 " << g.F1);
+      CHECK(g.F1 < 0.2);  // the test's own sensitivity: the whole band sees a full pad there
+    }
+  // With the whole band rim grasps rank among the best 16 as full pads; with half a voxel they
+  // press a small area, and fewer (here none) of them rank there.
+  CHECK(rim_whole > 0);
+  CHECK(rim_pressed < rim_whole);
+  // Grasps on the body alone keep their full pads.
+  for (const auto& g : pressed->job->planner().grasps())
+    if (std::abs(g.closing.x()) > 0.97 && g.center.z() + 0.5 * kBoard.gripper.pad_length < at.z() + bh - 0.005)
+      CHECK(g.F1 < 0.2);
+}

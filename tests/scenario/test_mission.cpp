@@ -249,8 +249,8 @@ TEST_CASE("mission: a can whose narrow side faces the robot is grasped across it
 namespace {
 
 // A YCB object alone on the default scene's desk (everything else is the default scene's),
-// the mission told where it stands; the emulator's true world judges. Empty when the data is
-// missing is the caller's to skip loudly.
+// the mission told where it stands; the emulator's true world judges. The mesh must exist
+// (ycb_delivered skips loudly when it does not).
 std::string ycb_mission(Booted& b, const std::string& rel, const char* tag, const char* start) {
   const std::string file = magpie::test::temp_dir(tag) + "/scene.json";
   std::ofstream(file) << "{\"name\":\"" << tag << "\",\"object\":{\"mesh\":\"" << magpie::test::data_path(rel)
@@ -262,26 +262,38 @@ std::string ycb_mission(Booted& b, const std::string& rel, const char* tag, cons
   return b.send("mission wait 1800", kMissionTicks);
 }
 
+// That mission on a fresh board (seed 1): done and the object with the person; more(b, out)
+// checks the rest. Skips loudly when the mesh is missing.
+template <class More>
+void ycb_delivered(const std::string& rel, const char* tag, const char* start, More more) {
+  if (!magpie::test::data_exists(rel)) {
+    WARN("SKIPPED: test data not found at " << magpie::test::data_path(rel));
+    return;
+  }
+  Booted b(1, fresh_storage(tag));
+  std::string why;
+  REQUIRE(b.boot(why));
+  const std::string out = ycb_mission(b, rel, tag, start);
+  INFO(out);
+  CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+  more(b, out);
+}
+
 }  // namespace
 
 TEST_CASE("mission: the mustard bottle is picked with a grasp whose way in keeps the hand off it", "[mission]") {
   // The arm moves joint-linearly: from home to the best grasp's pre-grasp the open hand swept
   // through the bottle's neck (the emulator's true mesh: hand/object collision). The motions
   // now check the way there against the model and take the next grasp whose way is clear.
-  const std::string rel = "ycb/006_mustard_bottle/textured.obj";
-  MAGPIE_REQUIRE_DATA(rel);
-  Booted b(1, fresh_storage("mission-mustard"));
-  std::string why;
-  REQUIRE(b.boot(why));
-  const std::string out = ycb_mission(b, rel, "mission-mustard", "mission start 1.05 0 0.546");
-  INFO(out);
-  CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
-  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
-  CHECK(std::string(b.board.world().first_collision()) == "none");
-  // Weighed in the hand: within 10 % of the bottle's TRUE (published) mass.
-  const double weighed = weighed_mass(b), truth = b.board.world().object_mass();
-  INFO("weighed " << weighed << " kg, true " << truth << " kg");
-  CHECK(std::abs(weighed - truth) < 0.10 * truth);
+  ycb_delivered("ycb/006_mustard_bottle/textured.obj", "mission-mustard", "mission start 1.05 0 0.546",
+                [](Booted& b, const std::string&) {
+                  CHECK(std::string(b.board.world().first_collision()) == "none");
+                  // Weighed in the hand: within 10 % of the bottle's TRUE (published) mass.
+                  const double weighed = weighed_mass(b), truth = b.board.world().object_mass();
+                  INFO("weighed " << weighed << " kg, true " << truth << " kg");
+                  CHECK(std::abs(weighed - truth) < 0.10 * truth);
+                });
 }
 
 TEST_CASE("mission: the banana and the apple are closed across at an angle to the voxel grid and reach the person",
@@ -298,19 +310,24 @@ TEST_CASE("mission: the banana and the apple are closed across at an angle to th
   for (const Object& o : {Object{"ycb/011_banana/textured.obj", "mission-banana", "mission start 1.05 0 0.469"},
                           Object{"ycb/013_apple/textured.obj", "mission-apple", "mission start 1.05 0 0.486"}}) {
     INFO(o.rel);
-    if (!magpie::test::data_exists(o.rel)) {
-      WARN("SKIPPED: test data not found at " << magpie::test::data_path(o.rel));
-      continue;
-    }
-    Booted b(1, fresh_storage(o.tag));
-    std::string why;
-    REQUIRE(b.boot(why));
-    const std::string out = ycb_mission(b, o.rel, o.tag, o.start);
-    INFO(out);
-    CHECK(out.find("# mission plan voxels=") != std::string::npos);  // planned (no "no grasp")
-    CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
-    CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+    ycb_delivered(o.rel, o.tag, o.start, [](Booted&, const std::string& out) {
+      CHECK(out.find("# mission plan voxels=") != std::string::npos);  // planned (no "no grasp")
+    });
   }
+}
+
+TEST_CASE("mission: the potted meat can is carried by its body and not by its lid's rim", "[mission][contact]") {
+  // The can's lid rim is 2-3 mm proud of its body over the top 8 mm. The best grasp from above
+  // had its pads' top on the rim and the body 2-3 mm back below it: within the voxel contact band
+  // it was a full pad (F1 0), on the true mesh the pads pressed the rim only (45 and 27 mm2) and the
+  // can twisted out at the handover. F1 counts the pressed area within half a voxel now.
+  ycb_delivered("ycb/010_potted_meat_can/textured.obj", "mission-meat", "mission start 1.05 0 0.492",
+                [](Booted& b, const std::string&) {
+                  // Judged on the true mesh: both pads press more than a rim's strip.
+                  const auto& v = b.board.world().last_verdict();
+                  CHECK(v.pads[0].area > 200e-6);
+                  CHECK(v.pads[1].area > 200e-6);
+                });
 }
 
 TEST_CASE("mission: the power drill, too heavy for its one grasp, is lost as it leaves the desk and the mission says so",

@@ -15,6 +15,21 @@
 // or both (PlannerParams::scope, the paper's scope; inexact) and --hier sets the hierarchy's
 // thresholds (HierarchyParams: similar-normal angle, A voxels of 8 per B cell, B cells of 8 per C).
 //
+// Measured 2026-12-22 09:45 with F1's area counted within half a voxel of the pads' extreme
+// (PlannerParams::area_band; the contact band stays a voxel): thread CPU, three runs interleaved
+// with the build before (in brackets; the machine loaded by two missions), medians: hier total
+// cracker box 19.3 (20.1), soup 8.9 (11.4), mustard 8.2 (7.9), meat 10.7 (6.8), banana 4.3 (4.0),
+// apple 4.1 (4.2), drill 11.8 (11.7), built-in box 7.7 (8.2), can 7.3 (9.5), bottle 9.4 (8.1) ms,
+// the 20 ms target met in all three (worst 19.3-19.4). Best F: cracker box 0.7031 -> 0.7828, soup
+// 0.4829 -> 0.6076, mustard 0.5683 -> 0.9857, meat 0.6826 -> 1.4271, banana 0.7226 -> 0.9726, apple
+// 0.5094 -> 0.7041, drill 1.4294 -> 1.5127, built-in box 0.3532 (same), can 0.4757 -> 0.6092,
+// bottle 0.7255 -> 1.0492; gap 0.00 % on all 11, 7/7 YCB top grasps hold on the true mesh.
+// Rebased on the weighing (6d60002), loaded by a build and two missions, three runs interleaved with
+// main's build: cracker box 20.8 (20.8) ms, worst 19.3 / 20.8 / 21.4 (main 20.2 / 20.8 / 22.1):
+// the 20 ms target missed by both under that load; meat 10.8 (6.6), soup 9.4 (11.4), the rest
+// within 0.6 ms; gap 0.00 %, 7/7 hold.
+// Rebased on the gather speedup (d6a7419), one run loaded by the test suite: hier total 3.6-17.5 ms
+// (cracker box 17.5, meat 10.1), every best F as before it, gap 0.00 %, 7/7 hold.
 // Measured 2026-12-22 09:20 with the fingers opened beyond the contacts by a voxel cube's reach
 // along the closing axis (finger_clearance; was 0.6 voxel on every axis): thread CPU, three runs
 // interleaved with main's build (in brackets), medians: hier total cracker box 19.7 (20.4), soup
