@@ -230,6 +230,14 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   mc.expand.weak_seeds = true;
   mc.expand.drop_unverified = true;
   mc.expand.plain_generations = 4;
+  // An untextured object is no texture, however many points it leaves: of the points standing
+  // on the desk at the object after segmentation, at least 12 % must show texture in two
+  // directions in their most frontal view (model/object_texture.hpp). bench_model_rendered,
+  // seeds 1 and 2, 60 and 134 views: the ten objects 22.2-81.5 % (apple 22.2-25.7, banana
+  // 22.6-23.8, cracker box 49.5-50.8, the rest 50.1-81.5); the built-in plain box 4.5-6.2 %
+  // at 24 and 60 views (it was modelled at 60, 2297 points, most in a sheet over its top), at
+  // 134 views 17-55 points (refused by their count).
+  mc.min_texture_share = 0.12;
   mc.max_points = cfg.max_points;
   mc.crop = cfg.segment;
   mc.crop_centre = cfg.object;

@@ -15,6 +15,7 @@ add_library(magpie_algo_model STATIC
   layer_check.cpp
   point_refine.cpp
   expand.cpp
+  object_texture.cpp
   model_job.cpp
   model_output.cpp)
 # magpie_algo_pointcloud (OrientedPoint, PLY) is defined by algo/grasp/CMakeLists.txt.

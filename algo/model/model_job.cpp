@@ -299,6 +299,26 @@ void ModelJob::unit(const Budget& budget) {
           if (segmenter_->step(budget) == StepState::running) return;
           sum_.segment = segmenter_->stats();
           sum_.dense_points = static_cast<long>(points_.size());
+          // The texture of the object's own surface (object_texture.hpp), a chunk of points a unit.
+          if (cfg_.min_texture_share > 0 && !texture_checked_) {
+            if (!texture_probe_) {
+              load_kept_views();
+              if (stage_ == Stage::failed) return;
+              texture_probe_.emplace(std::span<const pc::OrientedPoint>(points_.data(), points_.size()),
+                                     std::span<const ExpandView>(expand_views_.data(), expand_views_.size()), cfg_.K,
+                                     cfg_.texture);
+              return;
+            }
+            if (texture_probe_->step(budget) == StepState::running) return;
+            sum_.texture = texture_probe_->stats();
+            texture_probe_.reset();
+            texture_checked_ = true;
+          }
+          if (cfg_.min_texture_share > 0 && sum_.texture.share() < cfg_.min_texture_share)
+            return fail(Error::make(Err::no_texture,
+                                    "object's surface %.1f %% textured (need %.0f %%; %ld of %ld points looked at, %ld on it)",
+                                    100 * sum_.texture.share(), 100 * cfg_.min_texture_share, sum_.texture.textured,
+                                    sum_.texture.samples, sum_.segment.kept));
           const long need = std::max(cfg_.min_object_points, cfg_.min_object_points_per_pair * sum_.dense_pairs);
           if (sum_.segment.kept < need)
             return fail(Error::make(Err::no_texture,
@@ -504,7 +524,8 @@ void ModelJob::begin_dense_pair() {
 
 // The kept, registered views and the floor (the desk plane when segmentation found it) for
 // the patch expansion (expand.hpp); one unit (each view is a header on the source's pixels).
-void ModelJob::start_expand() {
+void ModelJob::load_kept_views() {
+  if (!expand_views_.empty()) return;
   const Sfm& S = sfm();
   for (int f = 0; f < frames(); ++f) {
     if (!S.registered(f) || !src_.keeps(f)) continue;
@@ -512,6 +533,11 @@ void ModelJob::start_expand() {
     if (!fr) return fail(fr.error());
     expand_views_.push_back({std::move(*fr), S.camera(f)});
   }
+}
+
+void ModelJob::start_expand() {
+  load_kept_views();
+  if (stage_ == Stage::failed) return;
   ExpandFloor fl;
   fl.plane = sum_.segment.plane_found;
   fl.up = sum_.segment.plane_found ? sum_.segment.normal : cfg_.segment.up.squaredNorm() > 0 ? cfg_.segment.up : Vec3::UnitZ();

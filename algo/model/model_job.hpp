@@ -29,6 +29,7 @@
 #include "algo/model/desk_segment.hpp"
 #include "algo/model/expand.hpp"
 #include "algo/model/frame_source.hpp"
+#include "algo/model/object_texture.hpp"
 #include "algo/model/pair_matcher.hpp"
 #include "algo/model/point_refine.hpp"
 #include "algo/model/sfm.hpp"
@@ -114,6 +115,10 @@ struct ModelConfig {
   // at 134 views), so a per-pair need refused real objects; a small object is no plain one.
   long min_object_points = 2000;
   long min_object_points_per_pair = 0;
+  // With crop: the textured share of the object's own image region (object_texture.hpp) below
+  // this is no texture, whatever the points; 0: not measured.
+  double min_texture_share = 0;
+  ObjectTextureParams texture;
   // Frames arriving while the job runs (the firmware's capture): the source grows, frames are
   // tracked (and, when sequential, matched to their predecessors) as they come, and the job
   // goes on past tracking only after end_capture(). max_frames bounds the source's growth.
@@ -159,6 +164,7 @@ struct ModelSummary {
   long deferred_units = 0;
   std::size_t arena_high_water = 0, arena_capacity = 0;
   DeskSegmentStats segment;  // when cfg.crop
+  ObjectTextureStats texture;  // when cfg.crop and min_texture_share > 0
   PointRefineStats refine;
   ExpandStats expand;
   PointRefineStats refine_after_expand;  // ExpandParams::refine_after
@@ -248,6 +254,9 @@ class ModelJob {
   std::optional<DensePairInput> dense_in_;
   std::optional<DensePair> dense_pair_;
   std::optional<DeskSegmenter> segmenter_;
+  std::optional<ObjectTexture> texture_probe_;
+  bool texture_checked_ = false;
+  void load_kept_views();
   std::optional<PointRefiner> refiner_;
   std::pmr::vector<ExpandView> expand_views_;
   std::pmr::vector<float> seed_offsets_;

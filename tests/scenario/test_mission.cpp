@@ -50,8 +50,8 @@ std::uint32_t starved_control_tasks(Booted& b) {
   return n;
 }
 
-// The default scene with its box replaced by a YCB mesh (density 1000: household goods).
-void load_ycb_scene(Booted& b, const std::string& rel, const char* dir) {
+// The default scene with its box replaced by `mesh` (a path or builtin:NAME) of `density`.
+void load_scene_with(Booted& b, const std::string& mesh, const char* density_kg_m3, const char* dir) {
   // The reply's JSON lines (event lines starting with '#' may come before them).
   std::string scene = b.send("scene show");
   REQUIRE(scene.find("{\n") != std::string::npos);
@@ -60,13 +60,18 @@ void load_ycb_scene(Booted& b, const std::string& rel, const char* dir) {
   const std::string box = "\"builtin:box\"", density = "\"density\": 600";
   REQUIRE(scene.find(box) != std::string::npos);
   REQUIRE(scene.find(density) != std::string::npos);
-  scene.replace(scene.find(box), box.size(), "\"" + magpie::test::data_path(rel) + "\"");
-  scene.replace(scene.find(density), density.size(), "\"density\": 1000");
+  scene.replace(scene.find(box), box.size(), "\"" + mesh + "\"");
+  scene.replace(scene.find(density), density.size(), std::string("\"density\": ") + density_kg_m3);
   const std::string file = magpie::test::temp_dir(dir) + "/scene.json";
   std::ofstream(file) << scene;
   const std::string loaded = b.send("scene load " + file);
   INFO(loaded);
   REQUIRE(final_line(loaded).rfind("ok scene loaded", 0) == 0);
+}
+
+// The default scene with its box replaced by a YCB mesh (density 1000: household goods).
+void load_ycb_scene(Booted& b, const std::string& rel, const char* dir) {
+  load_scene_with(b, magpie::test::data_path(rel), "1000", dir);
 }
 
 // The mass the mission weighed last (`mission weigh`), -1 when it gave none.
@@ -401,6 +406,22 @@ TEST_CASE("mission: a camera that delivers no frame at all ends it with an error
   CHECK(out.rfind("error:11 mission failed", 0) == 0);
   CHECK(out.find("camera") != std::string::npos);
   CHECK(out.find("no frame in 0.5 s at viewpoint 1") != std::string::npos);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::resting);
+}
+
+TEST_CASE("mission: an untextured box ends it with the texture error after modeling, and it stays untouched", "[mission]") {
+  Booted b(1, fresh_storage("mission-plain"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  load_scene_with(b, "builtin:plain", "600", "mission-plain");
+  b.send(kStart);
+  const std::string out = final_line(b.send("mission wait 1800", kMissionTicks));
+  INFO(out);
+  CHECK(out.rfind("error:13 mission failed", 0) == 0);
+  // The measured cause, whichever of the two texture tests refused it: the share of its surface
+  // with texture, or (a handful left standing there) the points on it.
+  CHECK(out.find("modeling") != std::string::npos);
+  CHECK((out.find("textured (need") != std::string::npos || out.find("model points on the object") != std::string::npos));
   CHECK(b.board.world().object_state() == magpie::emu::ObjectState::resting);
 }
 

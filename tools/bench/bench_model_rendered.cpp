@@ -14,6 +14,8 @@
 //          see it, best viewing angle; where the surface no kept view sees lies),
 //          --elevations A,B,C (the three rings' elevations, degrees; default the capture plan's).
 // Environment: BENCH_* override the firmware's modeling configuration (tune_from_env);
+// BENCH_PLAIN_ROW=1 adds the untextured built-in box as a table row (its model judged like the
+// others' when it is not refused);
 // BENCH_DUMP=FILE writes each model point (x y height-above-desk nx ny nz distance-to-truth r g b,
 // outside (1) or inside (-1) the true surface, normal error in degrees).
 #include <opencv2/core.hpp>
@@ -111,6 +113,9 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_EXPAND_SEED_PLAIN_SHARE")) c.expand.seed_plain_share = std::atof(e);
   if (const char* e = std::getenv("BENCH_EXPAND_WEAK_SEEDS")) c.expand.weak_seeds = std::atoi(e) != 0;
   if (const char* e = std::getenv("BENCH_EXPAND_DROP_UNVERIFIED")) c.expand.drop_unverified = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_MIN_TEXTURE_SHARE")) c.min_texture_share = std::atof(e);
+  if (const char* e = std::getenv("BENCH_MIN_OBJECT_POINTS")) c.min_object_points = std::atol(e);
+  if (const char* e = std::getenv("BENCH_TEXTURE_GRADIENT")) c.texture.min_gradient = std::atof(e);
   if (const char* e = std::getenv("BENCH_EXPAND_MAX_NEW")) c.expand.max_new = static_cast<std::size_t>(std::atol(e));
 }
 
@@ -166,7 +171,8 @@ int main(int argc, char** argv) {
     }
   }
 
-  const std::vector<std::string> objects = rendered::bench_objects();
+  std::vector<std::string> objects = rendered::bench_objects();
+  if (std::getenv("BENCH_PLAIN_ROW")) objects.push_back("builtin:plain");
 
   std::printf("Targets: median <= 1 mm and p90 <= 3 mm to the true surface; coverage >= 80%% within 5 mm; median normal\n"
               "error <= 15 deg; 134 frames in <= 5 s thread CPU (one core); <= 1 s after the last frame; arena <= 64 MiB.\n"
@@ -252,6 +258,8 @@ int main(int argc, char** argv) {
                    m.dense.rej_texture, m.dense.rej_ncc, m.dense.rej_edge, m.dense.rej_plane,
                    m.segment.plane_found ? "plane" : "no-plane", m.segment.plane_inliers, m.segment.normal.z(), m.segment.kept, m.segment.removed,
                    m.segment.parts.parts - m.segment.parts.kept_parts, m.segment.parts.parts, m.segment.parts.removed);
+      std::fprintf(stderr, "  [%s/%d] object's surface textured %.1f %% (%ld of %ld points looked at)\n", name.c_str(), views,
+                   100 * m.texture.share(), m.texture.textured, m.texture.samples);
       std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld; long flat triangles %d; plain pixels vouched %ld\n",
                    m.dense.projected_used, m.dense.projected_accepted, m.dense.flat_used, m.dense.vouched);
       std::fprintf(stderr, "  refine: %ld points, %ld refit (%ld wide), %ld isolated, %ld off surface, %ld in weak layers (%ld of %ld cells)\n", m.refine.points, m.refine.refit, m.refine.refit_wide, m.refine.isolated, m.refine.off_surface, m.refine.layered, m.refine.layers.cells_marked, m.refine.layers.cells);
@@ -267,16 +275,23 @@ int main(int argc, char** argv) {
                    m.pairs_matched + m.loop_pairs, m.matches);
     }
   }
-  // The untextured object must be refused with the texture error, not modeled.
+  // The untextured object must be refused with the texture error, not modeled: at 24 views and
+  // at every view count of the table (--views N: at N only).
   if (only.empty() || std::string("builtin:plain").find(only) != std::string::npos) {
     auto plain = rendered::load_scene("builtin:plain", seed);
-    rendered::RunSpec spec;
-    spec.capture.views = view_counts.size() == 1 ? view_counts[0] : 24;  // --views N: the plain box at N too
-    const rendered::RunResult r = plain ? rendered::run_capture(**plain, spec) : rendered::RunResult{};
-    const bool refused = plain && !r.status && r.status.code() == Err::no_texture;
-    std::printf("%-22s %4d refused with no_texture: %s (%s)\n", "builtin:plain", spec.capture.views, mark(refused),
-                plain ? (r.status ? "modeled" : r.status.error().text) : plain.error().text);
-    tot.missed += !refused;
+    std::vector<int> plain_views = view_counts;
+    if (view_counts.size() > 1) plain_views.insert(plain_views.begin(), 24);
+    for (int views : plain_views) {
+      rendered::RunSpec spec;
+      spec.capture.views = views;
+      spec.capture.seed = seed;
+      spec.tune = tune_from_env;
+      const rendered::RunResult r = plain ? rendered::run_capture(**plain, spec) : rendered::RunResult{};
+      const bool refused = plain && !r.status && r.status.code() == Err::no_texture;
+      std::printf("%-22s %4d refused with no_texture: %s (%s)\n", "builtin:plain", views, mark(refused),
+                  plain ? (r.status ? "modeled" : r.status.error().text) : plain.error().text);
+      tot.missed += !refused;
+    }
   }
   std::printf("\n%d rows, %d with a target MISSED\n", tot.rows, tot.missed);
   return 0;
