@@ -68,7 +68,10 @@ double timeout_of(MissionState s) {
 
 constexpr double kArmTolerance = 0.01;    // [rad] per joint: arrived
 constexpr double kSettleS = 0.3;          // camera still before a frame
-constexpr double kGripForce = 30;         // [N] per finger
+// [N] per finger, once the object is weighed within what the model said (more in proportion
+// above it). Until then it is squeezed at the gripper's full force: the force the planner's hold
+// tests rate a grasp at (PlannerParams::grip_force 0), for an object whose mass is the model's guess.
+constexpr double kGripForce = 30;
 constexpr double kMinHeldWidth = 0.002;   // [m] jaws not closed on nothing
 constexpr double kHandoverDistance = 0.85;  // base centre to the person [m]
 constexpr double kHoldForPersonS = 1.0;   // the person takes hold before the jaws open
@@ -417,7 +420,7 @@ void Mission::step_state() {
     }
     case MissionState::close: {
       if (!entered_) {
-        if (Status s = b.gripper().command(0, kGripForce); !s) {
+        if (Status s = b.gripper().command(0, b.gripper().model().max_force); !s) {
           fail(s.code(), "close: gripper refused: %s", s.message());
           return;
         }
@@ -557,7 +560,7 @@ void Mission::decide_on_weight() {
   ++weigh_.count;
   weigh_.model_mass = work_.planned_mass();
   weigh_.hold_mass = m.grasp.hold_mass;
-  weigh_.force = kGripForce;
+  weigh_.force = max_force;  // as closed, until the mass is known
   // The arm's own weight as fitted during the capture (the nominal one without enough postures).
   weigh_.fit_postures = arm_weight_.postures() >= kin::ArmWeightFit::kMinPostures ? arm_weight_.postures() : 0;
   auto est = kin::estimate_payload(arm_weight_.calibrated(d.arm), before_lift_, lifted_,
@@ -581,7 +584,9 @@ void Mission::decide_on_weight() {
            kg, model, hold, est->mass_sigma, est->com_offset.x() * 1000, est->com_offset.y() * 1000, est->residual_rms,
            weigh_.fit_postures);
   // Squeezed harder for a heavier object than planned, in proportion, up to the gripper's limit.
+  weigh_.force = kGripForce;
   if (weigh_.model_mass > 0 && kg > weigh_.model_mass) weigh_.force = std::min(max_force, kGripForce * kg / weigh_.model_mass);
+  (void)b.gripper().command(0, weigh_.force);  // from the full force it was lifted at
   const bool over = weigh_.hold_mass > 0 && kg > weigh_.hold_mass * (1 + kWeighMargin);
   if (over && !replanned_) {
     // Held firmly meanwhile; planned again for what it weighs.

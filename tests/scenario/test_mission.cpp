@@ -153,6 +153,11 @@ TEST_CASE("mission: pick-and-carry on the default scene, then the library is reu
   const double weighed = weighed_mass(b), truth = b.board.world().object_mass();
   INFO("weighed " << weighed << " kg, true " << truth << " kg");
   CHECK(std::abs(weighed - truth) < 0.10 * truth);
+  // Lifted at the gripper's full force until weighed, then relaxed: the box weighs about what its
+  // model does (30 N in proportion), and the emulator judged the carry at that squeeze.
+  const double full = b.board.desc().gripper.max_force;
+  CHECK(out.find("# mission weigh within what the grasp holds, squeezing at 3") != std::string::npos);
+  CHECK(b.board.world().last_verdict().friction_capacity < 2 * magpie::emu::kDefaultMu * full * 0.9);
 
   // Same object, same place again: the library entry is found and modeling is skipped.
   // Reloading rebuilds the renderer's assets in the console task (an overrun it reports).
@@ -340,6 +345,8 @@ TEST_CASE("mission: the power drill, too heavy for its one grasp, is lost as it 
   // The drill's model weighs about half the true 0.895 kg; its one planned grasp cannot hold the
   // true weight even squeezed at the gripper's 40 N, so the weighing lift loses it at once.
   // Judged by the emulator's true world: the drill stays on the desk, never with the person.
+  // The model has no grasp that holds it: the handle's sides by the centre of mass, where a grasp
+  // of the true mesh holds it, were not modelled (see README, the mission's weighing).
   const std::string rel = "ycb/035_power_drill/textured.obj";
   MAGPIE_REQUIRE_DATA(rel);
   Booted b(1, fresh_storage("mission-drill"));
@@ -358,6 +365,10 @@ TEST_CASE("mission: the power drill, too heavy for its one grasp, is lost as it 
   CHECK(out.find("# mission weigh lost the object as it left the desk") != std::string::npos);
   CHECK(b.board.world().object_state() != magpie::emu::ObjectState::with_person);
   CHECK(b.board.world().last_verdict().reason == magpie::emu::GraspReason::slips_rotation);
+  // Its mass unknown, it was lifted at the force the planner rates grasps at, the gripper's
+  // full 40 N (judged as it left the desk: 2 mu F of friction).
+  const double full = b.board.desc().gripper.max_force;
+  CHECK(b.board.world().last_verdict().friction_capacity == Approx(2 * magpie::emu::kDefaultMu * full));
 }
 
 TEST_CASE("mission: black camera frames end it with an error naming the camera", "[mission]") {
