@@ -124,13 +124,24 @@ Status cmd_drives(void* ctx, const Args& a, Reply& out, Pending&) {
     enabled += d.phase == Master::Phase::enabled ? 1 : 0;
     faulted += (d.phase == Master::Phase::faulted || d.phase == Master::Phase::failed) ? 1 : 0;
     // In two parts: glibc's printf takes a heap buffer for a format with this many fields.
-    char head[128];
-    std::snprintf(head, sizeof head, "drive %d %s phase=%s state=%s sw=0x%04X cw=0x%04X mode=%d", d.desc.node,
-                  d.desc.name, Master::phase_name(d.phase), d.pdo_heard() ? hal::canopen::power_state_name(d.state) : "unheard",
-                  d.statusword, d.controlword, d.mode);
+    char head[224];
+    int len = std::snprintf(head, sizeof head, "drive %d %s phase=%s state=%s sw=0x%04X cw=0x%04X mode=%d", d.desc.node,
+                            d.desc.name, Master::phase_name(d.phase),
+                            d.pdo_heard() ? hal::canopen::power_state_name(d.state) : "unheard", d.statusword,
+                            d.controlword, d.mode);
+    double nm = 0;
+    const bool good = m->torque(i, nm);
+    if (len > 0 && static_cast<std::size_t>(len) < sizeof head)
+      std::snprintf(head + len, sizeof head - static_cast<std::size_t>(len),
+                    " torque=%d (%s%.3f N m) rated_mNm=%u max=%u tpdo3=%d readings=%u", d.torque, good ? "" : "stale ",
+                    d.torque * 1e-6 * d.rated_torque_mnm, d.rated_torque_mnm, d.max_torque, d.tpdo3_valid ? 1 : 0,
+                    d.torque_readings);
     out.line("%s pos=%d (%.5f) vel=%d target=%d emcy=0x%04X emcys=%u faults=%u%s%s", head, d.position, m->position(i),
              d.velocity, d.target, d.emcy_code, d.emcy_count, d.faults, d.error.code != Err::ok ? " error=" : "",
              d.error.code != Err::ok ? d.error.text : "");
+    if (d.torque_error.code != Err::ok)
+      out.line("drive %d torque_error=%s dropped=%u sdo_aborts=%u sdo_timeouts=%u", d.desc.node, d.torque_error.text,
+               d.torque_dropped, d.sdo_aborts, d.sdo_timeouts);
   }
   out.summary("drives %d enabled=%d faulted=%d cycle_ms=%u syncs=%llu bad_frames=%u unknown_frames=%u tx_dropped=%u",
               m->count(), enabled, faulted, m->timing().cycle_us / 1000, static_cast<unsigned long long>(m->sync_count()),

@@ -187,6 +187,9 @@ void Firmware::watch_drive_nodes() {
       emergency_stop(why);
       emit("alarm %s", why);
     }
+    // A drive's torque lost is no stop: the arm reports no torque until it comes again.
+    for (int i = m->take_torque_error(); i >= 0; i = m->take_torque_error())
+      emit("event %s (no joint torque)", m->drive(i).torque_error.text);
   }
   drive_bus_->run(kFramesPerTick, 0);
 }

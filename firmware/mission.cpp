@@ -498,13 +498,25 @@ bool Mission::average_torque(kin::TorqueReading& into) {
   const hal::ArmState a = fw_.board().arm().state();
   const double t = static_cast<double>(now() - mark_us_) * 1e-6;
   if (t >= kWeighAverageFromS) {
-    for (int j = 0; j < kArmJoints; ++j) into.tau[static_cast<std::size_t>(j)] += a.tau[static_cast<std::size_t>(j)];
-    ++tau_samples_;
+    ++tau_readings_;
+    if (a.has_torque) {
+      for (int j = 0; j < kArmJoints; ++j) into.tau[static_cast<std::size_t>(j)] += a.tau[static_cast<std::size_t>(j)];
+      ++tau_samples_;
+    }
   }
-  if (t < kWeighSettleS || tau_samples_ == 0) return false;
-  for (double& v : into.tau) v /= tau_samples_;
+  if (t < kWeighSettleS) return false;
+  if (tau_samples_ > 0)
+    for (double& v : into.tau) v /= tau_samples_;
   into.q = a.q;
   return true;
+}
+
+void Mission::weigh_without_torque(const char* when) {
+  ++weigh_.count;
+  weigh_.measured = false;
+  std::snprintf(weigh_.note, sizeof weigh_.note, "failed: joint torque in %d of %d readings %s", tau_samples_,
+                tau_readings_, when);
+  fw_.emit("mission weigh %s (the mass is not checked, carrying on as planned)", weigh_.note);
 }
 
 void Mission::step_weigh() {
@@ -514,7 +526,7 @@ void Mission::step_weigh() {
       if (!entered_) {
         entered_ = true;
         mark_us_ = now();
-        tau_samples_ = 0;
+        tau_samples_ = tau_readings_ = 0;
         before_lift_ = kin::TorqueReading{};
         if (!a.has_torque) {
           ++weigh_.count;
@@ -526,6 +538,11 @@ void Mission::step_weigh() {
         }
       }
       if (!average_torque(before_lift_)) return;
+      if (torque_short()) {
+        weigh_without_torque("on the desk");
+        enter(MissionState::lift);
+        return;
+      }
       step_ = 1;
       return;
     case 1: {
@@ -534,12 +551,17 @@ void Mission::step_weigh() {
       if (!follow(up, "weighing lift")) return;
       step_ = 2;
       mark_us_ = now();
-      tau_samples_ = 0;
+      tau_samples_ = tau_readings_ = 0;
       lifted_ = kin::TorqueReading{};
       return;
     }
     case 2:
       if (!average_torque(lifted_)) return;
+      if (torque_short()) {
+        weigh_without_torque("lifted");
+        continue_lift();
+        return;
+      }
       decide_on_weight();
       return;
     default:

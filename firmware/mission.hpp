@@ -109,8 +109,12 @@ class Mission {
   void step_weigh();
   void step_replan();
   void step_set_down();
-  // Sums the arm's measured torques from kWeighAverageFromS into the state (false: still settling).
+  // Sums the arm's measured torques from kWeighAverageFromS into the state (false: still settling);
+  // a tick whose reading the arm does not vouch for (has_torque false) is left out and counted.
   bool average_torque(kin::TorqueReading& into);
+  // Fewer than half the window's readings had torque: the weighing is given up, said in a line.
+  bool torque_short() const { return tau_samples_ == 0 || 2 * tau_samples_ < tau_readings_; }
+  void weigh_without_torque(const char* when);
   void decide_on_weight();
   void continue_lift();  // the rest of the lift path from the weighing height
 
@@ -138,6 +142,7 @@ class Mission {
   kin::TorqueReading before_lift_, lifted_;
   kin::ArmWeightFit arm_weight_;  // the arm's own weight, fitted at the capture's still viewpoints
   int tau_samples_ = 0;
+  int tau_readings_ = 0;  // the averaging window's ticks (tau_samples_ of them with torque)
   bool replanned_ = false;  // once a mission: the weighed mass was planned for
   JointPath down_;          // set_down: back to the grasp posture, then out along the approach
   friend struct MissionCommands;

@@ -1,5 +1,6 @@
 #include "boards/emulator/can_drives.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace magpie::emu {
@@ -123,6 +124,10 @@ void EmuCanDrives::on_sync(void* ctx, const hal::CanFrame& f) {
     const auto counts = [&](double x) { return static_cast<std::int32_t>(std::lround(x * n.counts_per_unit)); };
     (void)self->bus_->send(co::tpdo1_frame(co::StatusPdo{n.id, self->statusword(n), s.mode}));
     (void)self->bus_->send(co::tpdo2_frame(co::ActualPdo{n.id, counts(q), counts(v)}));
+    if (s.tpdo3) {
+      (void)self->bus_->send(co::tpdo3_frame(co::TorquePdo{n.id, self->torque_of(n)}));
+      ++s.tpdo3s;
+    }
   }
 }
 
@@ -172,24 +177,95 @@ void EmuCanDrives::on_rpdo2(void* ctx, const hal::CanFrame& f) {
     self->arm_->set_servo_target(n->joint, p->target / n->counts_per_unit);
 }
 
+std::int16_t EmuCanDrives::torque_of(const Node& n) const {
+  if (n.joint < 0) return 0;
+  if (torque_fault_node_ == n.id) return 32767;
+  // Per thousand of the rated torque, rounded as the drive's current reading is; its range is
+  // the drive's max torque (a reading beyond it saturates).
+  const double permille = arm_->state().tau[n.joint] * 1e6 / kRatedTorqueMnm[n.joint];
+  const double lim = kMaxTorquePermille;
+  return static_cast<std::int16_t>(std::lround(std::clamp(permille, -lim, lim)));
+}
+
+std::int16_t EmuCanDrives::torque_actual(int node) const {
+  for (int i = 0; i < count_; ++i)
+    if (nodes_[i].id == node) return torque_of(nodes_[i]);
+  return 0;
+}
+
+void EmuCanDrives::sdo_upload(Node& n, const co::SdoRead& r, co::SdoReply& out) const {
+  out.upload = true;
+  const auto give = [&](std::uint32_t v, std::uint8_t size) {
+    out.value = v;
+    out.size = size;
+  };
+  const bool sub0 = r.subindex == 0;
+  switch (r.index) {
+    case co::kObjRatedTorque: give(kRatedTorqueMnm[n.joint], 4); break;
+    case co::kObjMaxTorque: give(kMaxTorquePermille, 2); break;
+    case co::kObjTorqueActual: give(static_cast<std::uint16_t>(torque_of(n)), 2); break;
+    case co::kObjModeOfOperation:
+    case co::kObjModeDisplay: give(static_cast<std::uint8_t>(n.servo.mode), 1); break;
+    case co::kObjTpdo3Comm:
+      if (r.subindex != 1) break;
+      give((co::kTpdo3Base + n.id) | (n.servo.tpdo3 ? 0 : co::kPdoInvalid), 4);
+      return;
+    default:
+      out.abort = true;
+      out.abort_code = co::kAbortNoObject;
+      return;
+  }
+  if (!sub0 || out.size == 0) {
+    out.abort = true;
+    out.abort_code = co::kAbortSubindex;
+  }
+}
+
+void EmuCanDrives::sdo_download(Node& n, const co::SdoWrite& w, co::SdoReply& out) {
+  out.abort = true;
+  switch (w.index) {
+    case co::kObjModeOfOperation:
+      if (w.subindex != 0) {
+        out.abort_code = co::kAbortSubindex;
+      } else if (w.value != static_cast<std::uint32_t>(co::kModeCsp)) {
+        out.abort_code = co::kAbortValueRange;  // only cyclic synchronous position is offered
+      } else {
+        n.servo.mode = co::kModeCsp;
+        out.abort = false;
+      }
+      return;
+    case co::kObjTpdo3Comm:
+      // Only made valid or not: its COB-ID stays the predefined one.
+      if (w.subindex != 1) {
+        out.abort_code = co::kAbortSubindex;
+      } else if ((w.value & ~co::kPdoInvalid) != co::kTpdo3Base + n.id) {
+        out.abort_code = co::kAbortValueRange;
+      } else {
+        n.servo.tpdo3 = (w.value & co::kPdoInvalid) == 0;
+        out.abort = false;
+      }
+      return;
+    case co::kObjRatedTorque:
+    case co::kObjMaxTorque:
+    case co::kObjTorqueActual:
+    case co::kObjModeDisplay: out.abort_code = co::kAbortReadOnly; return;
+    default: out.abort_code = co::kAbortNoObject; return;
+  }
+}
+
 void EmuCanDrives::on_sdo(void* ctx, const hal::CanFrame& f) {
   auto* self = static_cast<EmuCanDrives*>(ctx);
   const std::uint8_t id = static_cast<std::uint8_t>(f.id - co::kSdoRequestBase);
   Node* n = self->find(id);
   if (n == nullptr || n->joint < 0 || !self->hears(*n) || n->state == NmtState::stopped) return;
   co::SdoReply r{id, static_cast<std::uint16_t>(f.data[1] | (f.data[2] << 8)), f.data[3], false, 0};
-  const auto w = co::parse_sdo_write(f);
-  if (!w) {
+  if (const auto w = co::parse_sdo_write(f)) {
+    self->sdo_download(*n, *w, r);
+  } else if (const auto u = co::parse_sdo_read(f)) {
+    self->sdo_upload(*n, *u, r);
+  } else {
     r.abort = true;
     r.abort_code = co::kAbortCommand;
-  } else if (w->index != co::kObjModeOfOperation || w->subindex != 0) {
-    r.abort = true;
-    r.abort_code = co::kAbortNoObject;
-  } else if (w->value != static_cast<std::uint32_t>(co::kModeCsp)) {
-    r.abort = true;
-    r.abort_code = co::kAbortValueRange;  // only cyclic synchronous position is offered
-  } else {
-    n->servo.mode = co::kModeCsp;
   }
   if (r.abort) ++n->servo.sdo_aborts;
   (void)self->bus_->send(co::sdo_reply_frame(r));

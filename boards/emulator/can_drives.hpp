@@ -8,7 +8,12 @@
 // position as the joint motor's set-point (EmuArm in servo mode follows it within the joint's
 // speed limit). A PDO of the wrong length is dropped. A set-point the motor cannot follow
 // (more than kFollowingWindow behind) is a following-error fault with EMCY 0x8611, as real
-// drives do. The gripper and wheel nodes still only beat: they move through the HAL.
+// drives do. Joint torque as a drive measures it: rated torque 0x6076 (mN m) and max torque
+// 0x6072 by SDO upload, torque actual 0x6077 (per thousand of the rated torque, rounded: the
+// resolution is rated / 1000) by SDO upload or in TPDO3 on each SYNC while the master has made
+// TPDO3 valid (0x1802 sub 1, bit 31 clear; off at boot), from the emulated arm's joint torque
+// (the same static holding torques and sensor noise the arm reports through the HAL).
+// The gripper and wheel nodes still only beat: they move through the HAL.
 // A node made silent (fault can_silent NODE) sends nothing and hears nothing.
 #pragma once
 #include <cstdint>
@@ -25,6 +30,15 @@ class EmuCanDrives {
  public:
   // How far the motor may lag its set-point before the drive faults [rad]: 3 cycles at full speed.
   static constexpr double kFollowingWindow = 0.1;
+  // Rated torque of each joint's drive [mN m], at the joint (integrated joint modules: the
+  // drive reports the output torque); max torque 300 % of rated.
+  static constexpr std::uint32_t kRatedTorqueMnm[kArmJoints] = {50000, 50000, 32000, 16000, 16000, 8000};
+  static constexpr std::uint16_t kMaxTorquePermille = 3000;
+  // Torque actual [per thousand of rated] as node's drive measures it now (0 for no joint drive).
+  std::int16_t torque_actual(int node) const;
+  // A torque fault on node (0: none): its torque actual reads 32767 per mille (beyond its max
+  // torque) in TPDO3 and by SDO, as a drive with a broken current sensor might.
+  void set_torque_fault(int node) { torque_fault_node_ = node; }
   // `arm` is the joints' motors (their position is the drives' position actual), or nullptr.
   Status attach(hal::MemoryCanEnd& bus, const hal::CanNodesDesc& nodes, EmuArm* arm);
   // Advances to now: following errors, received frames act, due heartbeats and TPDOs go out.
@@ -41,6 +55,8 @@ class EmuCanDrives {
     std::int8_t mode = 0;
     bool following_error = false;
     std::uint32_t rpdos = 0, syncs = 0, sdo_aborts = 0;  // rpdos: RPDO1 and RPDO2 taken
+    bool tpdo3 = false;        // TPDO3 (torque actual) valid: sent on each SYNC
+    std::uint32_t tpdo3s = 0;  // TPDO3 frames sent
     // The velocity actual is the motor's mean velocity since the previous SYNC (the encoder's
     // difference over the cycle, as a drive measures it; the emulator's motor moves in steps).
     bool synced = false;
@@ -71,6 +87,10 @@ class EmuCanDrives {
   void enter_fault(Node& n, std::uint16_t emcy);
   std::uint16_t statusword(const Node& n) const;
   void hold(Node& n);
+  std::int16_t torque_of(const Node& n) const;
+  // The SDO server's answer to an upload or download request.
+  void sdo_upload(Node& n, const hal::canopen::SdoRead& r, hal::canopen::SdoReply& out) const;
+  void sdo_download(Node& n, const hal::canopen::SdoWrite& w, hal::canopen::SdoReply& out);
 
   hal::MemoryCanEnd* bus_ = nullptr;
   EmuArm* arm_ = nullptr;
@@ -79,6 +99,7 @@ class EmuCanDrives {
   std::uint32_t heartbeat_ms_ = 0;
   int silent_node_ = 0;
   int fault_node_ = 0;
+  int torque_fault_node_ = 0;
   std::uint64_t now_us_ = 0;
 };
 

@@ -68,6 +68,7 @@ void EmulatorBoard::clear_faults() {
   set_storage_cutoff(-1);
   faults_.can_silent_node = 0;
   faults_.drive_fault_node = 0;
+  faults_.torque_fault_node = 0;
 }
 
 void EmulatorBoard::set_storage_cutoff(long bytes) {
@@ -93,6 +94,7 @@ void EmulatorBoard::on_step(void* ctx, std::uint64_t now_us, double dt) {
 void EmulatorBoard::step_physics(std::uint64_t now_us, double dt) {
   can_drives_.set_silent(faults_.can_silent_node);
   can_drives_.set_drive_fault(faults_.drive_fault_node);
+  can_drives_.set_torque_fault(faults_.torque_fault_node);
   can_drives_.step(now_us);
   arm_.step(dt);
   world_.step(dt, arm_, gripper_, wheels_.true_pose());
@@ -120,6 +122,7 @@ void EmulatorBoard::describe_faults(char* out, std::size_t n) const {
   if (faults_.storage_cutoff_bytes >= 0) add("%sstorage_cutoff:%ld", len ? "," : "", faults_.storage_cutoff_bytes);
   if (faults_.can_silent_node > 0) add("%scan_silent:%d", len ? "," : "", faults_.can_silent_node);
   if (faults_.drive_fault_node > 0) add("%sdrive_fault:%d", len ? "," : "", faults_.drive_fault_node);
+  if (faults_.torque_fault_node > 0) add("%storque_fault:%d", len ? "," : "", faults_.torque_fault_node);
   if (len == 0) std::snprintf(out, n, "none");
 }
 

@@ -22,6 +22,7 @@ struct EmulatorFaults {
   long storage_cutoff_bytes = -1;  // PosixStorage has no getter: the board remembers it
   int can_silent_node = 0;         // for the CAN drives: the node that stops answering
   int drive_fault_node = 0;        // a CiA 402 joint drive held in Fault (EMCY 0x2310)
+  int torque_fault_node = 0;       // a CiA 402 joint drive whose torque actual reads beyond its max
 };
 
 struct EmulatorOptions {
@@ -90,6 +91,7 @@ class EmulatorBoard : public hal::Board {
   void set_storage_cutoff(long bytes);
   void set_can_silent_node(int node) { faults_.can_silent_node = node; }
   void set_drive_fault_node(int node) { faults_.drive_fault_node = node; }
+  void set_torque_fault_node(int node) { faults_.torque_fault_node = node; }
   const EmulatorFaults& faults() const { return faults_; }
   // Whether the scene's site map reached storage at the last load_scene().
   const Status& site_write() const { return site_write_; }

@@ -38,8 +38,13 @@ ArmState CanArm::state() const {
   s.q = actual();
   for (int j = 0; j < kArmJoints; ++j) s.qd[j] = master_.velocity(j);  // the drives' velocity actual
   s.target = target_;
-  // No torque actual: the fixed PDO map's TPDO2 carries position and velocity only
-  // (has_torque stays false, and the mission does not weigh what it holds).
+  // Joint torque: the drives' torque actual (TPDO3 while the arm stands still), all six good
+  // and fresh or none (a static torque from a moving arm, or five of six, weighs nothing).
+  JointVector tau{};
+  bool torque = true;
+  for (int j = 0; j < kArmJoints && torque; ++j) torque = master_.torque(j, tau[j]);
+  if (torque) s.tau = tau;
+  s.has_torque = torque;
   s.fault = master_.first_fault() >= 0;
   bool moving = !ready_ || pending_ || !line_.done();
   for (int j = 0; j < kArmJoints && !moving; ++j) moving = std::abs(target_[j] - s.q[j]) > kInPosition;
@@ -79,6 +84,7 @@ void CanArm::cycle() {
   const bool was_ready = ready_;
   ready_ = master_.all_enabled();
   if (!ready_) {  // the drives hold where they are until every one is enabled
+    master_.want_torque(false);
     line_.hold(q);
     setpoint_ = q;
     if (!pending_) target_ = q;
@@ -94,6 +100,9 @@ void CanArm::cycle() {
     setpoint_[j] = std::clamp(line_.position(j), model_.joints[j].lo, model_.joints[j].hi);
     master_.set_target(j, setpoint_[j]);
   }
+  // Torque actual from the drives once the set-points stand still (what the arm's torques are
+  // read for: its holding torques); off while it moves, which saves the bus 6 TPDO3s a cycle.
+  master_.want_torque(line_.done());
 }
 
 }  // namespace magpie::hal

@@ -4,6 +4,10 @@
 // task that runs the drive bus (Firmware's watchdog task calls master().cycle()). The state is
 // the drives' position and velocity actual values (TPDO2); stop() holds the last actual position; a drive in fault,
 // failed in its bring-up or silent makes the arm faulted and set_target refuses with its reason.
+// Joint torque (ArmState::tau, has_torque) is the drives' torque actual 0x6077 scaled by their
+// rated torque 0x6076: the master asks for it in TPDO3 once the set-point line has ended (the arm
+// standing still, when holding torques mean something) and stops it when the arm moves; the arm
+// has torque only while all six drives gave a good reading in the last two SYNC cycles.
 #pragma once
 #include "algo/core/joint_line.hpp"
 #include "hal/arm.hpp"

@@ -33,8 +33,8 @@ const char* sdo_abort_text(std::uint32_t code) {
     case kAbortCommand: return "command specifier not valid";
     case kAbortNoObject: return "object does not exist";
     case kAbortValueRange: return "value range exceeded";
-    case 0x06010002: return "attempt to write a read only object";
-    case 0x06090011: return "sub-index does not exist";
+    case kAbortReadOnly: return "attempt to write a read only object";
+    case kAbortSubindex: return "sub-index does not exist";
     case 0x08000022: return "not possible in the present device state";
   }
   return "abort";
@@ -130,6 +130,11 @@ CanFrame rpdo2_frame(const TargetPdo& p) {
   put32(f.data, static_cast<std::uint32_t>(p.target));
   return f;
 }
+CanFrame tpdo3_frame(const TorquePdo& p) {
+  CanFrame f = frame(kTpdo3Base + p.node, kTpdo3Bytes);
+  put16(f.data, static_cast<std::uint16_t>(p.torque));
+  return f;
+}
 CanFrame tpdo2_frame(const ActualPdo& p) {
   CanFrame f = frame(kTpdo2Base + p.node, kTpdo2Bytes);
   put32(f.data, static_cast<std::uint32_t>(p.position));
@@ -167,6 +172,12 @@ std::optional<ActualPdo> parse_tpdo2(const CanFrame& f) {
   });
 }
 
+std::optional<TorquePdo> parse_tpdo3(const CanFrame& f) {
+  return parse_pdo<TorquePdo>(f, kTpdo3Base, kTpdo3Bytes, [](std::uint8_t n, const std::uint8_t* d) {
+    return TorquePdo{n, static_cast<std::int16_t>(get16(d))};
+  });
+}
+
 CanFrame emcy_frame(const Emcy& e) {
   CanFrame f = frame(kEmcyBase + e.node, 8);
   put16(f.data, e.code);
@@ -199,20 +210,48 @@ std::optional<SdoWrite> parse_sdo_write(const CanFrame& f) {
   return SdoWrite{node, get16(f.data + 1), f.data[3], v, size};
 }
 
+CanFrame sdo_read_frame(const SdoRead& r) {
+  CanFrame f = frame(kSdoRequestBase + r.node, 8);
+  f.data[0] = 0x40;  // ccs 2: initiate upload
+  put16(f.data + 1, r.index);
+  f.data[3] = r.subindex;
+  return f;
+}
+
+std::optional<SdoRead> parse_sdo_read(const CanFrame& f) {
+  const std::uint8_t node = node_on(f, kSdoRequestBase);
+  if (node == 0 || f.dlc != 8 || (f.data[0] & 0xE0) != 0x40) return std::nullopt;
+  return SdoRead{node, get16(f.data + 1), f.data[3]};
+}
+
 CanFrame sdo_reply_frame(const SdoReply& r) {
   CanFrame f = frame(kSdoReplyBase + r.node, 8);
-  f.data[0] = r.abort ? 0x80 : 0x60;
+  // scs 2 (upload), expedited, size indicated: n = 4 - size bytes unused; scs 3: download done.
+  f.data[0] = r.abort ? 0x80 : r.upload ? static_cast<std::uint8_t>(0x43 | ((4 - r.size) << 2)) : 0x60;
   put16(f.data + 1, r.index);
   f.data[3] = r.subindex;
   if (r.abort) put32(f.data + 4, r.abort_code);
+  if (!r.abort && r.upload) put32(f.data + 4, r.value);
   return f;
 }
 
 std::optional<SdoReply> parse_sdo_reply(const CanFrame& f) {
   const std::uint8_t node = node_on(f, kSdoReplyBase);
-  if (node == 0 || f.dlc != 8 || (f.data[0] != 0x60 && f.data[0] != 0x80)) return std::nullopt;
-  const bool abort = f.data[0] == 0x80;
-  return SdoReply{node, get16(f.data + 1), f.data[3], abort, abort ? get32(f.data + 4) : 0};
+  if (node == 0 || f.dlc != 8) return std::nullopt;
+  const std::uint8_t cs = f.data[0];
+  SdoReply r{node, get16(f.data + 1), f.data[3], false, 0};
+  if (cs == 0x80) {
+    r.abort = true;
+    r.abort_code = get32(f.data + 4);
+  } else if ((cs & 0xF3) == 0x43) {  // expedited upload, size indicated
+    r.upload = true;
+    r.size = static_cast<std::uint8_t>(4 - ((cs >> 2) & 0x03));
+    r.value = get32(f.data + 4);
+    if (r.size < 4) r.value &= (1u << (8 * r.size)) - 1;
+  } else if (cs != 0x60) {
+    return std::nullopt;
+  }
+  return r;
 }
 
 }  // namespace magpie::hal::canopen

@@ -11,9 +11,13 @@
 //   TPDO1 (drive -> master, 3 bytes): statusword 0x6041 (u16), modes of operation display 0x6061 (i8)
 //   TPDO2 (drive -> master, 8 bytes): position actual 0x6064 (i32, counts), velocity actual
 //                                     0x606C (i32, counts/s)
+//   TPDO3 (drive -> master, 2 bytes): torque actual 0x6077 (i16, per thousand of the rated
+//                                     torque 0x6076), sent on SYNC only while the master has
+//                                     made it valid (0x1802 sub 1, bit 31 clear); off at boot
 // The mode (8 = cyclic synchronous position) travels in every RPDO1; EMCY frames carry an
 // error code (u16), the error register (u8) and 5 vendor bytes. Expedited SDO downloads and
-// their replies are here for objects outside the PDO map.
+// uploads (1, 2 or 4 bytes) and their replies are here for objects outside the PDO map (the
+// rated torque 0x6076 and max torque 0x6072 the master reads at start-up, TPDO3's COB-ID).
 #pragma once
 #include <cstdint>
 #include <optional>
@@ -28,6 +32,7 @@ inline constexpr std::uint32_t kTpdo1Base = 0x180;
 inline constexpr std::uint32_t kRpdo1Base = 0x200;
 inline constexpr std::uint32_t kTpdo2Base = 0x280;
 inline constexpr std::uint32_t kRpdo2Base = 0x300;
+inline constexpr std::uint32_t kTpdo3Base = 0x380;
 inline constexpr std::uint32_t kSdoReplyBase = 0x580;
 inline constexpr std::uint32_t kSdoRequestBase = 0x600;
 
@@ -38,6 +43,11 @@ inline constexpr std::uint16_t kObjModeDisplay = 0x6061;
 inline constexpr std::uint16_t kObjTargetPosition = 0x607A;
 inline constexpr std::uint16_t kObjPositionActual = 0x6064;
 inline constexpr std::uint16_t kObjVelocityActual = 0x606C;
+inline constexpr std::uint16_t kObjMaxTorque = 0x6072;     // u16, per thousand of the rated torque
+inline constexpr std::uint16_t kObjRatedTorque = 0x6076;   // u32, mN m
+inline constexpr std::uint16_t kObjTorqueActual = 0x6077;  // i16, per thousand of the rated torque
+inline constexpr std::uint16_t kObjTpdo3Comm = 0x1802;     // TPDO3 communication parameter; sub 1: COB-ID
+inline constexpr std::uint32_t kPdoInvalid = 0x80000000u;  // COB-ID bit 31: the PDO is not valid (off)
 inline constexpr std::int8_t kModeNone = 0;
 inline constexpr std::int8_t kModeCsp = 8;  // cyclic synchronous position
 const char* mode_name(std::int8_t mode);
@@ -49,7 +59,9 @@ inline constexpr std::uint16_t kEmcyFollowingError = 0x8611;
 // SDO abort codes (CiA 301).
 inline constexpr std::uint32_t kAbortTimeout = 0x05040000;
 inline constexpr std::uint32_t kAbortCommand = 0x05040001;
+inline constexpr std::uint32_t kAbortReadOnly = 0x06010002;
 inline constexpr std::uint32_t kAbortNoObject = 0x06020000;
+inline constexpr std::uint32_t kAbortSubindex = 0x06090011;
 inline constexpr std::uint32_t kAbortValueRange = 0x06090030;
 const char* sdo_abort_text(std::uint32_t code);
 
@@ -141,15 +153,21 @@ struct ActualPdo {  // TPDO2
   std::int32_t position;  // position actual [counts]
   std::int32_t velocity;  // velocity actual [counts/s]
 };
-inline constexpr std::uint8_t kRpdo1Bytes = 3, kRpdo2Bytes = 4, kTpdo1Bytes = 3, kTpdo2Bytes = 8;
+struct TorquePdo {  // TPDO3
+  std::uint8_t node;
+  std::int16_t torque;  // torque actual [per thousand of the rated torque]
+};
+inline constexpr std::uint8_t kRpdo1Bytes = 3, kRpdo2Bytes = 4, kTpdo1Bytes = 3, kTpdo2Bytes = 8, kTpdo3Bytes = 2;
 CanFrame rpdo1_frame(const ControlPdo& p);
 CanFrame rpdo2_frame(const TargetPdo& p);
 CanFrame tpdo1_frame(const StatusPdo& p);
 CanFrame tpdo2_frame(const ActualPdo& p);
+CanFrame tpdo3_frame(const TorquePdo& p);
 std::optional<ControlPdo> parse_rpdo1(const CanFrame& f);
 std::optional<TargetPdo> parse_rpdo2(const CanFrame& f);
 std::optional<StatusPdo> parse_tpdo1(const CanFrame& f);
 std::optional<ActualPdo> parse_tpdo2(const CanFrame& f);
+std::optional<TorquePdo> parse_tpdo3(const CanFrame& f);
 
 struct Emcy {
   std::uint8_t node;
@@ -169,14 +187,29 @@ struct SdoWrite {
 };
 CanFrame sdo_write_frame(const SdoWrite& w);
 std::optional<SdoWrite> parse_sdo_write(const CanFrame& f);  // server side; nothing if not an expedited download
+// An upload (read) request: the server answers expedited (1-4 bytes) with the value.
+struct SdoRead {
+  std::uint8_t node;
+  std::uint16_t index;
+  std::uint8_t subindex;
+};
+CanFrame sdo_read_frame(const SdoRead& r);
+std::optional<SdoRead> parse_sdo_read(const CanFrame& f);  // server side; nothing if not an upload request
+// The server's reply: a download confirmed, an expedited upload with its value (size bytes,
+// little-endian, zero-extended), or an abort with its code.
 struct SdoReply {
   std::uint8_t node;
   std::uint16_t index;
   std::uint8_t subindex;
   bool abort;
   std::uint32_t abort_code;
+  bool upload = false;     // an expedited upload's reply (else a download's)
+  std::uint32_t value = 0;  // upload: the value
+  std::uint8_t size = 0;    // upload: its bytes (1, 2 or 4)
 };
 CanFrame sdo_reply_frame(const SdoReply& r);
+// Nothing for a frame that is not one of those three (a segmented transfer, an expedited
+// upload without its size, a wrong length).
 std::optional<SdoReply> parse_sdo_reply(const CanFrame& f);
 
 }  // namespace magpie::hal::canopen

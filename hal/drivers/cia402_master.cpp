@@ -1,7 +1,9 @@
 #include "hal/drivers/cia402_master.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 namespace magpie::hal::canopen {
 
@@ -37,6 +39,8 @@ Status Cia402Master::attach(CanBus& bus, const Cia402DriveDesc* drives, int coun
   now_us_ = next_sync_us_ = now_us;
   MAGPIE_TRY(bus.subscribe(kTpdo1Base, 0x780, &Cia402Master::on_tpdo1, this));
   MAGPIE_TRY(bus.subscribe(kTpdo2Base, 0x780, &Cia402Master::on_tpdo2, this));
+  MAGPIE_TRY(bus.subscribe(kTpdo3Base, 0x780, &Cia402Master::on_tpdo3, this));
+  MAGPIE_TRY(bus.subscribe(kSdoReplyBase, 0x780, &Cia402Master::on_sdo_reply, this));
   return bus.subscribe(kEmcyBase, 0x780, &Cia402Master::on_emcy, this);
 }
 
@@ -113,6 +117,147 @@ void Cia402Master::on_emcy(void* ctx, const CanFrame& f) {
             Error::make(Err::hardware, "drive node %d (%s) EMCY 0x%04X%s register 0x%02X", d->desc.node, d->desc.name,
                         e->code, e->code == kEmcyFollowingError ? " following error" : "", e->error_register));
 }
+
+// ---- joint torque ----------------------------------------------------------------------------
+void Cia402Master::torque_fail(Drive& d, bool final, const Error& why, bool transfer) {
+  // Named once until it clears: a reading's trouble by a good reading, a transfer's by a transfer
+  // that succeeds (a drive that keeps reading out of range is not named at every standstill).
+  bool& failing = transfer ? d.sdo_failing : d.torque_failing;
+  if (!failing) d.torque_error_new = true;
+  failing = true;
+  d.torque_error = why;
+  d.torque_sync = 0;  // no good reading now
+  if (final) d.torque_final = true;
+}
+
+void Cia402Master::on_tpdo3(void* ctx, const CanFrame& f) {
+  auto* m = static_cast<Cia402Master*>(ctx);
+  const auto p = parse_tpdo3(f);
+  Drive* d = m->from(p.has_value(), p ? p->node : 0);
+  if (d == nullptr) return;
+  d->torque_heard_sync = m->syncs_;
+  if (d->torque_final || !d->torque_scaled()) return;  // no scale for it (yet)
+  if (std::abs(static_cast<int>(p->torque)) > d->max_torque) {
+    ++d->torque_dropped;
+    m->torque_fail(*d, false,
+                   Error::make(Err::out_of_range,
+                               "drive node %d (%s) torque actual %d per mille is beyond its max torque %u: reading dropped",
+                               d->desc.node, d->desc.name, p->torque, d->max_torque));
+    return;
+  }
+  d->torque = p->torque;
+  d->torque_sync = m->syncs_;
+  d->torque_failing = false;
+  ++d->torque_readings;
+}
+
+void Cia402Master::on_sdo_reply(void* ctx, const CanFrame& f) {
+  auto* m = static_cast<Cia402Master*>(ctx);
+  const auto r = parse_sdo_reply(f);
+  const bool ours = !f.extended && !f.rtr && f.id > kSdoReplyBase && f.id <= kSdoReplyBase + 127;
+  Drive* d = ours ? m->find(static_cast<std::uint8_t>(f.id - kSdoReplyBase)) : nullptr;
+  if (!r) {
+    ++m->bad_frames_;
+    if (d != nullptr && d->sdo.busy) {  // the transfer cannot go on: not one an expedited client takes
+      d->sdo.busy = false;
+      m->torque_fail(*d, true,
+                     Error::make(Err::corrupt_data, "drive node %d (%s) SDO reply 0x%02X to 0x%04X sub %d not understood",
+                                 d->desc.node, d->desc.name, f.data[0], d->sdo.index, d->sdo.subindex),
+                     true);
+    }
+    return;
+  }
+  if (d == nullptr) {
+    ++m->unknown_;
+    return;
+  }
+  SdoTransfer& t = d->sdo;
+  if (!t.busy || r->index != t.index || r->subindex != t.subindex) {  // nothing asked for it
+    ++m->bad_frames_;
+    return;
+  }
+  t.busy = false;
+  const char* what = t.upload ? "reading" : "writing";
+  if (r->abort) {
+    ++d->sdo_aborts;
+    m->torque_fail(*d, true,
+                   Error::make(Err::hardware, "drive node %d (%s) SDO abort 0x%08X (%s) %s 0x%04X sub %d", d->desc.node,
+                               d->desc.name, r->abort_code, sdo_abort_text(r->abort_code), what, t.index, t.subindex),
+                   true);
+    return;
+  }
+  if (r->upload != t.upload) {
+    m->torque_fail(*d, true,
+                   Error::make(Err::corrupt_data, "drive node %d (%s) SDO reply to %s 0x%04X sub %d is a %s reply",
+                               d->desc.node, d->desc.name, what, t.index, t.subindex, r->upload ? "read" : "write"),
+                   true);
+    return;
+  }
+  if (t.index == kObjRatedTorque) {
+    if (r->value == 0) {
+      m->torque_fail(*d, true, Error::make(Err::out_of_range, "drive node %d (%s) rated torque 0x6076 is 0 mN m",
+                                           d->desc.node, d->desc.name),
+                     true);
+      return;
+    }
+    d->rated_torque_mnm = r->value;
+  } else if (t.index == kObjMaxTorque) {
+    if (r->value == 0 || r->value > 32767) {
+      m->torque_fail(*d, true, Error::make(Err::out_of_range, "drive node %d (%s) max torque 0x6072 is %u per mille",
+                                           d->desc.node, d->desc.name, r->value),
+                     true);
+      return;
+    }
+    d->max_torque = static_cast<std::uint16_t>(r->value);
+  } else if (t.index == kObjTpdo3Comm) {
+    d->tpdo3_valid = (t.value & kPdoInvalid) == 0;
+    d->tpdo3_since_sync = m->syncs_;
+  }
+  d->sdo_failing = false;
+}
+
+void Cia402Master::sdo_start(Drive& d, bool upload, std::uint16_t index, std::uint8_t sub, std::uint32_t value,
+                             std::uint64_t now_us) {
+  d.sdo = SdoTransfer{true, upload, index, sub, value, now_us};
+  send(upload ? sdo_read_frame(SdoRead{d.desc.node, index, sub})
+              : sdo_write_frame(SdoWrite{d.desc.node, index, sub, value, 4}));
+}
+
+// Once per SYNC cycle: the transfer in flight timed out, or the next one the torque needs.
+void Cia402Master::step_torque(Drive& d, std::uint64_t now_us) {
+  if (d.sdo.busy) {
+    if (now_us - d.sdo.sent_us <= timing_.sdo_timeout_us) return;
+    d.sdo.busy = false;
+    ++d.sdo_timeouts;
+    d.sdo_hold_until_us = now_us + timing_.sdo_retry_us;
+    torque_fail(d, false,
+                Error::make(Err::timeout, "drive node %d (%s) no SDO reply in %u ms %s 0x%04X sub %d", d.desc.node,
+                            d.desc.name, timing_.sdo_timeout_us / 1000, d.sdo.upload ? "reading" : "writing", d.sdo.index,
+                            d.sdo.subindex),
+                true);
+    return;
+  }
+  if (d.torque_final || !d.pdo_heard() || d.silent || now_us < d.sdo_hold_until_us) return;
+  if (d.rated_torque_mnm == 0) return sdo_start(d, true, kObjRatedTorque, 0, 0, now_us);
+  if (d.max_torque == 0) return sdo_start(d, true, kObjMaxTorque, 0, 0, now_us);
+  if (want_torque_ != d.tpdo3_valid)
+    return sdo_start(d, false, kObjTpdo3Comm, 1, (kTpdo3Base + d.desc.node) | (want_torque_ ? 0 : kPdoInvalid), now_us);
+  const std::uint64_t heard = std::max(d.tpdo3_since_sync, d.torque_heard_sync);
+  if (want_torque_ && d.tpdo3_valid && syncs_ - heard > timing_.torque_missing_syncs && !d.torque_failing)
+    torque_fail(d, false,
+                Error::make(Err::hardware, "drive node %d (%s) sends no torque actual (TPDO3) %u SYNC cycles after it was made valid",
+                            d.desc.node, d.desc.name, timing_.torque_missing_syncs));
+}
+
+bool Cia402Master::torque(int i, double& nm) const {
+  const Drive& d = drives_[i];
+  if (d.torque_final || d.torque_sync == 0 || !d.torque_scaled() || syncs_ - d.torque_sync > timing_.torque_fresh_syncs)
+    return false;
+  nm = d.torque * 1e-6 * d.rated_torque_mnm;  // per mille of mN m
+  return true;
+}
+
+int Cia402Master::take_torque_error() { return take_flag(&Drive::torque_error_new); }
 
 void Cia402Master::send(const CanFrame& f) {
   if (!bus_->send(f)) ++tx_dropped_;
@@ -193,6 +338,7 @@ void Cia402Master::cycle(std::uint64_t now_us, const HeartbeatMonitor& nodes) {
   if (next_sync_us_ <= now_us) next_sync_us_ = now_us + timing_.cycle_us;
   for (int i = 0; i < count_; ++i) step_drive(drives_[i], now_us);
   if (client_) client_(client_ctx_, now_us);
+  for (int i = 0; i < count_; ++i) step_torque(drives_[i], now_us);
   for (int i = 0; i < count_; ++i) {
     const Drive& d = drives_[i];
     if (!d.pdo_heard()) continue;
@@ -213,6 +359,14 @@ void Cia402Master::enable(std::uint64_t now_us) {
     d.fault_new = false;
     d.resets = 0;
     d.status_heard = d.actual_heard = false;  // fresh TPDOs first: the drive may have rebooted meanwhile
+    // Its torque set up afresh too (a rebooted drive has TPDO3 off again).
+    d.rated_torque_mnm = 0;
+    d.max_torque = 0;
+    d.tpdo3_valid = false;
+    d.torque_sync = 0;
+    d.torque_final = d.torque_failing = d.sdo_failing = d.torque_error_new = false;
+    d.sdo = SdoTransfer{};
+    d.sdo_hold_until_us = 0;
   }
 }
 
@@ -234,10 +388,12 @@ int Cia402Master::first_fault() const {
   return -1;
 }
 
-int Cia402Master::take_new_fault() {
+int Cia402Master::take_new_fault() { return take_flag(&Drive::fault_new); }
+
+int Cia402Master::take_flag(bool Drive::*flag) {
   for (int i = 0; i < count_; ++i)
-    if (drives_[i].fault_new) {
-      drives_[i].fault_new = false;
+    if (drives_[i].*flag) {
+      drives_[i].*flag = false;
       return i;
     }
   return -1;

@@ -9,6 +9,15 @@
 // mode 8, raises EMCY or falls silent is faulted, named, and stays so until enable() walks it
 // up again. Its state is the statusword and mode display (TPDO1), the position and velocity
 // actual values (TPDO2), all sampled by the drive on SYNC.
+//
+// Joint torque: once a drive's TPDOs are heard, the master reads its rated torque 0x6076 (mN m)
+// and max torque 0x6072 (per thousand of rated) by SDO upload, one transfer per drive at a time
+// (sdo_timeout_us; a timeout is tried again after sdo_retry_us, an abort is final until
+// enable()). While the client wants torque (want_torque(), the arm standing still) it makes
+// each drive's TPDO3 (torque actual 0x6077 on SYNC) valid by an SDO download of 0x1802 sub 1,
+// and invalid again when not. A reading is good for torque_fresh_syncs SYNC cycles; one beyond
+// the drive's max torque is dropped and voids the drive's torque until the next good one. Each
+// torque error is named once (take_torque_error); the drive keeps moving either way.
 #pragma once
 #include <cstdint>
 
@@ -29,6 +38,10 @@ struct Cia402Timing {
   std::uint32_t mode_timeout_us = 100000;    // first RPDO1 with mode 8 -> mode display 8
   std::uint32_t enable_timeout_us = 500000;  // mode shown -> Operation enabled
   int fault_resets = 3;                      // per walk
+  std::uint32_t sdo_timeout_us = 50000;      // an SDO transfer's reply
+  std::uint32_t sdo_retry_us = 1000000;      // after a timed-out transfer, before trying again
+  std::uint32_t torque_fresh_syncs = 2;      // a torque reading is good for this many SYNCs
+  std::uint32_t torque_missing_syncs = 5;    // TPDO3 valid but unheard this long: an error
 };
 
 class Cia402Master {
@@ -36,6 +49,15 @@ class Cia402Master {
   static constexpr int kMaxDrives = 8;
   enum class Phase : std::uint8_t { waiting, set_mode, enabling, enabled, faulted, failed };
   static const char* phase_name(Phase p);
+  // The drive's SDO client: one expedited transfer at a time.
+  struct SdoTransfer {
+    bool busy = false;
+    bool upload = false;
+    std::uint16_t index = 0;
+    std::uint8_t subindex = 0;
+    std::uint32_t value = 0;  // download: what was written
+    std::uint64_t sent_us = 0;
+  };
   struct Drive {
     Cia402DriveDesc desc{};
     Phase phase = Phase::waiting;
@@ -56,7 +78,25 @@ class Cia402Master {
     std::uint64_t phase_since_us = 0;
     bool fault_new = false;     // to report once (take_new_fault)
     Error error{};              // why it faulted or failed (code none otherwise)
+    // Joint torque.
+    std::uint32_t rated_torque_mnm = 0;  // 0x6076 as read (0: not yet)
+    std::uint16_t max_torque = 0;        // 0x6072 [per thousand of rated] as read (0: not yet)
+    bool tpdo3_valid = false;            // the drive confirmed TPDO3 valid
+    std::uint64_t tpdo3_since_sync = 0;  // SYNC count when it was made valid
+    std::int16_t torque = 0;             // last good torque actual [per thousand of rated]
+    std::uint64_t torque_sync = 0;       // SYNC count at the last good reading (0: none good now)
+    std::uint64_t torque_heard_sync = 0; // SYNC count at the last TPDO3, good or not
+    bool torque_failing = false;         // a reading's error since the last good reading
+    bool sdo_failing = false;            // a transfer's error since the last one that succeeded
+    std::uint32_t torque_readings = 0, torque_dropped = 0;
+    bool torque_final = false;           // an SDO abort: no more transfers until enable()
+    std::uint64_t sdo_hold_until_us = 0; // after a timeout
+    SdoTransfer sdo{};
+    std::uint32_t sdo_aborts = 0, sdo_timeouts = 0;
+    Error torque_error{};                // the last torque error (code none if none)
+    bool torque_error_new = false;       // to report once (take_torque_error)
     bool pdo_heard() const { return status_heard && actual_heard; }
+    bool torque_scaled() const { return rated_torque_mnm != 0 && max_torque != 0; }
   };
   // Runs between the received frames and the SYNC cycle's sends (the arm's set-points).
   using CycleClient = void (*)(void* ctx, std::uint64_t now_us);
@@ -71,6 +111,13 @@ class Cia402Master {
   void set_target(int i, double units);
   double position(int i) const { return drives_[i].position / drives_[i].desc.counts_per_unit; }
   double velocity(int i) const { return drives_[i].velocity / drives_[i].desc.counts_per_unit; }
+  // Torque actual wanted in TPDO3 (the client's call, each cycle).
+  void want_torque(bool on) { want_torque_ = on; }
+  bool torque_wanted() const { return want_torque_; }
+  // Drive i's joint torque [N m] from a good reading of the last torque_fresh_syncs cycles.
+  bool torque(int i, double& nm) const;
+  // A drive whose torque error is new since the last call, once, or -1.
+  int take_torque_error();
   bool all_enabled() const;
   // The first drive faulted, failed or silent, or -1.
   int first_fault() const;
@@ -88,7 +135,14 @@ class Cia402Master {
   static void on_tpdo1(void* ctx, const CanFrame& f);
   static void on_tpdo2(void* ctx, const CanFrame& f);
   static void on_emcy(void* ctx, const CanFrame& f);
+  static void on_tpdo3(void* ctx, const CanFrame& f);
+  static void on_sdo_reply(void* ctx, const CanFrame& f);
+  void torque_fail(Drive& d, bool final, const Error& why, bool transfer = false);
+  void step_torque(Drive& d, std::uint64_t now_us);
+  void sdo_start(Drive& d, bool upload, std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint64_t now_us);
   Drive* find(std::uint8_t node);
+  // The first drive with the flag raised (lowered again), or -1.
+  int take_flag(bool Drive::*flag);
   // The drive a well-formed frame is from, or nullptr (counted: bad or unknown).
   Drive* from(bool well_formed, std::uint8_t node);
   void fail(Drive& d, Phase p, const Error& why);
@@ -101,6 +155,7 @@ class Cia402Master {
   Cia402Timing timing_;
   std::uint64_t next_sync_us_ = 0, now_us_ = 0, syncs_ = 0;
   std::uint32_t bad_frames_ = 0, unknown_ = 0, tx_dropped_ = 0;
+  bool want_torque_ = false;
   CycleClient client_ = nullptr;
   void* client_ctx_ = nullptr;
 };

@@ -16,6 +16,30 @@ namespace co = magpie::hal::canopen;
 
 namespace {
 bool starts(const std::string& s, const char* p) { return s.rfind(p, 0) == 0; }
+
+// The emulated arm's joint drives on their bus, the test playing the master at the other end.
+struct DriveBench {
+  hal::MemoryCanLink link;
+  emu::EmuArm arm{emu::kEmulatorBoard.arm};
+  emu::EmuCanDrives drives;
+  std::vector<hal::CanFrame> got;  // what the drives sent
+  std::uint64_t now = 0;
+  DriveBench() {
+    arm.reset(emu::kEmulatorBoard.arm_home);
+    arm.set_servo_mode(true);
+    REQUIRE(drives.attach(link.b(), emu::kEmulatorBoard.can_nodes, &arm).ok());
+    REQUIRE(link.a().subscribe(0, 0, [](void* ctx, const hal::CanFrame& f) { static_cast<std::vector<hal::CanFrame>*>(ctx)->push_back(f); }, &got).ok());
+  }
+  // One 5 ms step: `out` reaches the drives, they act, the motors move, their frames come back.
+  void step(const std::vector<hal::CanFrame>& out) {
+    for (const auto& f : out) REQUIRE(link.a().send(f).ok());
+    link.a().run(64, 0);
+    now += 5000;
+    drives.step(now);
+    arm.step(0.005);
+    link.a().run(0, 64);
+  }
+};
 }  // namespace
 
 TEST_CASE("can arm: a console arm move goes over the drive bus and the emulated joints end where commanded") {
@@ -129,23 +153,11 @@ TEST_CASE("can arm: a silent joint drive faults the arm by name and a move is re
 }
 
 TEST_CASE("emulated joint drive: SDO and RPDO1 take only CSP, the TPDOs carry mode, position and velocity, a jump is a following error") {
-  hal::MemoryCanLink link;
-  emu::EmuArm arm(emu::kEmulatorBoard.arm);
-  arm.reset(emu::kEmulatorBoard.arm_home);
-  arm.set_servo_mode(true);
-  emu::EmuCanDrives drives;
-  REQUIRE(drives.attach(link.b(), emu::kEmulatorBoard.can_nodes, &arm).ok());
-  std::vector<hal::CanFrame> got;
-  REQUIRE(link.a().subscribe(0, 0, [](void* ctx, const hal::CanFrame& f) { static_cast<std::vector<hal::CanFrame>*>(ctx)->push_back(f); }, &got).ok());
-  std::uint64_t now = 0;
-  auto step = [&](const std::vector<hal::CanFrame>& out) {
-    for (const auto& f : out) REQUIRE(link.a().send(f).ok());
-    link.a().run(64, 0);
-    now += 5000;
-    drives.step(now);
-    arm.step(0.005);
-    link.a().run(0, 64);
-  };
+  DriveBench bench;
+  auto& arm = bench.arm;
+  auto& drives = bench.drives;
+  auto& got = bench.got;
+  auto step = [&](const std::vector<hal::CanFrame>& out) { bench.step(out); };
   step({});  // boot-up messages
   step({co::nmt_frame(co::NmtCommand::start, 0)});
   got.clear();
@@ -238,4 +250,84 @@ TEST_CASE("emulated joint drive: SDO and RPDO1 take only CSP, the TPDOs carry mo
   bad.dlc = 2;
   step({bad});
   CHECK(drives.servo_of(1)->state == co::PowerState::fault);
+}
+
+TEST_CASE("emulated joint drive: rated and max torque by SDO, torque actual by SDO and in TPDO3 while valid, the arm's torque per mille of rated") {
+  DriveBench bench;
+  auto& arm = bench.arm;
+  auto& drives = bench.drives;
+  auto& got = bench.got;
+  arm.set_torque(JointVector{1.234, -20.0, 5.5, 0.3, -0.77, 0.05});
+  auto step = [&](const std::vector<hal::CanFrame>& out) {
+    got.clear();
+    bench.step(out);
+  };
+  auto replies = [&]() {
+    std::vector<co::SdoReply> v;
+    for (const auto& f : got)
+      if (auto r = co::parse_sdo_reply(f)) v.push_back(*r);
+    return v;
+  };
+  auto torque_pdos = [&](int node) {
+    std::vector<std::int16_t> v;
+    for (const auto& f : got)
+      if (auto p = co::parse_tpdo3(f); p && p->node == node) v.push_back(p->torque);
+    return v;
+  };
+  step({});
+  step({co::nmt_frame(co::NmtCommand::start, 0)});
+  // Node 2 (joint 2): rated 50 N m, max 300 %, torque actual the arm's joint torque (-20 N m and
+  // the sensor's noise) in per mille of rated, rounded.
+  const double tau2 = arm.state().tau[1];
+  const auto expect2 = static_cast<std::int16_t>(std::lround(tau2 * 1e6 / emu::EmuCanDrives::kRatedTorqueMnm[1]));
+  CHECK(expect2 == Approx(-400).margin(5));
+  step({co::sdo_read_frame({2, co::kObjRatedTorque, 0}), co::sdo_read_frame({2, co::kObjMaxTorque, 0}),
+        co::sdo_read_frame({2, co::kObjTorqueActual, 0}), co::sdo_read_frame({6, co::kObjRatedTorque, 0})});
+  auto r = replies();
+  REQUIRE(r.size() == 4);
+  for (const auto& x : r) CHECK_FALSE(x.abort);
+  CHECK(r[0].value == 50000);
+  CHECK(r[0].size == 4);
+  CHECK(r[1].value == 3000);
+  CHECK(r[1].size == 2);
+  CHECK(static_cast<std::int16_t>(r[2].value) == expect2);
+  CHECK(r[2].size == 2);
+  CHECK(drives.torque_actual(2) == expect2);
+  CHECK(r[3].node == 6);
+  CHECK(r[3].value == 8000);
+  // TPDO3 is off at boot; made valid it comes on each SYNC, made invalid it stops.
+  step({co::sync_frame()});
+  CHECK(torque_pdos(2).empty());
+  step({co::sdo_write_frame({2, co::kObjTpdo3Comm, 1, 0x382, 4})});
+  CHECK(drives.servo_of(2)->tpdo3);
+  REQUIRE(replies().size() == 1);
+  CHECK_FALSE(replies()[0].abort);
+  arm.set_torque(JointVector{0, 2.0, 0, 0, 0, 0});
+  const auto expect_now = static_cast<std::int16_t>(std::lround(arm.state().tau[1] * 1e6 / 50000));
+  step({co::sync_frame()});
+  CHECK(torque_pdos(2) == std::vector<std::int16_t>{expect_now});
+  CHECK(torque_pdos(1).empty());  // node 1's TPDO3 stays off
+  // Its resolution is 1 per mille of rated: 0.05 N m here; the reading is within half of it.
+  CHECK(std::abs(expect_now * 0.05 - arm.state().tau[1]) <= 0.025 + 1e-12);
+  step({co::sdo_write_frame({2, co::kObjTpdo3Comm, 1, co::kPdoInvalid | 0x382, 4}), co::sync_frame()});
+  CHECK(torque_pdos(2).empty());
+  CHECK_FALSE(drives.servo_of(2)->tpdo3);
+  // Refused: another COB-ID, a sub-index TPDO3 has not, writing what the drive measures, an
+  // object it does not have.
+  step({co::sdo_write_frame({2, co::kObjTpdo3Comm, 1, 0x390, 4}), co::sdo_write_frame({2, co::kObjTpdo3Comm, 2, 1, 1}),
+        co::sdo_write_frame({2, co::kObjTorqueActual, 0, 5, 2}), co::sdo_read_frame({2, 0x6078, 0}),
+        co::sdo_read_frame({2, co::kObjRatedTorque, 1})});
+  r = replies();
+  REQUIRE(r.size() == 5);
+  CHECK(r[0].abort_code == co::kAbortValueRange);
+  CHECK(r[1].abort_code == co::kAbortSubindex);
+  CHECK(r[2].abort_code == co::kAbortReadOnly);
+  CHECK(r[3].abort_code == co::kAbortNoObject);
+  CHECK(r[4].abort_code == co::kAbortSubindex);
+  for (const auto& x : r) CHECK(x.abort);
+  CHECK_FALSE(drives.servo_of(2)->tpdo3);
+  // A torque fault: the reading is beyond the drive's max torque.
+  drives.set_torque_fault(2);
+  CHECK(drives.torque_actual(2) == 32767);
+  CHECK(drives.torque_actual(3) != 32767);
 }

@@ -1,9 +1,15 @@
 // The CiA 402 master against a scripted drive on an in-process bus: the walk to Operation
 // enabled in cyclic synchronous position (the mode in RPDO1, checked in the mode display),
 // fault reset, a drive that does not show mode 8, a silent drive, EMCY, the velocity it
-// reports, and malformed PDOs, all on a simulated 5 ms tick.
+// reports, malformed PDOs, and joint torque (rated and max torque by SDO upload, torque actual
+// in TPDO3 while wanted; SDO aborts, timeouts, readings out of range), all on a simulated 5 ms
+// tick.
 #include <catch2/catch.hpp>
 
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "hal/drivers/cia402_master.hpp"
@@ -18,7 +24,9 @@ namespace {
 
 // One drive, node 3, as the test scripts it: the table's transitions, a mode display that
 // follows RPDO1's mode (or stays where the test put it), TPDO1 and TPDO2 on each SYNC while it
-// beats; it counts any SDO request (the master sends none).
+// beats; an SDO server for its rated torque 0x6076, max torque 0x6072 and TPDO3's COB-ID 0x1802
+// sub 1 (an object can be made to abort, or every request to go unanswered), and TPDO3 (torque
+// actual) on each SYNC while valid.
 struct Rig {
   MemoryCanLink link;
   HeartbeatMonitor hb;
@@ -35,6 +43,14 @@ struct Rig {
   std::int32_t velocity = 0;
   std::vector<CanFrame> sdo_requests, rpdo1s, rpdo2s;
   int syncs = 0;
+  bool answers_sdo = true;
+  std::uint16_t abort_index = 0;  // an SDO transfer of this object is aborted: object does not exist
+  std::uint32_t rated = 50000;    // 0x6076 [mN m]
+  std::uint32_t max_torque = 3000;
+  bool tpdo3 = false;             // made valid by the master
+  bool sends_tpdo3 = true;
+  std::int16_t torque = 0;        // torque actual [per thousand of rated]
+  int tpdo3s = 0;
 
   Rig() {
     CanNodesDesc nodes{};
@@ -58,6 +74,10 @@ struct Rig {
       ++r->syncs;
       (void)r->link.b().send(tpdo1_frame(StatusPdo{3, sw_of(r->state), r->mode}));
       if (r->sends_tpdo2) (void)r->link.b().send(tpdo2_frame(ActualPdo{3, r->position, r->velocity}));
+      if (r->tpdo3 && r->sends_tpdo3) {
+        (void)r->link.b().send(tpdo3_frame(TorquePdo{3, r->torque}));
+        ++r->tpdo3s;
+      }
     } else if (f.id == kRpdo1Base + 3) {
       r->rpdo1s.push_back(f);
       const auto p = parse_rpdo1(f);
@@ -74,7 +94,42 @@ struct Rig {
       if (r->state == PowerState::operation_enabled) r->position = p->target;
     } else if (f.id == kSdoRequestBase + 3) {
       r->sdo_requests.push_back(f);
+      if (r->answers_sdo) (void)r->link.b().send(r->sdo_answer(f));
     }
+  }
+  CanFrame sdo_answer(const CanFrame& f) {
+    SdoReply a{3, static_cast<std::uint16_t>(f.data[1] | (f.data[2] << 8)), f.data[3], true, kAbortNoObject};
+    if (a.index == abort_index) return sdo_reply_frame(a);
+    if (parse_sdo_read(f)) {
+      a.upload = true;
+      a.abort = false;
+      if (a.index == kObjRatedTorque) {
+        a.value = rated;
+        a.size = 4;
+      } else if (a.index == kObjMaxTorque) {
+        a.value = max_torque;
+        a.size = 2;
+      } else {
+        a.abort = true;
+      }
+    } else if (const auto w = parse_sdo_write(f); w && w->index == kObjTpdo3Comm && w->subindex == 1) {
+      a.abort = false;
+      tpdo3 = (w->value & kPdoInvalid) == 0;
+    }
+    return sdo_reply_frame(a);
+  }
+  // SDO requests sent for the object: uploads (reads) or downloads (writes, with their values).
+  int sdo_reads(std::uint16_t index) const {
+    int n = 0;
+    for (const CanFrame& f : sdo_requests)
+      if (auto u = parse_sdo_read(f); u && u->index == index) ++n;
+    return n;
+  }
+  std::vector<std::uint32_t> sdo_writes(std::uint16_t index) const {
+    std::vector<std::uint32_t> v;
+    for (const CanFrame& f : sdo_requests)
+      if (auto w = parse_sdo_write(f); w && w->index == index) v.push_back(w->value);
+    return v;
   }
   std::uint16_t cw_sent(std::size_t k) const { return parse_rpdo1(rpdo1s[k])->controlword; }
   // One 5 ms tick: the drive's frames reach the master, it cycles, its frames reach the drive.
@@ -92,6 +147,14 @@ struct Rig {
   }
   void run_ms(int ms) {
     for (int i = 0; i < ms / 5; ++i) tick();
+  }
+  // Up, enabled, torque wanted and given: true once the master has a reading of `t` per mille.
+  bool streaming(std::int16_t t) {
+    torque = t;
+    m.want_torque(true);
+    run_ms(200);
+    double nm = 0;
+    return m.torque(0, nm);
   }
   const Cia402Master::Drive& d() const { return m.drive(0); }
 };
@@ -169,7 +232,7 @@ TEST_CASE("cia402: the PDO map frames carry their objects at their COB-IDs and l
 TEST_CASE("cia402 master: a drive is set to cyclic synchronous position and walked to operation enabled") {
   Rig r;
   r.run_ms(100);
-  CHECK(r.sdo_requests.empty());  // the mode travels in RPDO1
+  CHECK(r.sdo_writes(kObjModeOfOperation).empty());  // the mode travels in RPDO1
   REQUIRE_FALSE(r.rpdo1s.empty());
   for (const CanFrame& f : r.rpdo1s) CHECK(parse_rpdo1(f)->mode == kModeCsp);
   CHECK(r.rpdo2s.size() == r.rpdo1s.size());  // both RPDOs each cycle
@@ -355,4 +418,248 @@ TEST_CASE("cia402 master: PDO frames of the wrong length, RTR or a bad statuswor
   r.link.a().run(0, 64);
   CHECK(r.m.unknown_frames() == 2);
   CHECK(r.d().position == before.position);
+}
+
+TEST_CASE("cia402: TPDO3 and the expedited SDO upload and download frames carry their bytes and parse back") {
+  const CanFrame t3 = tpdo3_frame(TorquePdo{3, -1234});
+  CHECK(t3.id == 0x383);
+  CHECK(t3.dlc == 2);
+  CHECK(std::vector<int>(t3.data, t3.data + 2) == std::vector<int>{0x2E, 0xFB});
+  CHECK(parse_tpdo3(t3)->torque == -1234);
+  CHECK(parse_tpdo3(t3)->node == 3);
+  CanFrame longer = t3;
+  longer.dlc = 3;
+  CanFrame rtr = t3;
+  rtr.rtr = true;
+  for (const CanFrame& g : {longer, rtr, tpdo2_frame(ActualPdo{3, 1, 2})}) CHECK_FALSE(parse_tpdo3(g).has_value());
+  CHECK_FALSE(parse_tpdo2(t3).has_value());
+  // Upload request: ccs 2, index little-endian, sub-index, no data.
+  const CanFrame up = sdo_read_frame(SdoRead{3, kObjRatedTorque, 0});
+  CHECK(up.id == 0x603);
+  CHECK(up.dlc == 8);
+  CHECK(std::vector<int>(up.data, up.data + 8) == std::vector<int>{0x40, 0x76, 0x60, 0, 0, 0, 0, 0});
+  CHECK(parse_sdo_read(up)->index == kObjRatedTorque);
+  CHECK_FALSE(parse_sdo_write(up).has_value());
+  // Download of TPDO3's COB-ID (4 bytes: 0x23).
+  const CanFrame down = sdo_write_frame(SdoWrite{3, kObjTpdo3Comm, 1, kPdoInvalid | 0x383, 4});
+  CHECK(std::vector<int>(down.data, down.data + 8) == std::vector<int>{0x23, 0x02, 0x18, 1, 0x83, 0x03, 0, 0x80});
+  CHECK_FALSE(parse_sdo_read(down).has_value());
+  // Expedited upload replies with the size indicated: 4 bytes 0x43, 2 bytes 0x4B, 1 byte 0x4F.
+  SdoReply r{3, kObjRatedTorque, 0, false, 0, true, 50000, 4};
+  CanFrame f = sdo_reply_frame(r);
+  CHECK(f.id == 0x583);
+  CHECK(std::vector<int>(f.data, f.data + 8) == std::vector<int>{0x43, 0x76, 0x60, 0, 0x50, 0xC3, 0, 0});
+  auto back = parse_sdo_reply(f);
+  REQUIRE(back.has_value());
+  CHECK(back->upload);
+  CHECK(back->value == 50000);
+  CHECK(back->size == 4);
+  r.index = kObjTorqueActual;
+  r.value = 0xFB2E;
+  r.size = 2;
+  f = sdo_reply_frame(r);
+  CHECK(f.data[0] == 0x4B);
+  f.data[6] = 0xAA;  // bytes past the size are not the value's
+  back = parse_sdo_reply(f);
+  REQUIRE(back.has_value());
+  CHECK(back->value == 0xFB2E);
+  CHECK(static_cast<std::int16_t>(back->value) == -1234);
+  r.size = 1;
+  r.value = 8;
+  CHECK(sdo_reply_frame(r).data[0] == 0x4F);
+  // A download's reply, an abort with its code.
+  const auto done = parse_sdo_reply(sdo_reply_frame(SdoReply{3, kObjTpdo3Comm, 1, false, 0}));
+  REQUIRE(done.has_value());
+  CHECK_FALSE(done->upload);
+  CHECK_FALSE(done->abort);
+  CanFrame ab = sdo_reply_frame(SdoReply{3, kObjRatedTorque, 0, true, kAbortNoObject});
+  CHECK(std::vector<int>(ab.data, ab.data + 8) == std::vector<int>{0x80, 0x76, 0x60, 0, 0x00, 0x00, 0x02, 0x06});
+  CHECK(parse_sdo_reply(ab)->abort_code == kAbortNoObject);
+  // What an expedited client cannot take: a segmented upload's first reply, an expedited one
+  // without its size, a short frame.
+  CanFrame seg = f;
+  seg.data[0] = 0x41;
+  CanFrame nosize = f;
+  nosize.data[0] = 0x42;
+  CanFrame shorter = ab;
+  shorter.dlc = 4;
+  for (const CanFrame& g : {seg, nosize, shorter}) CHECK_FALSE(parse_sdo_reply(g).has_value());
+}
+
+TEST_CASE("cia402 master: rated and max torque are read once by SDO and TPDO3 is made valid only while torque is wanted") {
+  Rig r;
+  r.torque = 123;
+  r.run_ms(200);
+  REQUIRE(r.d().phase == Phase::enabled);
+  CHECK(r.sdo_reads(kObjRatedTorque) == 1);
+  CHECK(r.sdo_reads(kObjMaxTorque) == 1);
+  CHECK(r.d().rated_torque_mnm == 50000);
+  CHECK(r.d().max_torque == 3000);
+  double nm = -1;
+  CHECK_FALSE(r.m.torque(0, nm));  // not wanted: TPDO3 stays off
+  CHECK(r.sdo_writes(kObjTpdo3Comm).empty());
+  CHECK(r.tpdo3s == 0);
+  r.m.want_torque(true);
+  r.run_ms(30);
+  CHECK(r.sdo_writes(kObjTpdo3Comm) == std::vector<std::uint32_t>{0x383});
+  CHECK(r.d().tpdo3_valid);
+  REQUIRE(r.m.torque(0, nm));
+  CHECK(nm == Approx(6.15));  // 123 per mille of 50 N m
+  r.torque = -20;
+  r.run_ms(10);
+  REQUIRE(r.m.torque(0, nm));
+  CHECK(nm == Approx(-1.0));
+  CHECK(r.m.take_torque_error() == -1);
+  // Not wanted any more: made invalid again, and the last reading goes stale in two cycles.
+  r.m.want_torque(false);
+  const int sent = r.tpdo3s;
+  r.run_ms(40);
+  CHECK(r.sdo_writes(kObjTpdo3Comm) == std::vector<std::uint32_t>{0x383, 0x80000383});
+  CHECK_FALSE(r.d().tpdo3_valid);
+  CHECK(r.tpdo3s <= sent + 1);
+  CHECK_FALSE(r.m.torque(0, nm));
+  CHECK(r.sdo_reads(kObjRatedTorque) == 1);  // read once
+}
+
+TEST_CASE("cia402 master: an SDO abort of the rated torque leaves the drive without torque, named once, still moving") {
+  Rig r;
+  r.abort_index = kObjRatedTorque;
+  r.m.want_torque(true);
+  r.run_ms(2000);
+  CHECK(r.d().phase == Phase::enabled);  // it moves: only its torque is missing
+  CHECK(r.d().torque_final);
+  CHECK(r.d().torque_error.code == Err::hardware);
+  CHECK(std::string(r.d().torque_error.text) ==
+        "drive node 3 (joint3) SDO abort 0x06020000 (object does not exist) reading 0x6076 sub 0");
+  CHECK(r.sdo_reads(kObjRatedTorque) == 1);  // an abort is not asked again
+  CHECK(r.sdo_writes(kObjTpdo3Comm).empty());
+  double nm = 0;
+  CHECK_FALSE(r.m.torque(0, nm));
+  CHECK(r.m.take_torque_error() == 0);
+  CHECK(r.m.take_torque_error() == -1);  // named once
+  CHECK(r.d().sdo_aborts == 1);
+  // The same for the max torque, and a drive that refuses TPDO3 (abort on 0x1802).
+  const std::pair<std::uint16_t, const char*> refused[] = {
+      {kObjMaxTorque, "drive node 3 (joint3) SDO abort 0x06020000 (object does not exist) reading 0x6072 sub 0"},
+      {kObjTpdo3Comm, "drive node 3 (joint3) SDO abort 0x06020000 (object does not exist) writing 0x1802 sub 1"}};
+  for (const auto& [index, text] : refused) {
+    Rig o;
+    o.abort_index = index;
+    o.m.want_torque(true);
+    o.run_ms(500);
+    CHECK(std::string(o.d().torque_error.text) == text);
+    CHECK_FALSE(o.m.torque(0, nm));
+  }
+  // enable() after a fault sets its torque up afresh.
+  (void)r.link.b().send(emcy_frame(Emcy{3, kEmcyOverCurrent, 0x21}));
+  r.run_ms(20);
+  REQUIRE(r.d().phase == Phase::faulted);
+  r.abort_index = 0;
+  r.m.enable(r.now);
+  r.run_ms(300);
+  CHECK(r.d().phase == Phase::enabled);
+  CHECK(r.sdo_reads(kObjRatedTorque) == 2);
+  CHECK(r.m.torque(0, nm));
+}
+
+TEST_CASE("cia402 master: an SDO request left unanswered times out, is named, and is asked again after the retry time") {
+  Rig r;
+  r.answers_sdo = false;
+  r.m.want_torque(true);
+  r.run_ms(200);
+  CHECK(r.d().phase == Phase::enabled);
+  CHECK(r.d().torque_error.code == Err::timeout);
+  CHECK(std::string(r.d().torque_error.text) == "drive node 3 (joint3) no SDO reply in 50 ms reading 0x6076 sub 0");
+  CHECK(r.m.take_torque_error() == 0);
+  CHECK(r.sdo_reads(kObjRatedTorque) == 1);
+  r.run_ms(1000);
+  CHECK(r.sdo_reads(kObjRatedTorque) == 2);  // once more after a second
+  CHECK(r.m.take_torque_error() == -1);      // the same trouble: named once
+  double nm = 0;
+  CHECK_FALSE(r.m.torque(0, nm));
+  r.answers_sdo = true;
+  r.torque = 10;
+  r.run_ms(1100);
+  CHECK(r.m.torque(0, nm));
+  CHECK(nm == Approx(0.5));
+  CHECK(r.d().sdo_timeouts == 2);
+  // A reply nothing asked for is counted and changes nothing.
+  const auto bad = r.m.bad_frames();
+  (void)r.link.b().send(sdo_reply_frame(SdoReply{3, kObjRatedTorque, 0, false, 0, true, 1, 4}));
+  r.run_ms(10);
+  CHECK(r.m.bad_frames() == bad + 1);
+  CHECK(r.d().rated_torque_mnm == 50000);
+}
+
+TEST_CASE("cia402 master: a torque actual beyond the drive's max torque is dropped and no torque is given until a good one") {
+  Rig r;
+  REQUIRE(r.streaming(40));
+  double nm = 0;
+  r.torque = 3001;  // max torque 3000 per mille
+  r.run_ms(10);
+  CHECK_FALSE(r.m.torque(0, nm));
+  CHECK(r.d().torque_error.code == Err::out_of_range);
+  CHECK(std::string(r.d().torque_error.text) ==
+        "drive node 3 (joint3) torque actual 3001 per mille is beyond its max torque 3000: reading dropped");
+  r.torque = -32768;
+  r.run_ms(50);
+  CHECK_FALSE(r.m.torque(0, nm));
+  CHECK(r.d().torque_dropped >= 5);
+  CHECK(r.m.take_torque_error() == 0);
+  CHECK(r.m.take_torque_error() == -1);
+  CHECK(r.d().torque == 40);  // the last good one kept, not given
+  r.torque = -3000;
+  r.run_ms(10);
+  REQUIRE(r.m.torque(0, nm));
+  CHECK(nm == Approx(-150.0));
+  // A rated torque of 0 cannot scale anything.
+  Rig z;
+  z.rated = 0;
+  z.m.want_torque(true);
+  z.run_ms(200);
+  CHECK(std::string(z.d().torque_error.text) == "drive node 3 (joint3) rated torque 0x6076 is 0 mN m");
+  CHECK_FALSE(z.m.torque(0, nm));
+}
+
+TEST_CASE("cia402 master: a drive whose TPDO3 stops or that falls silent gives no torque, and it is named") {
+  Rig r;
+  REQUIRE(r.streaming(100));
+  double nm = 0;
+  r.sends_tpdo3 = false;
+  r.run_ms(30);
+  CHECK_FALSE(r.m.torque(0, nm));  // stale once two more SYNCs went unanswered
+  r.run_ms(60);
+  CHECK(std::string(r.d().torque_error.text) ==
+        "drive node 3 (joint3) sends no torque actual (TPDO3) 5 SYNC cycles after it was made valid");
+  CHECK(r.m.take_torque_error() == 0);
+  r.sends_tpdo3 = true;
+  r.run_ms(20);
+  CHECK(r.m.torque(0, nm));
+  // Silent: no frame at all, no heartbeat: no torque within two cycles, then the drive is
+  // faulted by the heartbeat consumer.
+  r.beating = false;
+  r.sends_tpdo2 = false;
+  r.sends_tpdo3 = false;
+  r.run_ms(30);
+  CHECK_FALSE(r.m.torque(0, nm));
+  r.run_ms(400);
+  CHECK(r.d().phase == Phase::faulted);
+  CHECK_FALSE(r.m.torque(0, nm));
+}
+
+TEST_CASE("cia402: the DBC shipped for host tools names the joint drives' TPDO3 with its torque actual") {
+  const std::string path = std::string(MAGPIE_SOURCE_DIR) + "/tools/can/magpie.dbc";
+  std::ifstream dbc(path);
+  INFO(path);
+  REQUIRE(dbc.good());
+  std::stringstream ss;
+  ss << dbc.rdbuf();
+  const std::string text = ss.str();
+  for (int node = 1; node <= 6; ++node) {
+    const CanFrame f = tpdo3_frame(TorquePdo{static_cast<std::uint8_t>(node), 0});
+    const std::string name = "JOINT" + std::to_string(node);
+    CHECK(text.find("BO_ " + std::to_string(f.id) + " " + name + "_TPDO3: " + std::to_string(f.dlc) + " " + name) !=
+          std::string::npos);
+  }
+  CHECK(text.find(" SG_ TORQUE_ACTUAL : 0|16@1- (0.1,0)") != std::string::npos);
 }

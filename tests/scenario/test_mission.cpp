@@ -209,6 +209,68 @@ TEST_CASE("mission: pick-and-carry succeeds on the default scene whatever the no
   }
 }
 
+TEST_CASE("mission: the arm over the CiA 402 drives weighs the box from its drives' torque actual within 10 % of the true mass",
+          "[mission][can]") {
+  // The joints are CAN drives: torque actual (per mille of rated torque) in TPDO3 while the arm
+  // stands still, rated torque read by SDO at start-up. The weight is judged against the TRUE mass.
+  Booted b(1, fresh_storage("mission-can"), true);
+  std::string why;
+  REQUIRE(b.boot(why));
+  REQUIRE(b.board.arm_over_can());
+  b.send(kStart);
+  const std::string out = b.send("mission wait 1800", kMissionTicks);
+  INFO(out);
+  CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+  CHECK(out.find("# mission weigh skipped") == std::string::npos);
+  CHECK(out.find("(no joint torque)") == std::string::npos);  // no drive's torque failed
+  REQUIRE(out.find("# mission weigh mass=") != std::string::npos);
+  const double weighed = weighed_mass(b), truth = b.board.world().object_mass();
+  INFO("weighed " << weighed << " kg, true " << truth << " kg");
+  CHECK(std::abs(weighed - truth) < 0.10 * truth);
+  // The arm's own weight was fitted on the capture's still viewpoints, from the drives too.
+  CHECK(b.fw.mission().weighing().fit_postures >= 100);
+  const auto* m = b.fw.board().drive_master();
+  REQUIRE(m != nullptr);
+  CHECK(m->bad_frames() == 0);
+  CHECK(m->tx_dropped() == 0);
+  for (int i = 0; i < m->count(); ++i) {
+    CHECK(m->drive(i).torque_readings > 1000);
+    CHECK(m->drive(i).torque_dropped == 0);
+  }
+}
+
+TEST_CASE("mission: a CAN drive's torque actual going out of range during the weighing gives no weight, not a wrong one",
+          "[mission][can]") {
+  Booted b(1, fresh_storage("mission-can-torque"), true);
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send(kStart);
+  std::string out;
+  int ticks = 0;
+  while (b.fw.mission().state() != magpie::fw::MissionState::weigh && ticks < kMissionTicks) {
+    b.fw.tick();
+    ++ticks;
+  }
+  REQUIRE(b.fw.mission().state() == magpie::fw::MissionState::weigh);
+  // 0.2 s into the still before the lift (its torques averaged from 0.1 to 0.5 s): joint 2's
+  // torque actual reads beyond its drive's max torque from then on.
+  for (int i = 0; i < 40; ++i) b.fw.tick();
+  b.board.set_torque_fault_node(2);
+  out = b.port.take_output() + b.send("mission wait 1800", kMissionTicks);
+  INFO(out);
+  CHECK(out.find("# event drive node 2 (joint2) torque actual 32767 per mille is beyond its max torque 3000") !=
+        std::string::npos);
+  CHECK(out.find("# mission weigh failed: joint torque in ") != std::string::npos);
+  CHECK(out.find(" readings on the desk (the mass is not checked, carrying on as planned)") != std::string::npos);
+  CHECK(out.find("# mission weigh mass=") == std::string::npos);  // no weight rather than a wrong one
+  CHECK_FALSE(b.fw.mission().weighing().measured);
+  CHECK(weighed_mass(b) < 0);
+  // The mission goes on as planned: the drive still moves its joint.
+  CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+}
+
 TEST_CASE("mission: a can whose narrow side faces the robot is grasped across its depth, seen from the far side too",
           "[mission]") {
   // The potted meat can stands with its 5 cm depth along the line from the robot: the faces
