@@ -22,9 +22,9 @@ const char* Cia402Master::phase_name(Phase p) {
 Status Cia402Master::attach(CanBus& bus, const Cia402DriveDesc* drives, int count, const Cia402Timing& timing,
                             std::uint64_t now_us) {
   if (count > kMaxDrives) return Error::make(Err::config, "cia402: %d drives, at most %d", count, kMaxDrives);
-  if (timing.cycle_us == 0 || timing.mode_timeout_us == 0)
-    return Error::make(Err::config, "cia402: cycle %u us and mode timeout %u us must be positive", timing.cycle_us,
-                       timing.mode_timeout_us);
+  if (timing.cycle_us == 0 || timing.mode_timeout_us == 0 || timing.sdo_per_cycle < 1)
+    return Error::make(Err::config, "cia402: cycle %u us, mode timeout %u us and SDO requests per cycle %d must be positive",
+                       timing.cycle_us, timing.mode_timeout_us, timing.sdo_per_cycle);
   for (int i = 0; i < count; ++i) {
     if (drives[i].node < 1 || drives[i].node > 127 || !(drives[i].counts_per_unit > 0))
       return Error::make(Err::config, "cia402: drive '%s' node %d or %.3f counts per unit invalid", drives[i].name,
@@ -219,6 +219,7 @@ void Cia402Master::on_sdo_reply(void* ctx, const CanFrame& f) {
 void Cia402Master::sdo_start(Drive& d, bool upload, std::uint16_t index, std::uint8_t sub, std::uint32_t value,
                              std::uint64_t now_us) {
   d.sdo = SdoTransfer{true, upload, index, sub, value, now_us};
+  ++sdo_started_;
   send(upload ? sdo_read_frame(SdoRead{d.desc.node, index, sub})
               : sdo_write_frame(SdoWrite{d.desc.node, index, sub, value, 4}));
 }
@@ -238,10 +239,20 @@ void Cia402Master::step_torque(Drive& d, std::uint64_t now_us) {
     return;
   }
   if (d.torque_final || !d.pdo_heard() || d.silent || now_us < d.sdo_hold_until_us) return;
-  if (d.rated_torque_mnm == 0) return sdo_start(d, true, kObjRatedTorque, 0, 0, now_us);
-  if (d.max_torque == 0) return sdo_start(d, true, kObjMaxTorque, 0, 0, now_us);
-  if (want_torque_ != d.tpdo3_valid)
-    return sdo_start(d, false, kObjTpdo3Comm, 1, (kTpdo3Base + d.desc.node) | (want_torque_ ? 0 : kPdoInvalid), now_us);
+  const bool may_start = sdo_started_ < timing_.sdo_per_cycle;  // else the next cycle
+  if (d.rated_torque_mnm == 0) {
+    if (may_start) sdo_start(d, true, kObjRatedTorque, 0, 0, now_us);
+    return;
+  }
+  if (d.max_torque == 0) {
+    if (may_start) sdo_start(d, true, kObjMaxTorque, 0, 0, now_us);
+    return;
+  }
+  if (want_torque_ != d.tpdo3_valid) {
+    if (may_start)
+      sdo_start(d, false, kObjTpdo3Comm, 1, (kTpdo3Base + d.desc.node) | (want_torque_ ? 0 : kPdoInvalid), now_us);
+    return;
+  }
   const std::uint64_t heard = std::max(d.tpdo3_since_sync, d.torque_heard_sync);
   if (want_torque_ && d.tpdo3_valid && syncs_ - heard > timing_.torque_missing_syncs && !d.torque_failing)
     torque_fail(d, false,
@@ -338,6 +349,7 @@ void Cia402Master::cycle(std::uint64_t now_us, const HeartbeatMonitor& nodes) {
   if (next_sync_us_ <= now_us) next_sync_us_ = now_us + timing_.cycle_us;
   for (int i = 0; i < count_; ++i) step_drive(drives_[i], now_us);
   if (client_) client_(client_ctx_, now_us);
+  sdo_started_ = 0;
   for (int i = 0; i < count_; ++i) step_torque(drives_[i], now_us);
   for (int i = 0; i < count_; ++i) {
     const Drive& d = drives_[i];

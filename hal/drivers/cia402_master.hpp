@@ -13,7 +13,8 @@
 // Joint torque: once a drive's TPDOs are heard, the master reads its rated torque 0x6076 (mN m)
 // and max torque 0x6072 (per thousand of rated) by SDO upload, one transfer per drive at a time
 // (sdo_timeout_us; a timeout is tried again after sdo_retry_us, an abort is final until
-// enable()). While the client wants torque (want_torque(), the arm standing still) it makes
+// enable()), at most sdo_per_cycle requests a cycle so that turning six TPDO3s on or off does not
+// burst the bus. While the client wants torque (want_torque(), the arm standing still) it makes
 // each drive's TPDO3 (torque actual 0x6077 on SYNC) valid by an SDO download of 0x1802 sub 1,
 // and invalid again when not. A reading is good for torque_fresh_syncs SYNC cycles; one beyond
 // the drive's max torque is dropped and voids the drive's torque until the next good one. Each
@@ -40,6 +41,7 @@ struct Cia402Timing {
   int fault_resets = 3;                      // per walk
   std::uint32_t sdo_timeout_us = 50000;      // an SDO transfer's reply
   std::uint32_t sdo_retry_us = 1000000;      // after a timed-out transfer, before trying again
+  int sdo_per_cycle = 2;                     // SDO requests started per SYNC cycle, all drives together
   std::uint32_t torque_fresh_syncs = 2;      // a torque reading is good for this many SYNCs
   std::uint32_t torque_missing_syncs = 5;    // TPDO3 valid but unheard this long: an error
 };
@@ -156,6 +158,7 @@ class Cia402Master {
   std::uint64_t next_sync_us_ = 0, now_us_ = 0, syncs_ = 0;
   std::uint32_t bad_frames_ = 0, unknown_ = 0, tx_dropped_ = 0;
   bool want_torque_ = false;
+  int sdo_started_ = 0;  // SDO requests started this cycle
   CycleClient client_ = nullptr;
   void* client_ctx_ = nullptr;
 };
