@@ -141,6 +141,7 @@ Status Mission::start(const Vec3& object) {
   error_ = Error{};
   weigh_ = Weighing{};
   replanned_ = false;
+  give_up_ = Error{};
   arm_weight_.reset();
   for (auto& t : state_us_) t = 0;
   started_us_ = now();
@@ -262,7 +263,8 @@ void Mission::tick() {
   // A lost object first: a falling object may then touch the arm, and the drop is the cause.
   const bool carrying = state_ == MissionState::weigh || state_ == MissionState::replan ||
                         state_ == MissionState::lift || state_ == MissionState::verify ||
-                        state_ == MissionState::carry || (state_ == MissionState::handover && step_ < 3);
+                        state_ == MissionState::carry || (state_ == MissionState::handover && step_ < 3) ||
+                        (state_ == MissionState::set_down && step_ <= 1);
   if (carrying && !holding()) {
     const hal::GripperState g = fw_.board().gripper().state();
     if (state_ == MissionState::weigh && work_.motion().grasp.hold_mass > 0) {
@@ -598,7 +600,9 @@ void Mission::decide_on_weight() {
   weigh_.estimate = *est;
   const double kg = est->mass;
   char model[48], hold[48];
-  if (weigh_.model_mass > 0) std::snprintf(model, sizeof model, "model %.3f kg", weigh_.model_mass);
+  if (weigh_.model_mass > 0)
+    std::snprintf(model, sizeof model, "%s %.3f kg", work_.reused() ? "stored" : replanned_ ? "weighed" : "model",
+                  weigh_.model_mass);
   else std::snprintf(model, sizeof model, "model unknown: library grasps");
   if (weigh_.hold_mass > 0) std::snprintf(hold, sizeof hold, ", grasp planned to hold %.3f kg", weigh_.hold_mass);
   else hold[0] = '\0';
@@ -610,24 +614,36 @@ void Mission::decide_on_weight() {
   if (weigh_.model_mass > 0 && kg > weigh_.model_mass) weigh_.force = std::min(max_force, kGripForce * kg / weigh_.model_mass);
   (void)b.gripper().command(0, weigh_.force);  // from the full force it was lifted at
   const bool over = weigh_.hold_mass > 0 && kg > weigh_.hold_mass * (1 + kWeighMargin);
-  if (over && !replanned_) {
-    // Held firmly meanwhile; planned again for what it weighs.
-    replanned_ = true;
+  if (over) {
+    // Held firmly meanwhile (re-planned, or set back down).
     weigh_.force = max_force;
     (void)b.gripper().command(0, weigh_.force);
+  }
+  if (over && !replanned_) {
+    replanned_ = true;
     std::snprintf(weigh_.note, sizeof weigh_.note, "over the grasp's %.3f kg: re-planning for %.3f kg", weigh_.hold_mass, kg);
     fw_.emit("mission weigh %s", weigh_.note);
     work_.set_plan_mass(kg);
     enter(MissionState::replan);
     return;
   }
-  if (over) weigh_.force = max_force;
+  if (over) {
+    // Weighed again on the grasp planned for the first weighing and over its rating too.
+    std::snprintf(weigh_.note, sizeof weigh_.note, "over the re-grasp's %.3f kg as well: setting it down", weigh_.hold_mass);
+    fw_.emit("mission weigh %s", weigh_.note);
+    set_down_and_fail(Error::make(Err::infeasible, "weigh: %.3f kg, over the re-grasp's %.3f kg too: set down where it stood", kg,
+                                  weigh_.hold_mass));
+    return;
+  }
   if (weigh_.force != kGripForce) (void)b.gripper().command(0, weigh_.force);
-  std::snprintf(weigh_.note, sizeof weigh_.note, "%s, squeezing at %.0f N",
-                over ? "over the grasp planned for it, re-planned once already" : "within what the grasp holds",
-                weigh_.force);
+  std::snprintf(weigh_.note, sizeof weigh_.note, "within what the grasp holds, squeezing at %.0f N", weigh_.force);
   fw_.emit("mission weigh %s", weigh_.note);
   continue_lift();
+}
+
+void Mission::set_down_and_fail(const Error& why) {
+  give_up_ = why;
+  enter(MissionState::set_down);
 }
 
 void Mission::step_replan() {
@@ -641,12 +657,17 @@ void Mission::step_replan() {
   if (work_.detail()[0]) fw_.emit("mission replan %s", work_.detail());
   const double kg = weigh_.estimate.mass;
   if (!work_.result().ok()) {
-    // No planned grasp holds the weighed mass; the one in the hand does hold it (it is lifted
-    // and still): carried on that one at the gripper's full force.
-    std::snprintf(weigh_.note, sizeof weigh_.note, "no planned grasp holds %.3f kg: carrying on with the one in the hand at %.0f N",
-                  kg, weigh_.force);
-    fw_.emit("mission weigh %s (%s)", weigh_.note, work_.result().message());
-    continue_lift();
+    // No planned grasp holds the weighed mass: not carried on one rated below it (it may hold
+    // lifted and still, and slip at the carry's turn or the person's tug); set back down where
+    // it stood, and the mission ends with the reason.
+    std::snprintf(weigh_.replan, sizeof weigh_.replan, "weighed %.3f kg over the grasp's %.3f kg: %.120s: set down", kg,
+                  weigh_.hold_mass, work_.result().message());
+    fw_.emit("mission replan %s", weigh_.replan);
+    if (work_.result().code() == Err::infeasible)
+      set_down_and_fail(Error::make(Err::infeasible, "weigh: no grasp holds the weighed %.3f kg (the one held is rated %.3f kg): set down",
+                                    kg, weigh_.hold_mass));
+    else
+      set_down_and_fail(Error::make(work_.result().code(), "weigh: re-plan for %.3f kg: %.80s", kg, work_.result().message()));
     return;
   }
   const grasp::Grasp& g = work_.grasps()[0];
@@ -654,15 +675,18 @@ void Mission::step_replan() {
   const double cos_same = std::cos(deg2rad(kSameGraspDeg));
   if ((g.center - held.center).norm() < kSameGraspM && g.approach.dot(held.approach) > cos_same &&
       std::abs(g.closing.dot(held.closing)) > cos_same) {
-    std::snprintf(weigh_.note, sizeof weigh_.note, "the grasp planned for %.3f kg is the one in the hand: carrying on at %.0f N",
-                  kg, weigh_.force);
-    fw_.emit("mission weigh %s", weigh_.note);
+    std::snprintf(weigh_.replan, sizeof weigh_.replan,
+                  "weighed %.3f kg over the grasp's %.3f kg: the best of %d grasps for it (F=%.3f, holds %.3f kg) is the one "
+                  "in the hand: kept at %.0f N",
+                  kg, weigh_.hold_mass, static_cast<int>(work_.grasps().size()), g.F, g.hold_mass, weigh_.force);
+    fw_.emit("mission replan %s", weigh_.replan);
     continue_lift();
     return;
   }
-  std::snprintf(weigh_.note, sizeof weigh_.note, "set down for the grasp planned for %.3f kg (F=%.3f, holds %.3f kg)", kg,
-                g.F, g.hold_mass);
-  fw_.emit("mission weigh %s", weigh_.note);
+  std::snprintf(weigh_.replan, sizeof weigh_.replan,
+                "weighed %.3f kg over the grasp's %.3f kg: set down for the best of %d grasps for it (F=%.3f, holds %.3f kg)", kg,
+                weigh_.hold_mass, static_cast<int>(work_.grasps().size()), g.F, g.hold_mass);
+  fw_.emit("mission replan %s", weigh_.replan);
   enter(MissionState::set_down);
 }
 
@@ -677,15 +701,14 @@ void Mission::step_set_down() {
         down_.q[static_cast<std::size_t>(down_.count++)] = m.lift.q[static_cast<std::size_t>(i)];
       down_.q[static_cast<std::size_t>(down_.count++)] = m.approach[kApproachSteps - 1];
       path_step_ = 0;
-      step_ = 3;
+      step_ = 1;
       [[fallthrough]];
-    case 3: {
+    case 1:  // the object still in the hand (tick() judges a drop)
       if (!follow(down_, "set-down")) return;
       (void)b.gripper().command(b.gripper().model().max_opening, 0);
-      step_ = 1;
+      step_ = 2;
       return;
-    }
-    case 1: {
+    case 2: {
       const hal::GripperState g = b.gripper().state();
       if (g.moving || g.contact[0] || g.contact[1]) return;
       // Out the way the hand came in: the approach backwards, the pre-grasp (and above it).
@@ -694,12 +717,22 @@ void Mission::step_set_down() {
       down_.q[static_cast<std::size_t>(down_.count++)] = m.pre;
       if (m.has_above) down_.q[static_cast<std::size_t>(down_.count++)] = m.above;
       path_step_ = 0;
-      step_ = 2;
+      step_ = 3;
       return;
     }
-    case 2:
+    case 3:
       if (!follow(down_, "retreat")) return;
-      enter(MissionState::stow);  // then to the new grasp's base pose, as the first time
+      if (give_up_.code == Err::ok) {
+        enter(MissionState::stow);  // then to the new grasp's base pose, as the first time
+        return;
+      }
+      if (!command_arm(b.desc().arm_home, "home")) return;
+      step_ = 4;
+      return;
+    case 4:
+      // Folded, the object standing where it stood: the mission ends with the reason.
+      if (!arm_at(b.desc().arm_home)) return;
+      fail(give_up_.code, "%s", give_up_.text);
       return;
     default:
       return;

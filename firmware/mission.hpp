@@ -54,10 +54,13 @@ struct Weighing {
   bool measured = false;         // the last one gave an estimate
   char note[160] = "none";       // why not, or what was done about it
   kin::PayloadEstimate estimate;
-  double model_mass = 0;         // the mass the grasp was planned for [kg] (0: library grasps)
+  double model_mass = 0;         // the mass the grasp was planned for [kg] (0: library grasps without one)
   double hold_mass = 0;          // what the planner's hold check allowed that grasp [kg] (0: unknown)
   double force = 0;              // the squeeze after weighing, per finger [N]
   int fit_postures = 0;          // still postures the arm's own weight was fitted on (0: nominal)
+  // The re-plan for a weighed mass over the grasp's rating (at most one a mission): what it
+  // found and what was done (`mission status` keeps it after the re-grasp's own weighing).
+  char replan[200] = "none";
 };
 
 class Mission {
@@ -116,6 +119,7 @@ class Mission {
   bool torque_short() const { return tau_samples_ == 0 || 2 * tau_samples_ < tau_readings_; }
   void weigh_without_torque(const char* when);
   void decide_on_weight();
+  void set_down_and_fail(const Error& why);  // the object back where it stood, then fail(why)
   void continue_lift();  // the rest of the lift path from the weighing height
 
   Firmware& fw_;
@@ -145,6 +149,9 @@ class Mission {
   int tau_readings_ = 0;  // the averaging window's ticks (tau_samples_ of them with torque)
   bool replanned_ = false;  // once a mission: the weighed mass was planned for
   JointPath down_;          // set_down: back to the grasp posture, then out along the approach
+  // set_down then fail with this (no grasp holds the weighed mass): the object is left
+  // standing where it was, the arm folded, rather than carried on a grasp rated below it.
+  Error give_up_;
   friend struct MissionCommands;
 };
 

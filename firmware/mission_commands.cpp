@@ -69,6 +69,7 @@ struct MissionCommands {
       char w[320];
       m.describe_weighing(w, sizeof w);
       out.line("%s", w);
+      out.line("replan %s", m.weighing().replan);
       char d[320];
       m.describe(d, sizeof d);
       out.summary("mission %s", d);
@@ -86,6 +87,7 @@ struct MissionCommands {
       return {};
     }
     if (a.n == 1 && a[0] == "weigh") {
+      out.line("replan %s", m.weighing().replan);
       char w[320];
       m.describe_weighing(w, sizeof w);
       out.summary("%s", w);
@@ -165,6 +167,7 @@ struct MissionCommands {
       out.line("dims_m %.4f %.4f %.4f", e->dims.x(), e->dims.y(), e->dims.z());
       out.line("points %d", e->points);
       out.line("grasps %d", e->grasps);
+      out.line("mass_kg %.3f %s", e->mass, e->mass <= 0 ? "unknown" : e->weighed ? "weighed" : "model");
       out.line("signature_pixels %d", e->look.pixels);
       out.line("files lib-%s.ply lib-%s-grasps.json", e->id, e->id);
       out.summary("library entry %s", e->id);

@@ -494,6 +494,7 @@ Status MissionWork::do_load_library() {
   points_ = pts->subspan(0, cloud->points.size());
   points_resets_ = (*a)->resets();
   if (ngrasps_ == 0) return Error::make(Err::corrupt_data, "library %s holds no grasps", hit_->id);
+  planned_mass_ = hit_->mass;  // what the stored grasps were planned for (0: not known)
   std::snprintf(detail_, sizeof detail_, "reused %s points=%zu grasps=%d", hit_->id, points_.size(), ngrasps_);
   return {};
 }
@@ -661,7 +662,9 @@ Status MissionWork::do_motions() {
 }
 
 Status MissionWork::do_store() {
-  auto e = library_.store(board_.storage(), object_, look_, points_, grasps(), board_.clock().now_us());
+  // The grasps with the mass they were planned for: after a re-plan, the weighed one.
+  auto e = library_.store(board_.storage(), object_, look_, points_, grasps(), board_.clock().now_us(), planned_mass_,
+                          plan_mass_ > 0);
   if (!e) return Error::make(e.error().code, "library: %s", e.error().text);
   stored_ = *e;
   std::snprintf(detail_, sizeof detail_, "stored %s points=%d grasps=%d", (*e)->id, (*e)->points, (*e)->grasps);

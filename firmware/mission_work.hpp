@@ -128,8 +128,8 @@ class MissionWork : public BackgroundJob {
   // along that route before anything else.
   bool at_far_side() const { return went_far_; }
   void back_on_near_side() { went_far_ = false; }
-  // The mass the last plan was made for (the model's, or the one given) [kg]; 0 when the
-  // grasps came from the library.
+  // The mass the last plan was made for (the model's, or the one given) [kg]; grasps from the
+  // library: the mass stored with them (0 when the entry has none).
   double planned_mass() const { return planned_mass_; }
   // The way the camera looked at the object while capturing the near leg: grasps reach in
   // from this side or from above.

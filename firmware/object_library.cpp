@@ -27,7 +27,8 @@ std::string index_json(const LibraryEntry* entries, int n, int next_id) {
     for (int k = 0; k < kHistBins; ++k) h[k] = e.look.hist[static_cast<std::size_t>(k)];
     w.begin_object().key("id").value(e.id).key("stored_us").value(static_cast<long long>(e.stored_us));
     w.key("position").numbers(e.position.data(), 3).key("dims").numbers(e.dims.data(), 3);
-    w.key("points").value(e.points).key("grasps").value(e.grasps).key("hist_pixels").value(e.look.pixels);
+    w.key("points").value(e.points).key("grasps").value(e.grasps).key("mass").value(e.mass).key("mass_weighed").value(e.weighed);
+    w.key("hist_pixels").value(e.look.pixels);
     w.key("hist").numbers(h, kHistBins).end_object();
   }
   w.end_array().end_object();
@@ -67,6 +68,14 @@ Status parse_index(std::string_view text, LibraryEntry* entries, int& n, int& ne
     if (!gr) return gr.error();
     auto px = json::get_number_or(v, "hist_pixels", 0);
     if (!px) return px.error();
+    // Entries stored before the mass was kept: unknown (0).
+    auto kg = json::get_number_or(v, "mass", 0);
+    if (!kg) return kg.error();
+    if (!(*kg >= 0 && *kg < 1000)) return Error::make(Err::corrupt_data, "library index line %d: mass %g", v.line, *kg);
+    auto weighed = json::get_bool_or(v, "mass_weighed", false);
+    if (!weighed) return weighed.error();
+    e.mass = *kg;
+    e.weighed = *weighed;
     e.points = static_cast<int>(*pts);
     e.grasps = static_cast<int>(*gr);
     e.look.pixels = static_cast<int>(*px);
@@ -142,6 +151,7 @@ std::string grasps_to_json_text(std::span<const grasp::Grasp> grasps) {
     w.begin_object().key("rank").value(rank++).key("center").numbers(g.center.data(), 3);
     w.key("approach").numbers(g.approach.data(), 3).key("closing").numbers(g.closing.data(), 3);
     w.key("width").value(g.width).key("score").value(g.F).key("F1").value(g.F1).key("F2").value(g.F2).key("F3").value(g.F3);
+    w.key("hold_mass").value(g.hold_mass);
     w.key("base_pose").numbers(base, 3).key("joints").numbers(g.joints.data(), g.joints.size()).end_object();
   }
   w.end_array().end_object();
@@ -170,6 +180,10 @@ Result<std::vector<grasp::Grasp>> parse_grasps_json(std::string_view text) {
     auto f = json::get_number_or(v, "score", 0);
     if (!f) return f.error();
     g.F = *f;
+    auto hold = json::get_number_or(v, "hold_mass", 0);  // 0: not known (a file without it)
+    if (!hold) return hold.error();
+    if (!(*hold >= 0)) return Error::make(Err::corrupt_data, "grasps: hold_mass %g", *hold);
+    g.hold_mass = *hold;
     out.push_back(g);
   }
   return out;
@@ -229,7 +243,8 @@ Status ObjectLibrary::write_index(hal::Storage& st, const LibraryEntry* entries,
 
 Result<const LibraryEntry*> ObjectLibrary::store(hal::Storage& st, const Vec3& position, const Appearance& look,
                                                  std::span<const pc::OrientedPoint> points,
-                                                 std::span<const grasp::Grasp> grasps, std::uint64_t now_us) {
+                                                 std::span<const grasp::Grasp> grasps, std::uint64_t now_us,
+                                                 double mass, bool weighed) {
   if (count_ >= kMaxLibraryEntries)
     return Error::make(Err::pool_exhausted, "library full (%d entries): forget one first", kMaxLibraryEntries);
   LibraryEntry e;
@@ -239,6 +254,8 @@ Result<const LibraryEntry*> ObjectLibrary::store(hal::Storage& st, const Vec3& p
   e.look = look;
   e.points = static_cast<int>(points.size());
   e.grasps = static_cast<int>(grasps.size());
+  e.mass = mass;
+  e.weighed = weighed;
   if (!points.empty()) {
     Eigen::Vector3f lo(points[0].x, points[0].y, points[0].z), hi = lo;
     for (const auto& p : points) {

@@ -50,6 +50,10 @@ struct LibraryEntry {
   Vec3 position = Vec3::Zero();  // where the object stood (the mission's given position)
   Vec3 dims = Vec3::Zero();      // model bounding box [m]
   int points = 0, grasps = 0;
+  // The mass the grasps were planned for [kg] (0: not known), and whether it was weighed in the
+  // hand (a re-plan for the weighed mass) or the model's volume times the density prior.
+  double mass = 0;
+  bool weighed = false;
   Appearance look;
 };
 
@@ -70,10 +74,10 @@ class ObjectLibrary {
   const LibraryEntry* match(const Vec3& position, const Appearance& look, double* similarity) const;
 
   // Writes model, grasps, then the index. On error the library (in memory and on storage)
-  // stays as it was.
+  // stays as it was. `mass`: what the grasps were planned for (`weighed`: in the hand).
   Result<const LibraryEntry*> store(hal::Storage& st, const Vec3& position, const Appearance& look,
                                     std::span<const pc::OrientedPoint> points, std::span<const grasp::Grasp> grasps,
-                                    std::uint64_t now_us);
+                                    std::uint64_t now_us, double mass = 0, bool weighed = false);
   Status forget(hal::Storage& st, std::string_view id);
 
   Result<pc::PointCloud> load_model(const hal::Storage& st, const LibraryEntry& e) const;

@@ -724,6 +724,7 @@ void GraspPlanner::generate(std::int32_t a) {
     if (!holds_against_gravity(seat, centre, z_seat, footprint_.first(nc), Vec2(sy[0], sz[0]) / minus,
                                Vec2(sy[1], sz[1]) / plus, hold_weight)) {
       stats_.weak += n_alive;
+      stats_.heavy += n_alive;
       continue;
     }
     for (int s = 0; s < 2; ++s) {
@@ -951,6 +952,12 @@ const char* GraspPlanner::reason() const {
   if (stats_.candidates == 0)
     return "no pair of opposite surfaces fits the gripper opening where the palm would not meet the object";
   if (stats_.weak == stats_.candidates) return "the pads' friction cannot hold the object's weight in any candidate";
+  // Some candidates clear of the object were dropped for the weight alone: a lighter object would
+  // have had them (the mission's re-plan for a weighed mass ends here). Kept short: a mission's
+  // error line carries it after the mass.
+  if (stats_.heavy > 0 && stats_.unreachable == 0)
+    return "each candidate collides or its pads cannot hold the object's weight";
+  if (stats_.heavy > 0) return "each candidate collides, is out of reach or its pads cannot hold the weight";
   if (stats_.collisions > 0 && stats_.unreachable == 0) return "every candidate collides with the object or the desk";
   if (stats_.unreachable > 0) return "no collision-free candidate is reachable from an allowed base pose";
   return "no candidate passed the checks";

@@ -163,7 +163,8 @@ struct PlanStats {
   int seeds = 0;        // A voxels whose candidates were generated
   int candidates = 0;   // geometric candidates (fit the opening, contact on both pads)
   int verified = 0;     // went through collision and IK
-  int weak = 0;         // the pads' friction could not hold the weight (torsion, slip)
+  int weak = 0;         // the pads' friction could not hold the weight (torsion, slip), or no seat
+  int heavy = 0;        // of weak: seated, but the hold tests fail at the object's weight (and the pull)
   int collisions = 0;
   int quick_collisions = 0;  // of them, dropped by hand_collides_quick before scoring (not verified)
   int unreachable = 0;

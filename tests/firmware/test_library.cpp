@@ -88,6 +88,42 @@ TEST_CASE("library: store, reload, load model and grasps, forget", "[library]") 
   CHECK(again.forget(st, "obj1").code() == Err::not_found);
 }
 
+TEST_CASE("library: the mass the grasps were planned for and each grasp's rating survive a reload", "[library]") {
+  // After a re-plan for the mass weighed in the hand, the entry keeps that mass and the grasps'
+  // ratings (Grasp::hold_mass), so a mission reusing it weighs against them.
+  hal::PosixStorage st(fresh_dir("lib-mass"));
+  ObjectLibrary lib;
+  REQUIRE(lib.load(st).ok());
+  const auto pts = cube_points(0.06f);
+  grasp::Grasp gs[] = {a_grasp(1.0), a_grasp(1.01)};
+  gs[0].hold_mass = 0.9375;
+  gs[1].hold_mass = 1.25;
+  REQUIRE(lib.store(st, Vec3(1, 0, 0.5), look_of(200, 30, 30), pts, gs, 1, 0.8125, true).ok());
+  REQUIRE(lib.store(st, Vec3(2, 0, 0.5), look_of(30, 200, 30), pts, gs, 2, 0.5, false).ok());
+  ObjectLibrary again;
+  REQUIRE(again.load(st).ok());
+  REQUIRE(again.count() == 2);
+  CHECK(again.at(0).mass == 0.8125);
+  CHECK(again.at(0).weighed);
+  CHECK(again.at(1).mass == 0.5);
+  CHECK_FALSE(again.at(1).weighed);
+  auto g = again.load_grasps(st, again.at(0));
+  REQUIRE(g.ok());
+  REQUIRE(g->size() == 2);
+  CHECK((*g)[0].hold_mass == 0.9375);
+  CHECK((*g)[1].hold_mass == 1.25);
+  // Files written before the mass was kept: unknown (0), not an error.
+  auto old = fw::parse_grasps_json(R"({"grasps": [{"center": [1, 0, 0.5], "approach": [1, 0, 0], "closing": [0, 1, 0],
+      "width": 0.06, "base_pose": [0.5, 0, 0], "joints": [0, 0, 0, 0, 0, 0]}]})");
+  REQUIRE(old.ok());
+  REQUIRE(old->size() == 1);
+  CHECK((*old)[0].hold_mass == 0);
+  CHECK(fw::parse_grasps_json(R"({"grasps": [{"center": [1, 0, 0.5], "approach": [1, 0, 0], "closing": [0, 1, 0],
+      "width": 0.06, "base_pose": [0.5, 0, 0], "joints": [0, 0, 0, 0, 0, 0], "hold_mass": -1}]})")
+            .error()
+            .code == Err::corrupt_data);
+}
+
 TEST_CASE("library: matching needs the same place and the same look", "[library]") {
   hal::PosixStorage st(fresh_dir("lib-match"));
   ObjectLibrary lib;

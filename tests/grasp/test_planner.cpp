@@ -1,5 +1,6 @@
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -28,10 +29,11 @@ double manip_ref() {
 }
 
 std::unique_ptr<Planned> plan(const std::vector<pc::OrientedPoint>& pts, double table_z, bool exhaustive,
-                              Budget budget = Budget::unlimited()) {
+                              Budget budget = Budget::unlimited(), double mass = 0) {
   auto p = std::make_unique<Planned>();
   grasp::PlanRequest req;
   req.voxel.table_z = table_z;
+  req.voxel.mass = mass;
   req.planner.exhaustive = exhaustive;
   req.planner.manip_ref = manip_ref();
   const Status s = p->job->start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, p->arena);
@@ -150,6 +152,32 @@ TEST_CASE("an untouchably wide box gets no grasp and a reason", "[grasp][planner
   REQUIRE(p->state == StepState::done);
   CHECK(p->job->planner().grasps().empty());
   CHECK(std::string(p->job->planner().reason()).find("opening") != std::string::npos);
+}
+
+TEST_CASE("a box too heavy for every grasp its shape allows gets no grasp, and the reason names the weight", "[grasp][planner]") {
+  // The mission re-plans for the mass it weighed in the hand; when nothing holds it, the reason
+  // must say the weight is why (it said "every candidate collides with the object or the desk"
+  // for the default box weighed at 0.69 kg, whose candidates clear of it were all too weak).
+  // 5 kg is 49 N: more than the pads' friction at the gripper's 40 N (2 x 0.5 x 40 N) anywhere.
+  const auto pts = box_points(0.06, 0.10, 0.15);
+  auto light = plan(pts, 0.4, false);
+  REQUIRE(light->state == StepState::done);
+  REQUIRE_FALSE(light->job->planner().grasps().empty());
+  CHECK(std::string(light->job->planner().reason()).empty());
+  auto heavy = plan(pts, 0.4, false, Budget::unlimited(), 5.0);
+  REQUIRE(heavy->state == StepState::done);
+  CHECK(heavy->job->planner().grasps().empty());
+  const grasp::PlanStats& st = heavy->job->planner().stats();
+  INFO("candidates " << st.candidates << " weak " << st.weak << " heavy " << st.heavy << " collisions "
+                     << st.collisions << " unreachable " << st.unreachable);
+  CHECK(st.heavy > 0);
+  CHECK(st.heavy <= st.weak);
+  CHECK(st.weak < st.candidates);  // others collide: the reason is not the friction alone
+  const std::string why = heavy->job->planner().reason();
+  INFO(why);
+  CHECK(why.find("weight") != std::string::npos);
+  CHECK(why.size() <= 80);  // the mission's error line carries it after the mass
+  CHECK(light->job->planner().stats().heavy < st.heavy);
 }
 
 TEST_CASE("a deadline returns running and the planner resumes to the same answer", "[grasp][planner]") {

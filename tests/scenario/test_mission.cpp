@@ -540,3 +540,282 @@ TEST_CASE("mission: estop pauses it and ~ resumes, abort ends it", "[mission]") 
   CHECK(final_line(b.send("mission abort")) == "ok mission aborted");
   CHECK(final_line(b.send("mission status")).find("state=aborted") != std::string::npos);
 }
+
+TEST_CASE("mission prior: a density that is zero, negative, not a number or absurd is refused and the prior stays",
+          "[mission]") {
+  Booted b(1, fresh_storage("mission-prior"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  CHECK(final_line(b.send("mission prior")) == "ok mission prior density=500kg/m3");
+  auto refused = [&](const char* line, const char* code) {
+    const std::string r = final_line(b.send(line));
+    INFO(line << " -> " << r);
+    CHECK(r.rfind(code, 0) == 0);
+    CHECK(final_line(b.send("mission prior")) == "ok mission prior density=500kg/m3");
+  };
+  // Out of the range a household object's density takes: error 4 (out_of_range).
+  for (const char* line : {"mission prior 0", "mission prior -0", "mission prior -600", "mission prior 49.9",
+                           "mission prior 5001", "mission prior 1e9"})
+    refused(line, "error:4 ");
+  // Not a finite number at all: error 3 (bad_argument).
+  for (const char* line : {"mission prior nan", "mission prior NaN", "mission prior -nan", "mission prior inf",
+                           "mission prior 1e400", "mission prior 900kg", "mission prior x"})
+    refused(line, "error:3 ");
+  CHECK(final_line(b.send("mission prior 900")) == "ok mission prior density=900kg/m3");
+  CHECK(final_line(b.send("mission prior nan")).rfind("error:3 ", 0) == 0);
+  CHECK(final_line(b.send("mission prior")) == "ok mission prior density=900kg/m3");
+  // Not changed under a running mission's plans (its progress lines come between the replies).
+  auto reply = [&](const char* line) {  // the last line that is a reply (ok ... or error:...)
+    const std::string out = b.send(line);
+    std::string last;
+    for (std::size_t at = 0; at < out.size();) {
+      const std::size_t eol = std::min(out.find('\n', at), out.size());
+      const std::string l = out.substr(at, eol - at);
+      if (l.rfind("ok ", 0) == 0 || l.rfind("error:", 0) == 0) last = l;
+      at = eol + 1;
+    }
+    return last;
+  };
+  REQUIRE(reply(kStart).rfind("ok mission started", 0) == 0);
+  CHECK(reply("mission prior 600").rfind("error:5 ", 0) == 0);
+  CHECK(reply("mission prior") == "ok mission prior density=900kg/m3");
+  CHECK(reply("mission abort") == "ok mission aborted");
+}
+
+namespace {
+
+// The scene loaded now with its object's TRUE mass set to `kg`: the mission's model weighs its
+// volume times the density prior (500 kg/m3) whatever the object really weighs (the default
+// box about 0.51 kg).
+void load_with_true_mass(Booted& b, double kg, const char* dir) {
+  std::string scene = b.send("scene show");
+  REQUIRE(scene.find("{\n") != std::string::npos);
+  scene = scene.substr(scene.find("{\n"));
+  scene = scene.substr(0, scene.rfind("\nok ") + 1);
+  const std::string mass = "\"mass\": ";  // the object's (nothing else in a scene has a mass)
+  const std::size_t at = scene.find(mass);
+  REQUIRE(at != std::string::npos);
+  const std::size_t end = scene.find(',', at);
+  REQUIRE(end != std::string::npos);
+  scene.replace(at, end - at, mass + std::to_string(kg));
+  const std::string file = magpie::test::temp_dir(dir) + "/scene.json";
+  std::ofstream(file) << scene;
+  const std::string loaded = b.send("scene load " + file);
+  INFO(loaded);
+  REQUIRE(final_line(loaded).rfind("ok scene loaded", 0) == 0);
+  REQUIRE(b.board.world().object_mass() == Approx(kg));
+}
+
+// A mission watched tick by tick in the TRUE world: whether the object ever fell (it left the
+// hand anywhere but on its support), and where it stood once a set-down let go of it.
+struct Watched {
+  std::string out;
+  bool fell = false;
+  bool set_down = false;
+  magpie::Pose3 after_set_down = magpie::Pose3::Identity();
+  std::vector<double> lift_force;  // the emulated gripper's commanded squeeze as each lift began [N]
+};
+
+Watched watch_mission(Booted& b, const char* start) {
+  using magpie::fw::MissionState;
+  Watched w;
+  w.out = b.send(start);
+  bool in_set_down = false;
+  MissionState last = MissionState::idle;
+  for (int i = 0; i < kMissionTicks && !b.fw.mission().finished(); ++i) {
+    b.fw.tick();
+    w.fell = w.fell || b.board.world().object_state() == magpie::emu::ObjectState::falling;
+    const MissionState s = b.fw.mission().state();
+    if (s == MissionState::lift && last != MissionState::lift) w.lift_force.push_back(b.board.emu_gripper().commanded_force());
+    last = s;
+    if (s == MissionState::set_down) {
+      in_set_down = true;
+    } else if (in_set_down && !w.set_down) {  // the hand has left it (stow, or the mission ended)
+      w.set_down = true;
+      w.after_set_down = b.board.world().object_pose();
+    }
+  }
+  w.out += b.port.take_output();
+  return w;
+}
+
+// Where a set-down left the box against where it stood before it was picked: the centre's
+// horizontal and vertical shift [m], the turn [rad] and the tilt of its vertical axis [rad].
+struct PoseError {
+  double xy = 0, z = 0, turn = 0, tilt = 0;
+};
+
+PoseError pose_error(const magpie::Pose3& before, const magpie::Pose3& after) {
+  PoseError e;
+  e.xy = (after.translation() - before.translation()).head<2>().norm();
+  e.z = std::abs(after.translation().z() - before.translation().z());
+  e.turn = Eigen::AngleAxisd(before.linear().transpose() * after.linear()).angle();
+  const Eigen::Vector3d up = before.linear().transpose() * Eigen::Vector3d::UnitZ();  // the box's axis that stood up
+  e.tilt = std::acos(std::clamp((after.linear() * up).z(), -1.0, 1.0));
+  return e;
+}
+
+// The numbers after `key` in the console output's lines that start with `prefix`, in order.
+std::vector<double> figures(const std::string& out, const std::string& prefix, const std::string& key) {
+  std::vector<double> v;
+  for (std::size_t at = out.find(prefix); at != std::string::npos; at = out.find(prefix, at + 1)) {
+    const std::size_t eol = out.find('\n', at);
+    const std::size_t k = out.find(key, at);
+    if (k != std::string::npos && k < eol) v.push_back(std::atof(out.c_str() + k + key.size()));
+  }
+  return v;
+}
+
+}  // namespace
+
+namespace {
+
+// A set-down leaves the object where the model it was planned from has it: within a voxel of
+// the planner's model (5 mm) across the desk, standing on it (its centre back at its height to
+// 2 mm), turned and tilted by under 2 degrees (the seat's tolerance on a face); a re-grasp is
+// planned on that same model.
+constexpr double kSetDownXyM = 0.005, kSetDownZM = 0.002, kSetDownDeg = 2.0;
+
+void check_set_down(const magpie::Pose3& before, const Watched& w) {
+  REQUIRE(w.set_down);
+  const PoseError e = pose_error(before, w.after_set_down);
+  INFO("set down " << e.xy * 1000 << " mm across, " << e.z * 1000 << " mm up, turned " << magpie::rad2deg(e.turn)
+                   << " deg, tilted " << magpie::rad2deg(e.tilt) << " deg");
+  CHECK(e.xy < kSetDownXyM);
+  CHECK(e.z < kSetDownZM);
+  CHECK(magpie::rad2deg(e.turn) < kSetDownDeg);
+  CHECK(magpie::rad2deg(e.tilt) < kSetDownDeg);
+  WARN("set-down pose error: " << e.xy * 1000 << " mm across, " << e.z * 1000 << " mm up, "
+                               << magpie::rad2deg(e.turn) << " deg turned, " << magpie::rad2deg(e.tilt) << " deg tilted");
+}
+
+// `mission status` after a re-plan: its line, and the phases of the re-plan and the set-down.
+std::string status_after_replan(Booted& b) {
+  const std::string status = b.send("mission status");
+  INFO(status);
+  CHECK(status.find("\nreplan weighed ") != std::string::npos);
+  CHECK(status.find("phase replan ") != std::string::npos);
+  CHECK(status.find("phase set_down ") != std::string::npos);
+  return status;
+}
+
+}  // namespace
+
+TEST_CASE("mission: weighed over its grasp's rating, the can is set down, re-grasped with a grasp rated for it and handed over",
+          "[mission][regrasp]") {
+  // The built-in can made 1.6 kg (the model, at the 500 kg/m3 prior, weighs 0.2 kg): the grasp
+  // planned first (rated 1.36 kg) lifts it at 30 N, the weighing finds it over 1.1 times that
+  // rating, the re-plan for the weighed mass finds grasps from above rated for it, and the can
+  // goes back down where it stood before the hand takes the new grasp. Judged by the emulator's
+  // TRUE world: never fallen, set down in place, with the person at the end.
+  constexpr double kTrueKg = 1.6;
+  constexpr const char* kCanStart = "mission start 1.05 0 0.50";
+  Booted b(1, fresh_storage("mission-regrasp"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  load_scene_with(b, "builtin:can", "600", "mission-regrasp");
+  load_with_true_mass(b, kTrueKg, "mission-regrasp");
+  const magpie::Pose3 before = b.board.world().object_pose();
+  const Watched w = watch_mission(b, kCanStart);
+  INFO(w.out);
+  CHECK(b.fw.mission().state() == magpie::fw::MissionState::done);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+  CHECK_FALSE(w.fell);
+  CHECK(std::string(b.board.world().first_collision()) == "none");
+  check_set_down(before, w);
+  // Weighed twice, each within 10 % of the TRUE mass; the first over 1.1 times the rating of
+  // the grasp it was lifted by, the second under the new grasp's.
+  const auto kg = figures(w.out, "# mission weigh mass=", "mass=");
+  const auto rated = figures(w.out, "# mission weigh mass=", "grasp planned to hold ");
+  REQUIRE(kg.size() == 2);
+  REQUIRE(rated.size() == 2);
+  for (double m : kg) CHECK(std::abs(m - kTrueKg) < 0.10 * kTrueKg);
+  CHECK(kg[0] > 1.1 * rated[0]);
+  CHECK(kg[1] <= rated[1]);
+  CHECK(w.out.find("# mission replan weighed") != std::string::npos);
+  CHECK(w.out.find(": set down for the best of") != std::string::npos);
+  CHECK(w.out.find("# mission set_down") != std::string::npos);
+  // The squeeze: the gripper's 40 N while over the rating, then 30 N times the second weighing
+  // over the mass the new grasp was planned for (the first weighing), at most 40 N.
+  REQUIRE(w.lift_force.size() == 1);  // one lift: the first weighing went to the re-plan
+  const double want = std::min(40.0, 30.0 * kg[1] / kg[0]);
+  CHECK(w.lift_force[0] == Approx(want).margin(0.05 + 30.0 * 0.0005 / kg[0]));  // the printed masses' rounding
+  CHECK(w.lift_force[0] <= 40.0);
+  const auto verify_force = figures(w.out, "# mission verify held", "force=");
+  REQUIRE(verify_force.size() == 1);
+  CHECK(verify_force[0] == Approx(w.lift_force[0]).margin(1.0));
+  // The console status reports the re-plan and the phases it took.
+  const std::string status = status_after_replan(b);
+  INFO(status);
+  CHECK(status.find("weigh count=2 ") != std::string::npos);
+  // The library entry: the model planned from, the grasps re-planned for the weighed mass (every
+  // one rated for it), that mass, and the grasp the can was carried by among them.
+  magpie::fw::ObjectLibrary lib;
+  REQUIRE(lib.load(b.board.storage()).ok());
+  REQUIRE(lib.count() == 1);
+  const magpie::fw::LibraryEntry& e = lib.at(0);
+  CHECK(e.weighed);
+  CHECK(e.mass == Approx(kg[0]).margin(0.0005));
+  CHECK(static_cast<std::size_t>(e.points) == b.fw.mission().work().points());
+  auto stored = lib.load_grasps(b.board.storage(), e);
+  REQUIRE(stored.ok());
+  REQUIRE(!stored->empty());
+  for (const auto& g : *stored) CHECK(g.hold_mass >= e.mass);
+  const magpie::grasp::Grasp& held = b.fw.mission().work().motion().grasp;
+  bool among = false;
+  for (const auto& g : *stored) among = among || (g.center - held.center).norm() < 1e-6;
+  CHECK(among);
+  CHECK(final_line(b.send("library show obj1")) == "ok library entry obj1");
+
+  // The same can at the same place again: the library's grasps, rated for what it weighs, carry
+  // it without a re-plan.
+  load_with_true_mass(b, kTrueKg, "mission-regrasp-again");  // the scene shown is the can's now
+  const Watched again = watch_mission(b, kCanStart);
+  INFO(again.out);
+  CHECK(again.out.find("# mission library hit obj1") != std::string::npos);
+  CHECK(again.out.find("# mission replan") == std::string::npos);
+  CHECK(again.out.find("# mission weigh within what the grasp holds") != std::string::npos);
+  CHECK(b.fw.mission().state() == magpie::fw::MissionState::done);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+  CHECK_FALSE(again.fell);
+}
+
+TEST_CASE("mission: weighed over every grasp's rating, the box is set down where it stood and the mission ends with the reason",
+          "[mission][regrasp]") {
+  // The default box made 0.9 kg: its grasp (rated 0.59 kg) lifts it at 30 N, but no grasp of its
+  // model is rated for 0.9 kg (the best 0.62). Not carried on a grasp rated below what it weighs
+  // (at 30 N the same grasp let a 0.9 kg box slip out as the carry turned it): set back down,
+  // the arm folded, error 15 naming the weighed mass. The TRUE world: never fallen, standing
+  // where it stood.
+  constexpr double kTrueKg = 0.9;
+  Booted b(1, fresh_storage("mission-no-regrasp"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  load_with_true_mass(b, kTrueKg, "mission-no-regrasp");
+  const magpie::Pose3 before = b.board.world().object_pose();
+  const Watched w = watch_mission(b, kStart);
+  INFO(w.out);
+  CHECK(b.fw.mission().state() == magpie::fw::MissionState::failed);
+  CHECK(b.fw.mission().last_error().code == magpie::Err::infeasible);
+  CHECK(std::string(b.fw.mission().last_error().text).find("weigh: no grasp holds the weighed 0.") != std::string::npos);
+  CHECK(w.out.find("# mission failed in=set_down error:15 weigh: no grasp holds the weighed") != std::string::npos);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::resting);
+  CHECK_FALSE(w.fell);
+  CHECK(std::string(b.board.world().first_collision()) == "none");
+  check_set_down(before, w);
+  // Weighed within 10 % of the TRUE mass, held at the gripper's 40 N from then on, and the reason
+  // in the status; the hand open and the arm folded.
+  const double weighed = weighed_mass(b);
+  CHECK(std::abs(weighed - kTrueKg) < 0.10 * kTrueKg);
+  CHECK(w.lift_force.empty());  // never lifted further than the weighing's 3.3 cm
+  const std::string status = status_after_replan(b);
+  INFO(status);
+  CHECK(status.find(": set down") != std::string::npos);
+  CHECK(status.find("force=40.0N") != std::string::npos);
+  const auto g = b.board.gripper().state();
+  CHECK_FALSE(g.contact[0]);
+  CHECK_FALSE(g.contact[1]);
+  const auto a = b.board.arm().state();
+  for (int j = 0; j < magpie::kArmJoints; ++j) CHECK(std::abs(a.q[j] - b.board.desc().arm_home[j]) < 0.02);
+  CHECK(b.fw.mission().library().count() == 0);  // nothing stored for grasps that cannot hold it
+}
