@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
+#include <limits>
 
 #include "algo/nav/potential_field.hpp"
 #include "firmware/firmware.hpp"
@@ -188,7 +189,7 @@ bool Mission::arm_at(const JointVector& q) {
   const hal::ArmState a = fw_.board().arm().state();
   if (a.moving) return false;
   for (int i = 0; i < kArmJoints; ++i)
-    if (std::abs(a.q[i] - q[i]) > kArmTolerance) return false;
+    if (!(std::abs(a.q[i] - q[i]) <= kArmTolerance)) return false;  // a goal not sent (NaN) is not reached
   return true;
 }
 
@@ -305,6 +306,9 @@ void Mission::tick() {
     mark_us_ += p;
     paused_ = false;
     entered_ = false;
+    // The stop dropped the arm's target: a path being followed (lift, set-down, carry) sends its
+    // posture again (follow() sends only a goal it has not sent).
+    arm_goal_.fill(std::numeric_limits<double>::quiet_NaN());
     fw_.emit("mission resumed in=%s", mission_state_name(state_));
   }
   if (timed_out(timeout_of(state_), mission_state_name(state_))) return;
@@ -777,11 +781,11 @@ void Mission::step_capture() {
         return;
       }
       step_ = 2;
-      mark_us_ = 0;  // view index
+      view_ = 0;
       entered_ = false;
       [[fallthrough]];
     case 2: {  // move to the view
-      const int v = static_cast<int>(mark_us_);
+      const int v = view_;
       if (!entered_) {
         if (!command_arm(views.views[static_cast<std::size_t>(v)].q, "viewpoint")) return;
         entered_ = true;
@@ -803,7 +807,7 @@ void Mission::step_capture() {
     }
     case 4: {
       if (!work_.done()) return;
-      const int v = static_cast<int>(mark_us_);
+      const int v = view_;
       if (!work_.result().ok()) {
         // A dropped frame is retried; anything else (black frames, no renderer) ends it.
         if (work_.result().code() == Err::hardware && ++frame_retries_ <= kFrameRetries) {
@@ -823,7 +827,7 @@ void Mission::step_capture() {
         return;
       }
       if (v + 1 < views.count) {
-        mark_us_ = static_cast<std::uint64_t>(v + 1);
+        view_ = v + 1;
         entered_ = false;
         step_ = 2;
         track_frames();  // while the arm moves to the next viewpoint

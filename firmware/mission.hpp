@@ -136,7 +136,8 @@ class Mission {
   int step_ = 0;           // sub-step within a state (viewpoint, waypoint, phase)
   int path_step_ = 0;      // postures of the state's path reached (follow)
   int route_step_ = 0;     // route waypoints passed (drive_route)
-  std::uint64_t mark_us_ = 0;
+  std::uint64_t mark_us_ = 0;  // a state's time mark (shifted by pauses)
+  int view_ = 0;               // capture: the viewpoint being taken
   JointVector arm_goal_{};
   std::uint64_t arm_goal_settle_us_ = 0;
   int frame_retries_ = 0;

@@ -616,11 +616,15 @@ struct Watched {
   std::vector<double> lift_force;  // the emulated gripper's commanded squeeze as each lift began [N]
 };
 
-Watched watch_mission(Booted& b, const char* start) {
+// estop_in_set_down: an emergency stop 0.3 s into the set-down (the arm stops with the object in
+// the hand), resumed 2 s later.
+Watched watch_mission(Booted& b, const char* start, bool estop_in_set_down = false) {
   using magpie::fw::MissionState;
   Watched w;
   w.out = b.send(start);
   bool in_set_down = false;
+  std::uint64_t set_down_us = 0;
+  int presses = 0;
   MissionState last = MissionState::idle;
   for (int i = 0; i < kMissionTicks && !b.fw.mission().finished(); ++i) {
     b.fw.tick();
@@ -629,7 +633,11 @@ Watched watch_mission(Booted& b, const char* start) {
     if (s == MissionState::lift && last != MissionState::lift) w.lift_force.push_back(b.board.emu_gripper().commanded_force());
     last = s;
     if (s == MissionState::set_down) {
+      const std::uint64_t t = b.board.clock().now_us();
+      if (!in_set_down) set_down_us = t;
       in_set_down = true;
+      if (estop_in_set_down && presses == 0 && t - set_down_us >= 300000) b.port.push("!"), ++presses;
+      if (estop_in_set_down && presses == 1 && t - set_down_us >= 2300000) b.port.push("~"), ++presses;
     } else if (in_set_down && !w.set_down) {  // the hand has left it (stow, or the mission ended)
       w.set_down = true;
       w.after_set_down = b.board.world().object_pose();
@@ -793,8 +801,12 @@ TEST_CASE("mission: weighed over every grasp's rating, the box is set down where
   REQUIRE(b.boot(why));
   load_with_true_mass(b, kTrueKg, "mission-no-regrasp");
   const magpie::Pose3 before = b.board.world().object_pose();
-  const Watched w = watch_mission(b, kStart);
+  // An emergency stop during the set-down, with the box in the hand 3.3 cm up, and a resume: the
+  // set-down goes on from where the arm stopped.
+  const Watched w = watch_mission(b, kStart, true);
   INFO(w.out);
+  CHECK(w.out.find("# mission paused in=set_down") != std::string::npos);
+  CHECK(w.out.find("# mission resumed in=set_down") != std::string::npos);
   CHECK(b.fw.mission().state() == magpie::fw::MissionState::failed);
   CHECK(b.fw.mission().last_error().code == magpie::Err::infeasible);
   CHECK(std::string(b.fw.mission().last_error().text).find("weigh: no grasp holds the weighed 0.") != std::string::npos);
@@ -818,4 +830,37 @@ TEST_CASE("mission: weighed over every grasp's rating, the box is set down where
   const auto a = b.board.arm().state();
   for (int j = 0; j < magpie::kArmJoints; ++j) CHECK(std::abs(a.q[j] - b.board.desc().arm_home[j]) < 0.02);
   CHECK(b.fw.mission().library().count() == 0);  // nothing stored for grasps that cannot hold it
+}
+
+TEST_CASE("mission: an emergency stop during the capture and a resume, and the box still reaches the person", "[mission]") {
+  // The resume shifted every time mark by the pause, the capture's viewpoint index with it
+  // (2000005 of 80 after a 2 s stop): `magpie run` crashed on a stop in the far leg.
+  Booted b(1, fresh_storage("mission-estop-capture"));
+  std::string why;
+  REQUIRE(b.boot(why));
+  b.send(kStart);
+  auto run_for = [&](double seconds) {
+    const std::uint64_t until = b.board.clock().now_us() + static_cast<std::uint64_t>(seconds * 1e6);
+    while (b.board.clock().now_us() < until) b.fw.tick();
+  };
+  for (int i = 0; i < kMissionTicks && b.fw.mission().state() != magpie::fw::MissionState::capture; ++i) b.fw.tick();
+  REQUIRE(b.fw.mission().state() == magpie::fw::MissionState::capture);
+  run_for(5.0);  // a few viewpoints in
+  b.port.push("!");
+  run_for(2.0);
+  b.port.push("~");
+  const std::string out = b.port.take_output() + b.send("mission wait 1800", kMissionTicks);
+  INFO(out);
+  CHECK(out.find("# mission paused in=capture") != std::string::npos);
+  CHECK(out.find("# mission resumed in=capture") != std::string::npos);
+  // Every viewpoint of the leg taken (with the index shifted, the rest of the leg was skipped when
+  // the stop came while a frame was being taken, and the arm sent to garbage when it came while
+  // the arm moved).
+  const auto views = figures(out, "# mission capture_plan leg=0 ", "views=");
+  const auto frames = figures(out, "# mission capture leg=0 ", "frames=");
+  REQUIRE(views.size() == 1);
+  REQUIRE(frames.size() == 1);
+  CHECK(frames[0] == views[0]);
+  CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
 }
