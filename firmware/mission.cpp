@@ -616,13 +616,9 @@ void Mission::decide_on_weight() {
   // Squeezed harder for a heavier object than planned, in proportion, up to the gripper's limit.
   weigh_.force = kGripForce;
   if (weigh_.model_mass > 0 && kg > weigh_.model_mass) weigh_.force = std::min(max_force, kGripForce * kg / weigh_.model_mass);
-  (void)b.gripper().command(0, weigh_.force);  // from the full force it was lifted at
   const bool over = weigh_.hold_mass > 0 && kg > weigh_.hold_mass * (1 + kWeighMargin);
-  if (over) {
-    // Held firmly meanwhile (re-planned, or set back down).
-    weigh_.force = max_force;
-    (void)b.gripper().command(0, weigh_.force);
-  }
+  if (over) weigh_.force = max_force;  // while it is re-planned for, or set back down
+  (void)b.gripper().command(0, weigh_.force);  // from the full force it was lifted at
   if (over && !replanned_) {
     replanned_ = true;
     std::snprintf(weigh_.note, sizeof weigh_.note, "over the grasp's %.3f kg: re-planning for %.3f kg", weigh_.hold_mass, kg);
@@ -639,7 +635,6 @@ void Mission::decide_on_weight() {
                                   weigh_.hold_mass));
     return;
   }
-  if (weigh_.force != kGripForce) (void)b.gripper().command(0, weigh_.force);
   std::snprintf(weigh_.note, sizeof weigh_.note, "within what the grasp holds, squeezing at %.0f N", weigh_.force);
   fw_.emit("mission weigh %s", weigh_.note);
   continue_lift();

@@ -712,7 +712,7 @@ std::string status_after_replan(Booted& b) {
 TEST_CASE("mission: weighed over its grasp's rating, the can is set down, re-grasped with a grasp rated for it and handed over",
           "[mission][regrasp]") {
   // The built-in can made 1.6 kg (the model, at the 500 kg/m3 prior, weighs 0.2 kg): the grasp
-  // planned first (rated 1.36 kg) lifts it at 30 N, the weighing finds it over 1.1 times that
+  // planned first (rated 1.36 kg) lifts it at 40 N, the weighing finds it over 1.1 times that
   // rating, the re-plan for the weighed mass finds grasps from above rated for it, and the can
   // goes back down where it stood before the hand takes the new grasp. Judged by the emulator's
   // TRUE world: never fallen, set down in place, with the person at the end.
@@ -790,7 +790,7 @@ TEST_CASE("mission: weighed over its grasp's rating, the can is set down, re-gra
 
 TEST_CASE("mission: weighed over every grasp's rating, the box is set down where it stood and the mission ends with the reason",
           "[mission][regrasp]") {
-  // The default box made 0.9 kg: its grasp (rated 0.59 kg) lifts it at 30 N, but no grasp of its
+  // The default box made 0.9 kg: its grasp (rated 0.59 kg) lifts it at 40 N, but no grasp of its
   // model is rated for 0.9 kg (the best 0.62). Not carried on a grasp rated below what it weighs
   // (at 30 N the same grasp let a 0.9 kg box slip out as the carry turned it): set back down,
   // the arm folded, error 15 naming the weighed mass. The TRUE world: never fallen, standing
