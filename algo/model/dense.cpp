@@ -102,13 +102,7 @@ DensePair::DensePair(const DensePairInput& in, const Intrinsics& K, const DenseP
     edge_opposite_.reserve(3 * tris_.size());
     for (const cv::Vec6f& t : tris_) {
       int id[3];
-      bool real = true;
-      for (int k = 0; k < 3 && real; ++k) {
-        auto it = index_.find(cv::Point2f(t[2 * k], t[2 * k + 1]));
-        real = it != index_.end();
-        if (real) id[k] = it->second;
-      }
-      if (!real) continue;
+      if (!corner_ids(t, id)) continue;
       for (int k = 0; k < 3; ++k) edge_opposite_.emplace_back(edge_key(id[k], id[(k + 1) % 3]), id[(k + 2) % 3]);
     }
     std::sort(edge_opposite_.begin(), edge_opposite_.end());
@@ -122,6 +116,35 @@ DensePair::DensePair(const DensePairInput& in, const Intrinsics& K, const DenseP
   Kinv << 1 / K.fx, 0, -K.cx / K.fx, 0, 1 / K.fy, -K.cy / K.fy, 0, 0, 1;
   F_ = Kinv.transpose() * tx * Rr * Kinv;
   Ca_ = camera_centre(in.ca);
+  if (p.vouch_share > 0 && p.curve_vouched) {
+    // Every ordinary triangle's normal (the fill's edge and grazing limits), for the corners'.
+    tri_ids_.assign(tris_.size(), {-1, -1, -1});
+    tri_n_.assign(tris_.size(), Vec3::Zero());
+    corner_tris_.reserve(3 * tris_.size());
+    for (std::size_t ti = 0; ti < tris_.size(); ++ti) {
+      int id[3];
+      if (!corner_ids(tris_[ti], id)) continue;
+      tri_ids_[ti] = {id[0], id[1], id[2]};
+      for (int k = 0; k < 3; ++k) corner_tris_.emplace_back(id[k], static_cast<int>(ti));
+      const cv::Vec6f& t = tris_[ti];
+      double edge_px = 0, edge_m = 0;
+      for (int k = 0; k < 3; ++k) {
+        const int j = (k + 1) % 3;
+        edge_px = std::max(edge_px, std::hypot(double(t[2 * k] - t[2 * j]), double(t[2 * k + 1] - t[2 * j + 1])));
+        edge_m = std::max(edge_m, (in.X[static_cast<std::size_t>(id[k])] - in.X[static_cast<std::size_t>(id[j])]).norm());
+      }
+      if (edge_px > p.max_edge_px || edge_m > p.max_edge_m) continue;
+      const Vec3& X0 = in.X[static_cast<std::size_t>(id[0])];
+      Vec3 n = (in.X[static_cast<std::size_t>(id[1])] - X0).cross(in.X[static_cast<std::size_t>(id[2])] - X0);
+      if (n.norm() < 1e-15) continue;
+      n.normalize();
+      const Vec3 view = (Ca_ - X0).normalized();
+      if (n.dot(view) < 0) n = -n;
+      if (angle_between_deg(n, view) > p.max_grazing_deg) continue;
+      tri_n_[ti] = n;
+    }
+    std::sort(corner_tris_.begin(), corner_tris_.end());
+  }
   const int W = 2 * p.half_window + 1;
   tpl_.resize(static_cast<std::size_t>(W * W));
   ofs_x_.resize(tpl_.size());
@@ -146,7 +169,7 @@ StepState DensePair::step(const Budget& budget, std::pmr::vector<pc::OrientedPoi
       // holds several hundred pixels to match).
       const long pixels0 = st.pixels;
       for (int k = 0; k < 8 && next_ < tris_.size() && st.pixels - pixels0 < 600; ++k) {
-        fill_triangle(tris_[next_++], out, st);
+        fill_triangle(next_++, out, st);
         if (st.full) {
           next_ = tris_.size();
           break;
@@ -160,6 +183,89 @@ StepState DensePair::step(const Budget& budget, std::pmr::vector<pc::OrientedPoi
     return StepState::failed;
   }
   return next_ < tris_.size() ? StepState::running : StepState::done;
+}
+
+bool DensePair::corner_ids(const cv::Vec6f& t, int id[3]) const {
+  for (int k = 0; k < 3; ++k) {
+    auto it = index_.find(cv::Point2f(t[2 * k], t[2 * k + 1]));
+    if (it == index_.end()) return false;
+    id[k] = it->second;
+  }
+  return true;
+}
+
+void DensePair::make_patch(const int id[3], const Vec3& n, Patch& c) const {
+  c.curved = false;
+  const Vec3* P[3] = {&in_.X[static_cast<std::size_t>(id[0])], &in_.X[static_cast<std::size_t>(id[1])],
+                      &in_.X[static_cast<std::size_t>(id[2])]};
+  c.X0 = *P[0];
+  c.e1 = *P[1] - *P[0];
+  c.e2 = *P[2] - *P[0];
+  c.n = n;
+  c.d00 = c.e1.dot(c.e1);
+  c.d01 = c.e1.dot(c.e2);
+  c.d11 = c.e2.dot(c.e2);
+  c.den = c.d00 * c.d11 - c.d01 * c.d01;
+  if (!(c.den > 1e-24) || corner_tris_.empty()) return;
+  const double cos_max = std::cos(deg2rad(p_.curve_max_deg));
+  for (int k = 0; k < 3; ++k) {
+    Vec3 s = Vec3::Zero();
+    int count = 0;
+    auto it = std::lower_bound(corner_tris_.begin(), corner_tris_.end(), std::pair<int, int>(id[k], -1));
+    for (; it != corner_tris_.end() && it->first == id[k]; ++it) {
+      const Vec3& m = tri_n_[static_cast<std::size_t>(it->second)];
+      if (m.squaredNorm() == 0 || m.dot(n) < cos_max) continue;
+      // Weighted by the triangle's angle at the corner.
+      const std::array<int, 3>& t = tri_ids_[static_cast<std::size_t>(it->second)];
+      int o[2], no = 0;
+      for (int j = 0; j < 3; ++j)
+        if (t[static_cast<std::size_t>(j)] != id[k] && no < 2) o[no++] = t[static_cast<std::size_t>(j)];
+      if (no < 2) continue;
+      const Vec3 u = in_.X[static_cast<std::size_t>(o[0])] - *P[k], v = in_.X[static_cast<std::size_t>(o[1])] - *P[k];
+      s += std::atan2(u.cross(v).norm(), u.dot(v)) * m;
+      ++count;
+    }
+    if (count < p_.curve_min_tris || s.norm() < 1e-12) return;
+    c.vn[k] = s.normalized();
+  }
+  for (int e = 0; e < 3; ++e) {
+    const int j = (e + 1) % 3;
+    const Vec3 d = *P[j] - *P[e];
+    c.k[e] = (c.vn[j] - c.vn[e]).dot(d);
+    if (std::abs(c.k[e]) / 8 > p_.curve_max_rise * d.norm()) return;
+  }
+  c.curved = true;
+}
+
+double DensePair::patch_rise(const Patch& c, const Vec3& Y, double l[3]) const {
+  const Vec3 w = Y - c.X0;
+  const double b1 = c.e1.dot(w), b2 = c.e2.dot(w);
+  double u = std::clamp((c.d11 * b1 - c.d01 * b2) / c.den, 0.0, 1.0);
+  double v = std::clamp((c.d00 * b2 - c.d01 * b1) / c.den, 0.0, 1.0);
+  if (u + v > 1) {
+    const double s = u + v;
+    u /= s;
+    v /= s;
+  }
+  l[0] = 1 - u - v;
+  l[1] = u;
+  l[2] = v;
+  return 0.5 * (l[0] * l[1] * c.k[0] + l[1] * l[2] * c.k[1] + l[2] * l[0] * c.k[2]);
+}
+
+Vec3 DensePair::onto_patch(const Patch& c, const Vec3& X, Vec3& normal) const {
+  const Vec3 r = (X - Ca_).normalized();
+  const double nr = c.n.dot(r);
+  double l[3];
+  Vec3 Y = X;
+  // The rise depends on where along the ray the point lands: a few fixed-point steps (the
+  // ray is within max_grazing_deg of the normal, the rise varies slowly across the triangle).
+  if (std::abs(nr) > 1e-3)
+    for (int it = 0; it < 3; ++it) Y = Ca_ + ((patch_rise(c, Y, l) + c.n.dot(c.X0 - Ca_)) / nr) * r;
+  patch_rise(c, Y, l);
+  normal = (l[0] * c.vn[0] + l[1] * c.vn[1] + l[2] * c.vn[2]).normalized();
+  if (!(normal.dot(c.n) > 0)) normal = c.n;
+  return Y;
 }
 
 bool DensePair::flat_neighbourhood(const int id[3], const Vec3& n, const Vec3& X0) const {
@@ -176,7 +282,8 @@ bool DensePair::flat_neighbourhood(const int id[3], const Vec3& n, const Vec3& X
   return neighbours >= 2;
 }
 
-void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st) {
+void DensePair::fill_triangle(std::size_t ti, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st) {
+  const cv::Vec6f& t = tris_[ti];
   const cv::Mat& ga = in_.a->gray;
   const cv::Mat& gb = in_.b->gray;
   const int h = p_.half_window, W = 2 * h + 1, S = p_.search_px;
@@ -185,16 +292,7 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
   const BaCamera* cams[2] = {&in_.ca, &in_.cb};
     cv::Point2f v[3] = {{t[0], t[1]}, {t[2], t[3]}, {t[4], t[5]}};
     int id[3];
-    bool real = true;
-    for (int k = 0; k < 3; ++k) {
-      auto it = index_.find(v[k]);
-      if (it == index_.end()) {
-        real = false;
-        break;
-      }
-      id[k] = it->second;
-    }
-    if (!real) return;
+    if (!corner_ids(t, id)) return;
     bool proj = false;  // a corner placed by projection, not tracked (counted apart)
     if (!in_.projected.empty())
       for (int k = 0; k < 3; ++k) proj |= in_.projected[static_cast<std::size_t>(id[k])] != 0;
@@ -222,6 +320,9 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
     st.flat_used += is_long;
     st.projected_used += proj;
     const long acc0 = st.accepted;
+    Patch patch;
+    if (p_.curve_vouched && p_.vouch_share > 0) make_patch(id, n, patch);
+    const bool curve_test = patch.curved && p_.curve_test;
     long tested = 0;  // pixels with texture enough to match
     plain_.clear();
 
@@ -317,7 +418,9 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
         Vec3 X;
         if (!triangulate_two(rays, cams, X)) continue;
         double depth = (in_.ca.R * X + in_.ca.t).z();
-        if (depth <= 0 || std::abs(n.dot(X - X0)) > p_.plane_tol * depth) {
+        double bary[3];
+        const double rise = curve_test ? patch_rise(patch, X, bary) : 0.0;
+        if (depth <= 0 || std::abs(n.dot(X - X0) - rise) > p_.plane_tol * depth) {
           ++st.rej_plane;
           continue;
         }
@@ -338,8 +441,11 @@ void DensePair::fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedP
       if (!triangulate_two(rays, cams, X)) continue;
       const double depth = (in_.ca.R * X + in_.ca.t).z();
       if (depth <= 0 || std::abs(n.dot(X - X0)) > p_.plane_tol * depth) continue;
-      if (!emit(px.x, px.y, X, n, out, st)) return;
+      Vec3 nc = n;
+      if (patch.curved) X = onto_patch(patch, X, nc);
+      if (!emit(px.x, px.y, X, p_.curve_normals ? nc : n, out, st)) return;
       ++st.vouched;
+      st.vouched_curved += patch.curved;
     }
 }
 

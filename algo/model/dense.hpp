@@ -9,6 +9,7 @@
 // window lacks texture, NCC is low (photo-consistency), the best match sits at the edge of the
 // search, or the point leaves its triangle's plane.
 #pragma once
+#include <array>
 #include <cstdint>
 #include <memory_resource>
 #include <unordered_map>
@@ -61,6 +62,27 @@ struct DenseParams {
   double vouch_share = 0;
   int vouch_min = 4;
   int vouch_every = 1;
+  // Vouched pixels on a curved patch instead of the triangle's plane: a triangle is a chord of
+  // a curved surface (on the banana, radius about 18 mm, a 2 cm triangle's middle lies about
+  // 3 mm inside it). Each corner gets a normal, the angle-weighted mean of the normals of this
+  // pair's triangles about it that face within curve_max_deg of this one (at least
+  // curve_min_tris of them); the patch through the three corners is the quadratic one whose
+  // rise over each edge matches its corners' normals (a circular arc's sagitta: at barycentric
+  // l it rises 1/2 sum over edges ij of l_i l_j (n_j - n_i) . (X_j - X_i) along the triangle's
+  // normal), and a vouched pixel is placed where its ray meets it. A corner without a normal,
+  // or an edge rising more than curve_max_rise of its length at its middle (a corner's normal
+  // off: a rim over the desk), leaves the triangle flat. Off in the firmware: on the banana at
+  // 60 views its vouched points on curved patches came 4.78 -> 3.27 mm nearer at the 90th
+  // percentile, but the model's p90 did not follow (3.62 -> 3.71 mm; README, Benchmarks).
+  bool curve_vouched = false;
+  double curve_max_deg = 70;
+  int curve_min_tris = 3;
+  double curve_max_rise = 0.2;
+  // Vouched pixels of a curved patch take its normal there (the corners' normals interpolated),
+  // not the triangle's.
+  bool curve_normals = false;
+  // The plane test of matched pixels measures the distance to the curved patch instead.
+  bool curve_test = false;
   double max_grazing_deg = 78; // triangle normal vs viewing ray
   double plane_tol = 0.004;    // point-to-triangle-plane distance, in units of depth
 };
@@ -88,6 +110,7 @@ struct DenseStats {
   long pixels = 0, accepted = 0;
   long rej_texture = 0, rej_ncc = 0, rej_edge = 0, rej_plane = 0;
   long vouched = 0;  // plain pixels accepted on their triangle's word (DenseParams::vouch_share)
+  long vouched_curved = 0;  // of those, placed on a curved patch (DenseParams::curve_vouched)
   // Of those, triangles with a corner projected (DensePairInput::projected) and their points.
   int projected_used = 0;
   long projected_accepted = 0;
@@ -104,8 +127,25 @@ class DensePair {
   const Error& error() const { return error_; }
 
  private:
-  void fill_triangle(const cv::Vec6f& t, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st);
+  void fill_triangle(std::size_t ti, std::pmr::vector<pc::OrientedPoint>& out, DenseStats& st);
+  // The quadratic patch over a triangle (DenseParams::curve_vouched): its corners, the
+  // barycentric frame of its plane, each edge's curvature term and the corners' normals.
+  struct Patch {
+    bool curved = false;
+    Vec3 X0 = Vec3::Zero(), e1 = Vec3::Zero(), e2 = Vec3::Zero(), n = Vec3::UnitZ();
+    double d00 = 0, d01 = 0, d11 = 0, den = 1;
+    double k[3] = {0, 0, 0};  // edges 01, 12, 20: (n_j - n_i) . (X_j - X_i)
+    Vec3 vn[3];
+  };
+  void make_patch(const int id[3], const Vec3& n, Patch& c) const;
+  // The patch's rise over its plane above the plane point nearest Y, and that point's
+  // barycentric coordinates (clamped into the triangle).
+  double patch_rise(const Patch& c, const Vec3& Y, double l[3]) const;
+  // X on the triangle's plane moved along its ray from view a onto the patch; its normal there.
+  Vec3 onto_patch(const Patch& c, const Vec3& X, Vec3& normal) const;
   bool flat_neighbourhood(const int id[3], const Vec3& n, const Vec3& X0) const;
+  // The feature ids of a Delaunay triangle's corners; false for one on Subdiv2D's outer frame.
+  bool corner_ids(const cv::Vec6f& t, int id[3]) const;
   // Pixel (x, y) of view a carried into b by the triangle's affine map A and moved onto its
   // epipolar line l (normalised); false when the line is degenerate.
   bool predict_on_epipolar(const cv::Matx23d& A, int x, int y, Vec3& l, Vec2& q) const;
@@ -125,6 +165,11 @@ class DensePair {
   // Per Delaunay edge (its two corner ids packed, smaller first), the third corner of each
   // triangle on it; sorted by edge (flat_neighbourhood looks them up).
   std::vector<std::pair<std::uint64_t, int>> edge_opposite_;
+  // Curved patches: per triangle of tris_, its corner ids and normal towards view a (zero: a
+  // triangle the fill would not use), and (corner id, triangle) sorted by corner.
+  std::vector<std::array<int, 3>> tri_ids_;
+  std::vector<Vec3> tri_n_;
+  std::vector<std::pair<int, int>> corner_tris_;
   std::size_t next_ = 0;
   Mat3 F_;
   Vec3 Ca_;

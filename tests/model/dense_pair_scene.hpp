@@ -39,10 +39,26 @@ inline void add_corner(DensePairInput& in, const Vec3& X) {
   in.X.push_back(X);
 }
 
-// The plane z = 0 seen by camera c: grey level tex(x, y) plus Gaussian noise of `noise` grey
-// levels from `rng` (the colour image carries the same grey).
-template <class Texture>
-Frame render_plane(const BaCamera& c, Texture tex, double noise, cv::RNG& rng) {
+// Whether (x, y) lies in the middle of its 2 cm grid cell, within `half` of a cell of the
+// middle along both axes (0.25: the middle centimetre).
+inline bool in_blank_square(double x, double y, double half = 0.25) {
+  auto middle = [half](double v) {
+    const double f = v / 0.02 - std::floor(v / 0.02);
+    return std::abs(f - 0.5) < half;
+  };
+  return middle(x) && middle(y);
+}
+// A texture with a blank square in the middle of every 2 cm cell.
+inline double patchy(double x, double y, double half = 0.25) {
+  if (in_blank_square(x, y, half)) return 128;
+  return 128 + 30 * std::sin(x * 900) * std::cos(y * 700) + 20 * std::sin((x + 2 * y) * 1300);
+}
+
+// What camera c sees: grey level grey(o, d) of the ray from its centre o along world
+// direction d (any length) plus Gaussian noise of `noise` grey levels from `rng` (the colour
+// image carries the same grey).
+template <class Grey>
+Frame render_view(const BaCamera& c, Grey grey, double noise, cv::RNG& rng) {
   Frame f;
   f.gray.create(480, 640, CV_8UC1);
   f.rgb.create(480, 640, CV_8UC3);
@@ -50,13 +66,24 @@ Frame render_plane(const BaCamera& c, Texture tex, double noise, cv::RNG& rng) {
   for (int v = 0; v < 480; ++v)
     for (int u = 0; u < 640; ++u) {
       const Vec3 d = c.R.transpose() * pixel_ray(kSceneK, u, v);
-      const Vec3 p = o - (o.z() / d.z()) * d;
-      const double g = tex(p.x(), p.y()) + noise * rng.gaussian(1.0);
+      const double g = grey(o, d) + noise * rng.gaussian(1.0);
       const auto q = static_cast<std::uint8_t>(std::clamp(std::round(g), 0.0, 255.0));
       f.gray.at<std::uint8_t>(v, u) = q;
       f.rgb.at<cv::Vec3b>(v, u) = cv::Vec3b(q, q, q);
     }
   return f;
+}
+
+// The plane z = 0 seen by camera c: grey level tex(x, y) plus noise.
+template <class Texture>
+Frame render_plane(const BaCamera& c, Texture tex, double noise, cv::RNG& rng) {
+  return render_view(
+      c,
+      [&tex](const Vec3& o, const Vec3& d) {
+        const Vec3 p = o - (o.z() / d.z()) * d;
+        return tex(p.x(), p.y());
+      },
+      noise, rng);
 }
 
 // The plane pair: two cameras 0.26 m out and 0.15 m up, 3 cm apart (a close pair of the

@@ -21,18 +21,9 @@ namespace {
 
 constexpr double kNoise = 1.4;
 
-// The middle centimetre of every 2 cm grid cell (the corners are the grid's points).
-bool in_blank_square(double x, double y) {
-  auto middle = [](double v) {
-    const double f = v / 0.02 - std::floor(v / 0.02);
-    return std::abs(f - 0.5) < 0.25;
-  };
-  return middle(x) && middle(y);
-}
-double patchy(double x, double y) {
-  if (in_blank_square(x, y)) return 128;
-  return 128 + 30 * std::sin(x * 900) * std::cos(y * 700) + 20 * std::sin((x + 2 * y) * 1300);
-}
+// The middle centimetre of every 2 cm grid cell blank (the corners are the grid's points).
+using dense_scene::in_blank_square;
+double patchy(double x, double y) { return dense_scene::patchy(x, y); }
 double blank(double, double) { return 128; }
 
 // The pair over the plane, vouching with the given share; shift_px moves the corners in b.
