@@ -230,6 +230,25 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   mc.expand.weak_seeds = true;
   mc.expand.drop_unverified = true;
   mc.expand.plain_generations = 4;
+  // Last, every normal fitted again over the finished model: the least-spread axis of the points
+  // in the 3x3x3 block of 4 mm cells about the point's cell (model/normal_pass.hpp). The refit
+  // before the expansion left 5341 of the banana's 13422 points at 60 views with their dense
+  // triangle's normal (a chord's) and the expansion's points carry their seed's.
+  // bench_model_rendered, side by side with it off: see the README (banana at 60 views,
+  // median normal error 16.8 -> 10.3 degrees at seed 1, 15.9 -> 10.3 at seed 2; positions and
+  // coverage unchanged, point for point).
+  // Not taken, measured on the banana at 60 views (p90 mm, seed 1 / seed 2): vouched pixels
+  // on curved patches through the corners' normals instead of their triangle's plane
+  // (DenseParams::curve_vouched, with their normals and the curved plane test) 3.62 -> 3.51 /
+  // 3.32 -> 3.38; the same with 3 plain expansion steps instead of 4: 3.23 / 3.14; the pass run
+  // before the expansion too (its seeds' normals): 3.64 / 3.29.
+  // Missions: the default box 24 of 24 seeds as expected; YCB at seed 1 5 of 7 against 6: the
+  // banana then plans another best grasp (F 2.221 -> 2.118: approach 26 degrees off vertical
+  // instead of 10, closing axis 16 degrees down instead of 7) whose finger meets the true banana
+  // on the approach (error 11, arm collision). The model's points are the same, so the planner's
+  // collision check passed on a model that lacks what the finger hits (the banana's underside by
+  // the desk); at most 30 degrees of turn per normal (max_turn_deg) plans the same grasp.
+  mc.normals.enabled = true;
   // An untextured object is no texture, however many points it leaves: of the points standing
   // on the desk at the object after segmentation, at least 12 % must show texture in two
   // directions in their most frontal view (model/object_texture.hpp). bench_model_rendered,

@@ -15,6 +15,7 @@ add_library(magpie_algo_model STATIC
   layer_check.cpp
   point_refine.cpp
   expand.cpp
+  normal_pass.cpp
   object_texture.cpp
   model_job.cpp
   model_output.cpp)

@@ -1,5 +1,7 @@
 #include "algo/model/layer_check.hpp"
 
+#include "algo/model/cell_key.hpp"
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -7,33 +9,12 @@
 namespace magpie::model {
 namespace {
 
-constexpr std::uint64_t kAxisMask = 0x1fffff;          // 21 bits per axis: 4 km of 2 mm cells
-constexpr std::uint64_t kOccupied = 1ull << 63;        // keys of real cells are never 0
-
-std::uint64_t pack(std::int64_t x, std::int64_t y, std::int64_t z) {
-  return kOccupied | ((static_cast<std::uint64_t>(x) & kAxisMask) << 42) |
-         ((static_cast<std::uint64_t>(y) & kAxisMask) << 21) | (static_cast<std::uint64_t>(z) & kAxisMask);
-}
-
-std::uint64_t hash(std::uint64_t k) {  // splitmix64's finaliser: neighbouring cells spread out
-  k ^= k >> 30;
-  k *= 0xbf58476d1ce4e5b9ull;
-  k ^= k >> 27;
-  k *= 0x94d049bb133111ebull;
-  return k ^ (k >> 31);
-}
+using cells::hash;
+using cells::pack;
+using cells::unpack;
 
 Vec3 pos(const pc::OrientedPoint& q) { return Vec3(q.x, q.y, q.z); }
 Vec3 nrm(const pc::OrientedPoint& q) { return Vec3(q.nx, q.ny, q.nz); }
-
-// The cell's integer coordinates back from its key (sign-extended 21-bit fields).
-void unpack(std::uint64_t key, std::int64_t& cx, std::int64_t& cy, std::int64_t& cz) {
-  auto field = [&](int shift) {
-    const std::int64_t v = static_cast<std::int64_t>((key >> shift) & kAxisMask);
-    return v >= (1 << 20) ? v - (1 << 21) : v;
-  };
-  cx = field(42), cy = field(21), cz = field(0);
-}
 
 }  // namespace
 
@@ -51,10 +32,7 @@ LayerCheck::LayerCheck(std::span<const pc::OrientedPoint> pts, const LayerCheckP
   mask_ = cap - 1;
 }
 
-std::uint64_t LayerCheck::key_of(const Vec3& x) const {
-  return pack(static_cast<std::int64_t>(std::floor(x.x() / p_.cell)), static_cast<std::int64_t>(std::floor(x.y() / p_.cell)),
-              static_cast<std::int64_t>(std::floor(x.z() / p_.cell)));
-}
+std::uint64_t LayerCheck::key_of(const Vec3& x) const { return cells::key_of(x, p_.cell); }
 
 std::size_t LayerCheck::find(std::uint64_t key) const {
   for (std::uint64_t h = hash(key) & mask_;; h = (h + 1) & mask_) {

@@ -266,6 +266,13 @@ void ModelJob::unit(const Budget& budget) {
       return;
     }
     case Stage::dense: {
+      if (normal_pass_) {
+        if (normal_pass_->step(budget) == StepState::running) return;
+        sum_.normals = normal_pass_->stats();
+        normal_pass_.reset();
+        stage_ = Stage::done;
+        return;
+      }
       if (expander_) {
         if (expander_->step(budget) == StepState::running) return;
         sum_.expand = expander_->stats();
@@ -274,7 +281,7 @@ void ModelJob::unit(const Budget& budget) {
         expand_views_.clear();
         expanded_ = true;
         if (cfg_.expand.refine_after && sum_.expand.textured + sum_.expand.plain > 0) refiner_.emplace(points_, cfg_.refine, &mr_);
-        else stage_ = Stage::done;
+        else finish_model();
         return;
       }
       if (refiner_) {
@@ -283,7 +290,7 @@ void ModelJob::unit(const Budget& budget) {
         sum_.dense_points = static_cast<long>(points_.size());
         refiner_.reset();
         if (cfg_.expand.enabled && !expanded_) return start_expand();
-        stage_ = Stage::done;
+        finish_model();
         return;
       }
       if (!dense_in_ && todo_next_ >= todo_.size()) {
@@ -533,6 +540,11 @@ void ModelJob::load_kept_views() {
     if (!fr) return fail(fr.error());
     expand_views_.push_back({std::move(*fr), S.camera(f)});
   }
+}
+
+void ModelJob::finish_model() {
+  if (cfg_.normals.enabled) normal_pass_.emplace(points_, cfg_.normals, &mr_);
+  else stage_ = Stage::done;
 }
 
 void ModelJob::start_expand() {

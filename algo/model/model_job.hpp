@@ -29,6 +29,7 @@
 #include "algo/model/desk_segment.hpp"
 #include "algo/model/expand.hpp"
 #include "algo/model/frame_source.hpp"
+#include "algo/model/normal_pass.hpp"
 #include "algo/model/object_texture.hpp"
 #include "algo/model/pair_matcher.hpp"
 #include "algo/model/point_refine.hpp"
@@ -50,6 +51,8 @@ struct ModelConfig {
   // With crop, after the refit: the model grows from its points into the surface the kept views
   // see but no dense triangle filled (expand.hpp).
   ExpandParams expand;
+  // With crop, last: every normal fitted again over the finished model (normal_pass.hpp).
+  NormalPassParams normals;
   int match_window = 3;         // sequential frames: descriptor-match each with the next `match_window`
                                 // unordered frames (tracker.sequential false): each frame with
                                 // its `retrieval_partners` most similar frames (coarse_similarity)
@@ -168,6 +171,7 @@ struct ModelSummary {
   PointRefineStats refine;
   ExpandStats expand;
   PointRefineStats refine_after_expand;  // ExpandParams::refine_after
+  NormalPassStats normals;
 };
 
 class ModelJob {
@@ -263,6 +267,8 @@ class ModelJob {
   std::optional<PatchExpander> expander_;
   void start_expand();
   bool expanded_ = false;
+  std::optional<NormalPass> normal_pass_;
+  void finish_model();  // the normal pass, if any, else done
   // The frame being tracked and the pair being matched (their units resume across steps).
   std::optional<Frame> track_frame_;
   std::optional<PairMatchJob> match_job_;

@@ -17,7 +17,7 @@
 // BENCH_PLAIN_ROW=1 adds the untextured built-in box as a table row (its model judged like the
 // others' when it is not refused);
 // BENCH_DUMP=FILE writes each model point (x y height-above-desk nx ny nz distance-to-truth r g b,
-// outside (1) or inside (-1) the true surface, normal error in degrees).
+// outside (1) or inside (-1) the true surface, normal error in degrees, the true normal).
 #include <opencv2/core.hpp>
 
 #include <cstdio>
@@ -82,6 +82,17 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_VOUCH_SHARE")) c.dense.vouch_share = std::atof(e);
   if (const char* e = std::getenv("BENCH_VOUCH_MIN")) c.dense.vouch_min = std::atoi(e);
   if (const char* e = std::getenv("BENCH_VOUCH_EVERY")) c.dense.vouch_every = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_CURVE_VOUCHED")) c.dense.curve_vouched = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_CURVE_MAX_DEG")) c.dense.curve_max_deg = std::atof(e);
+  if (const char* e = std::getenv("BENCH_CURVE_MIN_TRIS")) c.dense.curve_min_tris = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_CURVE_MAX_RISE")) c.dense.curve_max_rise = std::atof(e);
+  if (const char* e = std::getenv("BENCH_CURVE_NORMALS")) c.dense.curve_normals = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_CURVE_TEST")) c.dense.curve_test = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_NORMALS")) c.normals.enabled = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_NORMALS_CELL_M")) c.normals.cell_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_NORMALS_MIN_POINTS")) c.normals.min_points = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_NORMALS_MAX_FLATNESS")) c.normals.max_flatness = std::atof(e);
+  if (const char* e = std::getenv("BENCH_NORMALS_MAX_TURN_DEG")) c.normals.max_turn_deg = std::atof(e);
   if (const char* e = std::getenv("BENCH_DENSE_PARTNERS")) c.dense_partners = std::atoi(e);
   if (const char* e = std::getenv("BENCH_DENSE_MIN_DEG")) c.dense_min_deg = std::atof(e);
   if (const char* e = std::getenv("BENCH_DENSE_MAX_DEG")) c.dense_max_deg = std::atof(e);
@@ -230,8 +241,8 @@ int main(int argc, char** argv) {
               const int side = tn.dot(x - q) >= 0 ? 1 : -1;
               const double err = tn.squaredNorm() > 0 && m.squaredNorm() > 0
                                      ? rad2deg(std::acos(std::clamp(tn.dot(m.normalized()), -1.0, 1.0))) : -1.0;
-              std::fprintf(df, "%g %g %g %g %g %g %g %d %d %d %d %.1f\n", p.x, p.y, p.z - (*scene)->table_z, p.nx, p.ny, p.nz, d,
-                           p.r, p.g, p.b, side, err);
+              std::fprintf(df, "%g %g %g %g %g %g %g %d %d %d %d %.1f %.4f %.4f %.4f\n", p.x, p.y, p.z - (*scene)->table_z, p.nx, p.ny,
+                           p.nz, d, p.r, p.g, p.b, side, err, tn.x(), tn.y(), tn.z());
             }
             std::fclose(df);
           }
@@ -260,12 +271,16 @@ int main(int argc, char** argv) {
                    m.segment.parts.parts - m.segment.parts.kept_parts, m.segment.parts.parts, m.segment.parts.removed);
       std::fprintf(stderr, "  [%s/%d] object's surface textured %.1f %% (%ld of %ld points looked at)\n", name.c_str(), views,
                    100 * m.texture.share(), m.texture.textured, m.texture.samples);
-      std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld; long flat triangles %d; plain pixels vouched %ld\n",
-                   m.dense.projected_used, m.dense.projected_accepted, m.dense.flat_used, m.dense.vouched);
+      std::fprintf(stderr, "  triangles with a projected corner %d, their points %ld; long flat triangles %d; plain pixels vouched %ld (%ld on curved patches)\n",
+                   m.dense.projected_used, m.dense.projected_accepted, m.dense.flat_used, m.dense.vouched, m.dense.vouched_curved);
       std::fprintf(stderr, "  refine: %ld points, %ld refit (%ld wide), %ld isolated, %ld off surface, %ld in weak layers (%ld of %ld cells)\n", m.refine.points, m.refine.refit, m.refine.refit_wide, m.refine.isolated, m.refine.off_surface, m.refine.layered, m.refine.layers.cells_marked, m.refine.layers.cells);
       std::fprintf(stderr, "  expand: %.3f s, %s%ld seeds, %ld candidates (%ld tried), added %ld textured %ld plain; rejected desk-like %ld views %ld ncc %ld plain %ld floor %ld depth edge %ld plane gap %ld reach %ld, weak seeds %ld, unverified seeds %ld (%ld dropped)\n",
                    m.expand.us * 1e-6, m.expand.skipped ? "skipped, " : "", m.expand.seeds, m.expand.candidates, m.expand.tried, m.expand.textured,
                    m.expand.plain, m.expand.rej_desk, m.expand.rej_views, m.expand.rej_ncc, m.expand.rej_plain, m.expand.rej_floor, m.expand.rej_edge, m.expand.rej_gap, m.expand.rej_reach, m.expand.weak_seeds, m.expand.unverified_seeds, m.expand.dropped);
+      if (m.normals.points > 0)
+        std::fprintf(stderr, "  normal pass: %ld points, %ld cells (%ld fitted%s), %ld normals changed, %ld turned too far\n",
+                     m.normals.points, m.normals.cells, m.normals.fitted_cells, m.normals.skipped ? ", table full" : "",
+                     m.normals.changed, m.normals.turned_away);
       if (m.expand.textured + m.expand.plain > 0)
         std::fprintf(stderr, "  refine after expansion: %ld points, %ld isolated, %ld off surface, %ld in weak layers\n",
                      m.refine_after_expand.points, m.refine_after_expand.isolated, m.refine_after_expand.off_surface,
