@@ -230,10 +230,10 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   mc.expand.weak_seeds = true;
   mc.expand.drop_unverified = true;
   mc.expand.plain_generations = 4;
-  // Last, every normal fitted again over the finished model: the least-spread axis of the points
-  // in the 3x3x3 block of 4 mm cells about the point's cell (model/normal_pass.hpp). The refit
-  // before the expansion left 5341 of the banana's 13422 points at 60 views with their dense
-  // triangle's normal (a chord's) and the expansion's points carry their seed's.
+  // Last, every normal could be fitted again over the finished model: the least-spread axis of
+  // the points in the 3x3x3 block of 4 mm cells about the point's cell (model/normal_pass.hpp).
+  // The refit before the expansion left 5341 of the banana's 13422 points at 60 views with their
+  // dense triangle's normal (a chord's) and the expansion's points carry their seed's.
   // bench_model_rendered, side by side with it off: see the README (banana at 60 views,
   // median normal error 16.8 -> 10.3 degrees at seed 1, 15.9 -> 10.3 at seed 2; positions and
   // coverage unchanged, point for point).
@@ -248,7 +248,9 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // on the approach (error 11, arm collision). The model's points are the same, so the planner's
   // collision check passed on a model that lacks what the finger hits (the banana's underside by
   // the desk); at most 30 degrees of turn per normal (max_turn_deg) plans the same grasp.
-  mc.normals.enabled = true;
+  // Off until the banana's grasp holds with it (the scenario test of the banana and apple
+  // missions fails with it on); BENCH_NORMALS=1 measures it.
+  mc.normals.enabled = false;
   // An untextured object is no texture, however many points it leaves: of the points standing
   // on the desk at the object after segmentation, at least 12 % must show texture in two
   // directions in their most frontal view (model/object_texture.hpp). bench_model_rendered,
