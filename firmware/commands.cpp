@@ -78,14 +78,16 @@ Status cmd_mem(void* ctx, const Args& a, Reply& out, Pending&) {
 Status cmd_can(void* ctx, const Args& a, Reply& out, Pending&) {
   MAGPIE_TRY(need_args(a, 0, 0, "can"));
   Firmware& fw = fw_of(ctx);
-  if (fw.can_bus() == nullptr && fw.drive_bus() == nullptr)
+  if (fw.can_bus() == nullptr && !fw.has_drive_bus())
     return Error::make(Err::not_found, "no CAN bus: the board has no CAN drives and no console bus is attached");
   const std::uint64_t now = fw.board().clock().now_us();
-  int silent = 0;
-  if (fw.drive_bus() != nullptr) {
-    const hal::CanCounters c = fw.drive_bus()->counters();
-    const auto& m = fw.drive_nodes();
-    out.line("bus drives tx=%u rx=%u tx_dropped=%u rx_dropped=%u errors=%u unknown_heartbeats=%u", c.tx, c.rx,
+  int silent = 0, count = 0;
+  static const char* kBusNames[hal::kDriveBuses] = {"drives", "base_drives"};
+  for (int b = 0; b < hal::kDriveBuses; ++b) {
+    if (fw.drive_bus(b) == nullptr) continue;
+    const hal::CanCounters c = fw.drive_bus(b)->counters();
+    const auto& m = fw.drive_nodes(b);
+    out.line("bus %s tx=%u rx=%u tx_dropped=%u rx_dropped=%u errors=%u unknown_heartbeats=%u", kBusNames[b], c.tx, c.rx,
              c.tx_dropped, c.rx_dropped, c.errors, m.unknown_heartbeats());
     for (int i = 0; i < m.count(); ++i) {
       const auto& n = m.node(i);
@@ -95,57 +97,76 @@ Status cmd_can(void* ctx, const Args& a, Reply& out, Pending&) {
                n.heard ? hal::canopen::nmt_state_name(n.state) : "never", n.heard ? 1 : 0, n.silent ? 1 : 0, n.beats,
                ago_ms, n.silences);
     }
+    count += m.count();
   }
   if (fw.can_bus() != nullptr) {
     const hal::CanCounters c = fw.can_bus()->counters();
     out.line("bus console transport=%s tx=%u rx=%u tx_dropped=%u rx_dropped=%u errors=%u", fw.can_transport(), c.tx,
              c.rx, c.tx_dropped, c.rx_dropped, c.errors);
   }
-  out.summary("can nodes=%d silent=%d console=%s", fw.drive_bus() ? fw.drive_nodes().count() : 0, silent,
-              fw.can_bus() ? fw.can_transport() : "none");
+  out.summary("can nodes=%d silent=%d console=%s", count, silent, fw.can_bus() ? fw.can_transport() : "none");
   return {};
+}
+
+// One drive's line (and its torque error's), as `drives` prints them.
+void drive_lines(const hal::canopen::Cia402Master& m, int i, Reply& out) {
+  using Master = hal::canopen::Cia402Master;
+  const Master::Drive& d = m.drive(i);
+  // In two parts: glibc's printf takes a heap buffer for a format with this many fields.
+  char head[224];
+  int len = std::snprintf(head, sizeof head, "drive %d %s phase=%s state=%s sw=0x%04X cw=0x%04X mode=%d", d.desc.node,
+                          d.desc.name, Master::phase_name(d.phase),
+                          d.pdo_heard() ? hal::canopen::power_state_name(d.state) : "unheard", d.statusword,
+                          d.controlword, d.mode);
+  double nm = 0;
+  const bool good = m.torque(i, nm);
+  if (len > 0 && static_cast<std::size_t>(len) < sizeof head)
+    std::snprintf(head + len, sizeof head - static_cast<std::size_t>(len),
+                  " torque=%d (%s%.3f N m) rated_mNm=%u max=%u tpdo3=%d readings=%u", d.torque, good ? "" : "stale ",
+                  d.torque * 1e-6 * d.rated_torque_mnm, d.rated_torque_mnm, d.max_torque, d.tpdo3_valid ? 1 : 0,
+                  d.torque_readings);
+  out.line("%s pos=%d (%.5f) vel=%d target=%d emcy=0x%04X emcys=%u faults=%u%s%s", head, d.position, m.position(i),
+           d.velocity, d.target, d.emcy_code, d.emcy_count, d.faults, d.error.code != Err::ok ? " error=" : "",
+           d.error.code != Err::ok ? d.error.text : "");
+  if (d.torque_error.code != Err::ok)
+    out.line("drive %d torque_error=%s dropped=%u sdo_aborts=%u sdo_timeouts=%u", d.desc.node, d.torque_error.text,
+             d.torque_dropped, d.sdo_aborts, d.sdo_timeouts);
 }
 
 Status cmd_drives(void* ctx, const Args& a, Reply& out, Pending&) {
   MAGPIE_TRY(need_args(a, 0, 1, "drives [enable]"));
   Firmware& fw = fw_of(ctx);
-  hal::canopen::Cia402Master* m = fw.board().drive_master();
-  if (m == nullptr) return Error::make(Err::not_found, "no CiA 402 drives: the board moves its arm without the drive bus");
+  hal::canopen::Cia402Master* masters[hal::kDriveBuses] = {};
+  int n_masters = 0;
+  for (int b = 0; b < hal::kDriveBuses; ++b)
+    if (hal::canopen::Cia402Master* m = fw.board().drive_master(b); m != nullptr) masters[n_masters++] = m;
+  if (n_masters == 0)
+    return Error::make(Err::not_found, "no CiA 402 drives: the board moves its arm, gripper and wheels without the drive bus");
   using Master = hal::canopen::Cia402Master;
   if (a.n == 1) {
     if (a[0] != "enable") return Error::make(Err::bad_argument, "usage: drives [enable]");
-    m->enable(fw.board().clock().now_us());
+    for (int k = 0; k < n_masters; ++k) masters[k]->enable(fw.board().clock().now_us());
     out.summary("drives enable requested: faulted and failed drives walk to operation_enabled again");
     return {};
   }
-  int enabled = 0, faulted = 0;
-  for (int i = 0; i < m->count(); ++i) {
-    const Master::Drive& d = m->drive(i);
-    enabled += d.phase == Master::Phase::enabled ? 1 : 0;
-    faulted += (d.phase == Master::Phase::faulted || d.phase == Master::Phase::failed) ? 1 : 0;
-    // In two parts: glibc's printf takes a heap buffer for a format with this many fields.
-    char head[224];
-    int len = std::snprintf(head, sizeof head, "drive %d %s phase=%s state=%s sw=0x%04X cw=0x%04X mode=%d", d.desc.node,
-                            d.desc.name, Master::phase_name(d.phase),
-                            d.pdo_heard() ? hal::canopen::power_state_name(d.state) : "unheard", d.statusword,
-                            d.controlword, d.mode);
-    double nm = 0;
-    const bool good = m->torque(i, nm);
-    if (len > 0 && static_cast<std::size_t>(len) < sizeof head)
-      std::snprintf(head + len, sizeof head - static_cast<std::size_t>(len),
-                    " torque=%d (%s%.3f N m) rated_mNm=%u max=%u tpdo3=%d readings=%u", d.torque, good ? "" : "stale ",
-                    d.torque * 1e-6 * d.rated_torque_mnm, d.rated_torque_mnm, d.max_torque, d.tpdo3_valid ? 1 : 0,
-                    d.torque_readings);
-    out.line("%s pos=%d (%.5f) vel=%d target=%d emcy=0x%04X emcys=%u faults=%u%s%s", head, d.position, m->position(i),
-             d.velocity, d.target, d.emcy_code, d.emcy_count, d.faults, d.error.code != Err::ok ? " error=" : "",
-             d.error.code != Err::ok ? d.error.text : "");
-    if (d.torque_error.code != Err::ok)
-      out.line("drive %d torque_error=%s dropped=%u sdo_aborts=%u sdo_timeouts=%u", d.desc.node, d.torque_error.text,
-               d.torque_dropped, d.sdo_aborts, d.sdo_timeouts);
+  int count = 0, enabled = 0, faulted = 0;
+  std::uint32_t bad = 0, unknown = 0, dropped = 0;
+  for (int k = 0; k < n_masters; ++k) {
+    const Master& m = *masters[k];
+    for (int i = 0; i < m.count(); ++i) {
+      const Master::Drive& d = m.drive(i);
+      enabled += d.phase == Master::Phase::enabled ? 1 : 0;
+      faulted += (d.phase == Master::Phase::faulted || d.phase == Master::Phase::failed) ? 1 : 0;
+      drive_lines(m, i, out);
+    }
+    count += m.count();
+    bad += m.bad_frames();
+    unknown += m.unknown_frames();
+    dropped += m.tx_dropped();
   }
   out.summary("drives %d enabled=%d faulted=%d cycle_ms=%u syncs=%llu bad_frames=%u unknown_frames=%u tx_dropped=%u",
-              m->count(), enabled, faulted, m->timing().cycle_us / 1000, static_cast<unsigned long long>(m->sync_count()),
-              m->bad_frames(), m->unknown_frames(), m->tx_dropped());
+              count, enabled, faulted, masters[0]->timing().cycle_us / 1000,
+              static_cast<unsigned long long>(masters[0]->sync_count()), bad, unknown, dropped);
   return {};
 }
 

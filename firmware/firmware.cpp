@@ -19,13 +19,22 @@ Status Firmware::init() {
   MAGPIE_TRY(dispatcher_.add_group(mission_.commands()));
   MAGPIE_TRY(scheduler_.init(firmware_task_table(), d.time.control_rate_hz, d.time.job_slice_us, board_.clock(), this));
   scheduler_.set_overrun_handler(&Firmware::on_overrun, this);
-  if (hal::CanBus* bus = board_.drive_bus(); bus != nullptr && d.can_nodes.count > 0) {
-    MAGPIE_TRY(drive_nodes_.attach(*bus, d.can_nodes, board_.clock().now_us()));
-    drive_bus_ = bus;
+  for (int b = 0; b < hal::kDriveBuses; ++b) {
+    hal::CanBus* bus = board_.drive_bus(b);
+    if (bus == nullptr || d.can_nodes.count == 0) continue;
+    MAGPIE_TRY(drive_nodes_[b].attach(*bus, d.can_nodes, board_.clock().now_us(), b));
+    if (drive_nodes_[b].count() == 0) continue;
+    drive_bus_[b] = bus;
     // Every drive to operational (CiA 301 NMT start, all nodes).
     MAGPIE_TRY(bus->send(hal::canopen::nmt_frame(hal::canopen::NmtCommand::start, 0)));
   }
   return {};
+}
+
+bool Firmware::has_drive_bus() const {
+  for (const hal::CanBus* b : drive_bus_)
+    if (b != nullptr) return true;
+  return false;
 }
 
 Status Firmware::add_commands(const CommandGroup& group) {
@@ -81,12 +90,14 @@ void Firmware::emergency_stop(const char* why) {
 }
 
 Status Firmware::resume() {
-  if (drive_bus_ != nullptr)
-    for (int i = 0; i < drive_nodes_.count(); ++i) {
-      const auto& n = drive_nodes_.node(i);
+  for (int b = 0; b < hal::kDriveBuses; ++b) {
+    if (drive_bus_[b] == nullptr) continue;
+    for (int i = 0; i < drive_nodes_[b].count(); ++i) {
+      const auto& n = drive_nodes_[b].node(i);
       if (n.silent)
         return Error::make(Err::hardware, "CAN node %d (%s) silent: resume refused", n.desc.id, n.desc.name);
     }
+  }
   if (estop_) emit("event resume");
   estop_ = false;
   return {};
@@ -147,7 +158,8 @@ void Firmware::on_overrun(void* ctx, const OverrunReport& r) {
 
 // ---- tasks ---------------------------------------------------------------------------------
 void Firmware::task_watchdog() {
-  if (drive_bus_ != nullptr) watch_drive_nodes();
+  for (int b = 0; b < hal::kDriveBuses; ++b)
+    if (drive_bus_[b] != nullptr) watch_drive_nodes(b);
   const hal::ArmState a = board_.arm().state();
   if (a.fault && !last_arm_fault_) emergency_stop("arm drive fault");
   if (a.collision && !estop_) emergency_stop("arm collision");
@@ -157,41 +169,46 @@ void Firmware::task_watchdog() {
 // A drive the firmware cannot hear is one it cannot trust: a silent node stops everything.
 // Received frames first, then the CiA 402 master's cycle (bring-up, set-points, SYNC), then
 // what it queued goes out, so set-points computed from this tick's TPDOs leave this tick.
-void Firmware::watch_drive_nodes() {
-  // 9 heartbeats every 100 ms, and per 10 ms CiA 402 cycle 12 TPDOs in (TPDO1 and TPDO2 of
-  // each joint drive), 12 RPDOs and SYNC out, with room for a console sharing the bus (10
-  // frames each way per 10 ms) and EMCYs: a cycle's TPDOs are all in before the master runs.
+void Firmware::watch_drive_nodes(int bus) {
+  // On the arm's bus 6 heartbeats every 100 ms, and per 10 ms CiA 402 cycle 12 TPDOs in (TPDO1
+  // and TPDO2 of each joint drive, TPDO3 while still), 12 RPDOs and SYNC out, with room for a
+  // console sharing the bus (10 frames each way per 10 ms) and EMCYs: a cycle's TPDOs are all in
+  // before the master runs. The base's bus carries fewer (3 drives).
   constexpr int kFramesPerTick = 32;
   const std::uint64_t now = board_.clock().now_us();
-  drive_nodes_.set_now(now);
-  drive_bus_->run(0, kFramesPerTick);
+  hal::canopen::HeartbeatMonitor& nodes = drive_nodes_[bus];
+  hal::CanBus* link = drive_bus_[bus];
+  nodes.set_now(now);
+  link->run(0, kFramesPerTick);
   // A drive that (re)booted waits in pre-operational until the master starts it.
-  while (auto i = drive_nodes_.take_needs_start())
-    (void)drive_bus_->send(hal::canopen::nmt_frame(hal::canopen::NmtCommand::start, drive_nodes_.node(*i).desc.id));
-  if (auto c = drive_nodes_.check(now)) {
-    const auto& n = drive_nodes_.node(c->index);
+  while (auto i = nodes.take_needs_start())
+    (void)link->send(hal::canopen::nmt_frame(hal::canopen::NmtCommand::start, nodes.node(*i).desc.id));
+  if (auto c = nodes.check(now)) {
+    const auto& n = nodes.node(c->index);
     if (c->silent) {
       char why[96];
       std::snprintf(why, sizeof why, "CAN node %d (%s) silent: no heartbeat for %u ms", n.desc.id, n.desc.name,
-                    drive_nodes_.timeout_ms());
+                    nodes.timeout_ms());
       emergency_stop(why);
       if (estop_) emit("alarm %s", why);  // also when already stopped: say which drive went
     } else {
       emit("event can node %d (%s) heard again state=%s", n.desc.id, n.desc.name, hal::canopen::nmt_state_name(n.state));
     }
   }
-  if (hal::canopen::Cia402Master* m = board_.drive_master(); m != nullptr) {
-    m->cycle(now, drive_nodes_);
+  if (hal::canopen::Cia402Master* m = board_.drive_master(bus); m != nullptr) {
+    m->cycle(now, nodes);
     for (int i = m->take_new_fault(); i >= 0; i = m->take_new_fault()) {
       const char* why = m->drive(i).error.text;
       emergency_stop(why);
       emit("alarm %s", why);
     }
-    // A drive's torque lost is no stop: the arm reports no torque until it comes again.
+    // A joint drive's torque lost is no stop: the arm reports no torque until it comes again
+    // (the gripper's force is needed: its errors faulted it above, but for a timeout).
     for (int i = m->take_torque_error(); i >= 0; i = m->take_torque_error())
-      emit("event %s (no joint torque)", m->drive(i).torque_error.text);
+      emit("event %s (%s)", m->drive(i).torque_error.text,
+           m->drive(i).desc.torque_required ? "no force actual" : "no joint torque");
   }
-  drive_bus_->run(kFramesPerTick, 0);
+  link->run(kFramesPerTick, 0);
 }
 
 void Firmware::task_servo() {
@@ -227,7 +244,7 @@ void Firmware::task_console() {
   // 10 frames each way per 10 ms: a long reply loads a 500 kbit/s bus to about a quarter.
   constexpr int kCanFramesPerTick = 10;
   // On a robot whose console shares the drives' bus the watchdog task already runs it.
-  if (can_ != nullptr && can_ != drive_bus_) can_->run(kCanFramesPerTick, kCanFramesPerTick);
+  if (can_ != nullptr && can_ != drive_bus_[0] && can_ != drive_bus_[1]) can_->run(kCanFramesPerTick, kCanFramesPerTick);
   for (int i = 0; i < console_count_; ++i) consoles_[i]->poll();
 }
 

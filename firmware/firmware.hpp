@@ -67,9 +67,11 @@ class Firmware {
   PlanningJob& planning() { return planning_; }
   WaitState& wait_state() { return wait_; }
   hal::CanBus* can_bus() const { return can_; }
-  // The board's drives on its CAN bus (nullptr: the board has none) and their heartbeats.
-  hal::CanBus* drive_bus() const { return drive_bus_; }
-  const hal::canopen::HeartbeatMonitor& drive_nodes() const { return drive_nodes_; }
+  // The board's drives on its drive bus `bus` (nullptr: the board has none there) and their
+  // heartbeats.
+  hal::CanBus* drive_bus(int bus) const { return drive_bus_[bus]; }
+  const hal::canopen::HeartbeatMonitor& drive_nodes(int bus) const { return drive_nodes_[bus]; }
+  bool has_drive_bus() const;
   const char* can_transport() const { return can_transport_; }
   bool job_running() const { return scheduler_.job() != nullptr; }
   void set_telemetry(std::uint32_t hz) { telem_hz_ = hz; }
@@ -88,7 +90,7 @@ class Firmware {
  private:
   static void on_realtime(void* ctx, char c, Console& origin);
   static void on_overrun(void* ctx, const OverrunReport& r);
-  void watch_drive_nodes();
+  void watch_drive_nodes(int bus);
 
   hal::Board& board_;
   MemoryMap memory_;
@@ -97,8 +99,8 @@ class Firmware {
   std::optional<Console> consoles_[kMaxConsoles];
   int console_count_ = 0;
   hal::CanBus* can_ = nullptr;
-  hal::CanBus* drive_bus_ = nullptr;
-  hal::canopen::HeartbeatMonitor drive_nodes_;
+  hal::CanBus* drive_bus_[hal::kDriveBuses] = {};
+  hal::canopen::HeartbeatMonitor drive_nodes_[hal::kDriveBuses];
   const char* can_transport_ = "";
   ChecksumJob checksum_;
   ModelingJob modeling_{memory_};

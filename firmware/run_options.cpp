@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <string_view>
+#include <utility>
 
 #include "firmware/command.hpp"
 
@@ -11,7 +12,8 @@ namespace magpie::cli {
 const char* run_usage() {
   return "usage: magpie run [--board emulator] [--console stdio|pty|slcan|socketcan:IFACE] [--script FILE] [--fast|--realtime]\n"
          "                  [--seed N] [--out DIR] [--scene FILE] [--duration SECONDS]\n"
-         "                  [--stopwatch counted|wall|thread] [--arm can|hal]\n";
+         "                  [--stopwatch counted|wall|thread] [--arm can|hal]\n"
+         "                  [--gripper can|hal] [--wheels can|hal] [--drives can|hal]\n";
 }
 
 Result<RunOptions> parse_run_options(int argc, char** argv) {
@@ -27,7 +29,8 @@ Result<RunOptions> parse_run_options(int argc, char** argv) {
     } else if (a == "--realtime") {
       o.realtime = true;
     } else if (a == "--board" || a == "--console" || a == "--script" || a == "--out" || a == "--seed" ||
-               a == "--scene" || a == "--duration" || a == "--stopwatch" || a == "--arm") {
+               a == "--scene" || a == "--duration" || a == "--stopwatch" || a == "--arm" ||
+               a == "--gripper" || a == "--wheels" || a == "--drives") {
       auto v = value(argv[i]);
       if (!v) return v.error();
       if (a == "--board") o.board = *v;
@@ -37,6 +40,9 @@ Result<RunOptions> parse_run_options(int argc, char** argv) {
       if (a == "--scene") o.scene = *v;
       if (a == "--stopwatch") o.stopwatch = *v;
       if (a == "--arm") o.arm = *v;
+      if (a == "--gripper") o.gripper = *v;
+      if (a == "--wheels") o.wheels = *v;
+      if (a == "--drives") o.arm = o.gripper = o.wheels = *v;
       if (a == "--seed") {
         auto s = fw::parse_long(*v, "--seed", 0, 2147483647L);
         if (!s) return s.error();
@@ -58,8 +64,11 @@ Result<RunOptions> parse_run_options(int argc, char** argv) {
                        o.console.c_str());
   if (o.stopwatch != "counted" && o.stopwatch != "wall" && o.stopwatch != "thread")
     return Error::make(Err::bad_argument, "--stopwatch must be counted, wall or thread, not '%s'", o.stopwatch.c_str());
-  if (o.arm != "can" && o.arm != "hal")
-    return Error::make(Err::bad_argument, "--arm must be can or hal, not '%s'", o.arm.c_str());
+  const std::pair<const char*, const std::string*> devices[] = {{"--arm", &o.arm}, {"--gripper", &o.gripper},
+                                                                 {"--wheels", &o.wheels}};
+  for (const auto& [name, v] : devices)
+    if (*v != "can" && *v != "hal")
+      return Error::make(Err::bad_argument, "%s must be can or hal, not '%s'", name, v->c_str());
   return o;
 }
 

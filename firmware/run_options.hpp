@@ -21,6 +21,10 @@ struct RunOptions {
   // How the arm's motion reaches it: `can` (CiA 402 drives on the drive bus, cyclic
   // synchronous position) or `hal` (the board's arm device directly).
   std::string arm = "hal";
+  // The same for the gripper (its jaws' drive) and the wheels (theirs), on the base's drive bus;
+  // `--drives can|hal` sets all three.
+  std::string gripper = "hal";
+  std::string wheels = "hal";
   std::uint64_t seed = 1;
   double duration_s = 0;           // stop after this much board time (0: no limit)
 };

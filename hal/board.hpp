@@ -34,11 +34,17 @@ struct TimeBudget {
 
 // The drives on the board's CAN bus: CANopen node ids, what each drives, and the heartbeat
 // they produce (CiA 301); the firmware consumes it and names a node that falls silent.
+// The board's drive buses: 0 the arm's (joints 1-6, and a console over CAN may share it), 1
+// the base's (wheels and gripper); README "Bus plan".
+inline constexpr int kDriveBuses = 2;
 struct CanNodeDesc {
   std::uint8_t id;  // 1..127
   const char* name;
   std::int8_t joint = -1;        // the arm joint (0..5) this CiA 402 drive moves, or -1
-  double counts_per_unit = 0;    // its position counts per radian (CSP target / position actual)
+  double counts_per_unit = 0;    // its position counts per radian, or per metre of jaw opening
+  std::int8_t wheel = -1;        // the base wheel (0 left, 1 right) this CiA 402 drive turns, or -1
+  bool gripper = false;          // the CiA 402 drive of the gripper's jaws
+  std::uint8_t bus = 0;          // the drive bus it is on (0..kDriveBuses-1)
 };
 struct CanNodesDesc {
   CanNodeDesc nodes[12];
@@ -75,11 +81,12 @@ class Board {
   virtual Gripper& gripper() = 0;
   virtual Wheels& wheels() = 0;
   virtual Storage& storage() = 0;
-  // The bus the drives of desc().can_nodes are on (nullptr: none).
-  virtual CanBus* drive_bus() { return nullptr; }
+  // Drive bus `bus` (0..kDriveBuses-1), the one the nodes of desc().can_nodes with that bus
+  // index are on (nullptr: none).
+  virtual CanBus* drive_bus(int bus) { (void)bus; return nullptr; }
   // The CiA 402 master of the drives the board moves over that bus (nullptr: none); the
   // firmware runs its cycle from the task that runs the drive bus.
-  virtual canopen::Cia402Master* drive_master() { return nullptr; }
+  virtual canopen::Cia402Master* drive_master(int bus) { (void)bus; return nullptr; }
   // One line describing board-specific state (faults, world) for `status`.
   virtual void describe(char* out, std::size_t n) const = 0;
 };

@@ -8,6 +8,10 @@ namespace magpie::emu {
 
 // The joint drives' position encoders: 20 bits per turn of the joint.
 inline constexpr double kJointCountsPerRad = 1048576.0 / (2 * kPi);
+// The wheel drives' encoders: 16 bits per turn of the wheel (0.008 mm of travel a count).
+inline constexpr double kWheelCountsPerRad = 65536.0 / (2 * kPi);
+// The gripper drive's position: the jaws' opening in micrometres.
+inline constexpr double kGripperCountsPerM = 1e6;
 
 inline constexpr hal::BoardDesc kEmulatorBoard{
     .name = "emulator",
@@ -70,17 +74,19 @@ inline constexpr hal::BoardDesc kEmulatorBoard{
     // the default scene, refined models sat 5-12 mm off the true box, given poses 0.1 mm.
     .refine_camera_poses = false,
     // CiA 301 heartbeats every 100 ms; three missed is a silent node (the consumer time). The
-    // joints are CiA 402 drives in cyclic synchronous position mode, SYNC every 10 ms (README:
-    // 200 Hz would load the 500 kbit/s bus past half on its own).
+    // drives are CiA 402 drives in cyclic synchronous position mode, SYNC every 10 ms on each of
+    // the two buses (README: 200 Hz would load the arm's 500 kbit/s bus past half on its own;
+    // the three base drives and a console over CAN on one bus with the arm would overload it).
     .can_nodes = {.nodes = {{1, "joint1", 0, kJointCountsPerRad},
                             {2, "joint2", 1, kJointCountsPerRad},
                             {3, "joint3", 2, kJointCountsPerRad},
                             {4, "joint4", 3, kJointCountsPerRad},
                             {5, "joint5", 4, kJointCountsPerRad},
                             {6, "joint6", 5, kJointCountsPerRad},
-                            {7, "gripper"},
-                            {8, "wheel_left"},
-                            {9, "wheel_right"}},
+                            // The base's bus (README "Bus plan"): the gripper and both wheels.
+                            {.id = 7, .name = "gripper", .counts_per_unit = kGripperCountsPerM, .gripper = true, .bus = 1},
+                            {.id = 8, .name = "wheel_left", .counts_per_unit = kWheelCountsPerRad, .wheel = 0, .bus = 1},
+                            {.id = 9, .name = "wheel_right", .counts_per_unit = kWheelCountsPerRad, .wheel = 1, .bus = 1}},
                   .count = 9,
                   .heartbeat_ms = 100,
                   .timeout_ms = 350,

@@ -10,20 +10,34 @@ using hal::canopen::NmtState;
 using hal::canopen::PowerState;
 namespace co = hal::canopen;
 
-Status EmuCanDrives::attach(hal::MemoryCanEnd& bus, const hal::CanNodesDesc& nodes, EmuArm* arm) {
+Status EmuCanDrives::attach(hal::MemoryCanEnd& bus, const hal::CanNodesDesc& nodes, int bus_index, EmuArm* arm,
+                            EmuGripper* gripper, EmuWheels* wheels) {
   if (nodes.count > co::HeartbeatMonitor::kMaxNodes)
     return Error::make(Err::config, "emulator: %d CAN drives, at most %d", nodes.count, co::HeartbeatMonitor::kMaxNodes);
   bus_ = &bus;
   arm_ = arm;
-  count_ = nodes.count;
+  gripper_ = gripper;
+  wheels_ = wheels;
   heartbeat_ms_ = nodes.heartbeat_ms;
-  for (int i = 0; i < count_; ++i) {
-    nodes_[i] = Node{};
-    nodes_[i].id = nodes.nodes[i].id;
-    if (arm != nullptr && nodes.nodes[i].joint >= 0 && nodes.nodes[i].joint < kArmJoints) {
-      nodes_[i].joint = nodes.nodes[i].joint;
-      nodes_[i].counts_per_unit = nodes.nodes[i].counts_per_unit;
+  sync_period_us_ = nodes.sync_period_ms * 1000u;
+  count_ = 0;
+  for (int i = 0; i < nodes.count; ++i) {
+    const hal::CanNodeDesc& d = nodes.nodes[i];
+    if (d.bus != bus_index) continue;
+    Node& n = nodes_[count_++];
+    n = Node{};
+    n.id = d.id;
+    n.counts_per_unit = d.counts_per_unit;
+    if (arm != nullptr && d.joint >= 0 && d.joint < kArmJoints) {
+      n.kind = Kind::joint;
+      n.joint = d.joint;
+    } else if (gripper != nullptr && d.gripper) {
+      n.kind = Kind::gripper;
+    } else if (wheels != nullptr && d.wheel >= 0 && d.wheel < 2) {
+      n.kind = Kind::wheel;
+      n.wheel = d.wheel;
     }
+    n.servo.max_torque = n.kind == Kind::gripper ? 1000 : kMaxTorquePermille;
   }
   MAGPIE_TRY(bus.subscribe(co::kNmtId, 0x7FF, &EmuCanDrives::on_nmt, this));
   MAGPIE_TRY(bus.subscribe(co::kSyncId, 0x7FF, &EmuCanDrives::on_sync, this));
@@ -40,7 +54,7 @@ EmuCanDrives::Node* EmuCanDrives::find(std::uint8_t id) {
 
 const EmuCanDrives::Servo* EmuCanDrives::servo_of(int node) const {
   for (int i = 0; i < count_; ++i)
-    if (nodes_[i].id == node && nodes_[i].joint >= 0) return &nodes_[i].servo;
+    if (nodes_[i].id == node && nodes_[i].kind != Kind::beat_only) return &nodes_[i].servo;
   return nullptr;
 }
 
@@ -65,11 +79,89 @@ std::uint16_t EmuCanDrives::statusword(const Node& n) const {
   sw |= co::kStatusRemote;
   if (n.servo.state == PowerState::operation_enabled && n.servo.mode == co::kModeCsp) sw |= co::kStatusFollowing;
   if (n.servo.following_error) sw |= co::kStatusFollowingError;
+  if (n.kind == Kind::gripper) {
+    const hal::GripperState g = gripper_->state();
+    if (g.contact[0]) sw |= co::kStatusPadContact0;
+    if (g.contact[1]) sw |= co::kStatusPadContact1;
+  } else if (n.kind == Kind::wheel && wheels_->odometry().bumper) {
+    sw |= co::kStatusBumper;
+  }
   return sw;
 }
 
-// Brakes on: the motor's set-point is where the joint is.
-void EmuCanDrives::hold(Node& n) { arm_->set_servo_target(n.joint, arm_->state().q[n.joint]); }
+// ---- the motors behind the drives ------------------------------------------------------------
+double EmuCanDrives::motor_position(const Node& n) const {
+  switch (n.kind) {
+    case Kind::joint: return arm_->state().q[n.joint];
+    case Kind::gripper: return gripper_->state().width;
+    case Kind::wheel: return wheels_->travel(n.wheel) / wheels_->model().wheel_radius;
+    case Kind::beat_only: break;
+  }
+  return 0;
+}
+
+void EmuCanDrives::motor_target(Node& n, double target) {
+  n.servo.prev_target = n.servo.target;
+  n.servo.target = target;
+  n.servo.target_us = now_us_;
+  switch (n.kind) {
+    case Kind::joint: arm_->set_servo_target(n.joint, target); break;
+    case Kind::gripper: {
+      // Position within the jaws' travel, squeezing at the force limit 0x6072.
+      const GripperModel& m = gripper_->model();
+      const double force = std::min(n.servo.max_torque * 1e-6 * kGripperRatedForceMn, m.max_force);
+      (void)gripper_->command(std::clamp(target, 0.0, m.max_opening), force);
+      break;
+    }
+    case Kind::wheel: break;  // the position loop in step() drives the wheel toward it
+    case Kind::beat_only: break;
+  }
+}
+
+bool EmuCanDrives::following_error(const Node& n) const {
+  switch (n.kind) {
+    case Kind::joint: return std::abs(arm_->servo_target(n.joint) - arm_->state().q[n.joint]) > kFollowingWindow;
+    case Kind::gripper: return false;  // the jaws stop on what they hold: the force limit, not a fault
+    case Kind::wheel: return std::abs(n.servo.target - motor_position(n)) > kWheelFollowingWindow;
+    case Kind::beat_only: break;
+  }
+  return false;
+}
+
+std::uint32_t EmuCanDrives::rated_torque(const Node& n) const {
+  switch (n.kind) {
+    case Kind::joint: return kRatedTorqueMnm[n.joint];
+    case Kind::gripper: return kGripperRatedForceMn;
+    case Kind::wheel: return kWheelRatedTorqueMnm;
+    case Kind::beat_only: break;
+  }
+  return 0;
+}
+
+bool EmuCanDrives::faulty(const Node& n) const {
+  return fault_node_ == n.id || (n.kind == Kind::joint && arm_->state().fault);
+}
+
+// Brakes on: the motor's set-point is where it is (the gripper's self-locking jaws keep their grip).
+void EmuCanDrives::hold(Node& n) {
+  switch (n.kind) {
+    case Kind::joint: arm_->set_servo_target(n.joint, arm_->state().q[n.joint]); break;
+    case Kind::wheel: n.servo.target = n.servo.prev_target = motor_position(n); break;
+    case Kind::gripper:
+    case Kind::beat_only: break;
+  }
+}
+
+double EmuCanDrives::wheel_speed(const Node& n) const {
+  if (n.servo.state != PowerState::operation_enabled) return 0;  // braked
+  const double T = sync_period_us_ * 1e-6;
+  const double ff = (n.servo.target - n.servo.prev_target) / T;
+  const double since = std::min(static_cast<double>(now_us_ - n.servo.target_us) * 1e-6, T);
+  const double e = n.servo.prev_target + ff * since - motor_position(n);  // against the line
+  const double brake = wheels_->model().max_accel / wheels_->model().wheel_radius;  // [rad/s^2]
+  const double fix = std::min(std::abs(e) / (2 * T), std::sqrt(2 * brake * std::abs(e)));
+  return ff + (e < 0 ? -fix : fix);
+}
 
 void EmuCanDrives::enter_fault(Node& n, std::uint16_t emcy) {
   n.servo.state = PowerState::fault_reaction_active;  // passes to Fault at the next step
@@ -79,7 +171,7 @@ void EmuCanDrives::enter_fault(Node& n, std::uint16_t emcy) {
 
 void EmuCanDrives::set_drive_fault(int node) {
   fault_node_ = node;
-  if (Node* n = find(static_cast<std::uint8_t>(node)); n != nullptr && n->joint >= 0 && hears(*n) &&
+  if (Node* n = find(static_cast<std::uint8_t>(node)); n != nullptr && n->kind != Kind::beat_only && hears(*n) &&
                                                         n->servo.state != PowerState::fault)
     enter_fault(*n, co::kEmcyOverCurrent);
 }
@@ -100,7 +192,8 @@ void EmuCanDrives::on_nmt(void* ctx, const hal::CanFrame& f) {
         n.state = NmtState::boot_up;
         n.booted = false;  // boots again: a boot-up message, then pre-operational
         n.servo = Servo{};
-        if (n.joint >= 0) self->hold(n);
+        n.servo.max_torque = n.kind == Kind::gripper ? 1000 : kMaxTorquePermille;
+        if (n.kind != Kind::beat_only) self->hold(n);
         break;
     }
   }
@@ -111,12 +204,11 @@ void EmuCanDrives::on_sync(void* ctx, const hal::CanFrame& f) {
   if (f.dlc != 0 || f.rtr || f.extended) return;
   for (int i = 0; i < self->count_; ++i) {
     Node& n = self->nodes_[i];
-    if (n.joint < 0 || !self->hears(n) || n.state != NmtState::operational) continue;
+    if (n.kind == Kind::beat_only || !self->hears(n) || n.state != NmtState::operational) continue;
     ++n.servo.syncs;
-    const hal::ArmState a = self->arm_->state();
-    const double q = a.q[n.joint];
+    const double q = self->motor_position(n);
     Servo& s = n.servo;
-    double v = a.qd[n.joint];  // the first SYNC: the motor's own
+    double v = n.kind == Kind::joint ? self->arm_->state().qd[n.joint] : 0.0;  // the first SYNC: the motor's own
     if (s.synced && self->now_us_ > s.sync_us) v = (q - s.sync_q) / ((self->now_us_ - s.sync_us) * 1e-6);
     s.synced = true;
     s.sync_q = q;
@@ -134,7 +226,7 @@ void EmuCanDrives::on_sync(void* ctx, const hal::CanFrame& f) {
 // The servo drive a PDO is for, if it takes PDOs now (operational and heard), or nullptr.
 EmuCanDrives::Node* EmuCanDrives::pdo_target(std::uint8_t id) {
   Node* n = find(id);
-  if (n == nullptr || n->joint < 0 || !hears(*n) || n->state != NmtState::operational) return nullptr;
+  if (n == nullptr || n->kind == Kind::beat_only || !hears(*n) || n->state != NmtState::operational) return nullptr;
   return n;
 }
 
@@ -153,7 +245,7 @@ void EmuCanDrives::on_rpdo1(void* ctx, const hal::CanFrame& f) {
   n->servo.controlword = p->controlword;
   // A fault reset is refused while the cause stays (an injected drive fault).
   if (before == PowerState::fault && next != PowerState::fault) {
-    if (self->fault_node_ == n->id || self->arm_->state().fault) {
+    if (self->faulty(*n)) {
       next = PowerState::fault;
     } else {
       n->servo.following_error = false;
@@ -173,13 +265,17 @@ void EmuCanDrives::on_rpdo2(void* ctx, const hal::CanFrame& f) {
   if (n == nullptr) return;
   ++n->servo.rpdos;
   // In Operation enabled the target is the motor's set-point; otherwise the brakes hold.
-  if (n->servo.state == PowerState::operation_enabled)
-    self->arm_->set_servo_target(n->joint, p->target / n->counts_per_unit);
+  if (n->servo.state == PowerState::operation_enabled) self->motor_target(*n, p->target / n->counts_per_unit);
 }
 
 std::int16_t EmuCanDrives::torque_of(const Node& n) const {
-  if (n.joint < 0) return 0;
+  if (n.kind == Kind::beat_only) return 0;
   if (torque_fault_node_ == n.id) return 32767;
+  if (n.kind == Kind::wheel) return 0;  // no torque actual offered in TPDO3 by the wheels
+  if (n.kind == Kind::gripper) {  // the squeeze per mille of rated, within the force limit
+    const double pm = gripper_->state().force[0] * 1e6 / kGripperRatedForceMn;
+    return static_cast<std::int16_t>(std::lround(std::clamp(pm, 0.0, static_cast<double>(n.servo.max_torque))));
+  }
   // Per thousand of the rated torque, rounded as the drive's current reading is; its range is
   // the drive's max torque (a reading beyond it saturates).
   const double permille = arm_->state().tau[n.joint] * 1e6 / kRatedTorqueMnm[n.joint];
@@ -201,8 +297,8 @@ void EmuCanDrives::sdo_upload(Node& n, const co::SdoRead& r, co::SdoReply& out) 
   };
   const bool sub0 = r.subindex == 0;
   switch (r.index) {
-    case co::kObjRatedTorque: give(kRatedTorqueMnm[n.joint], 4); break;
-    case co::kObjMaxTorque: give(kMaxTorquePermille, 2); break;
+    case co::kObjRatedTorque: give(rated_torque(n), 4); break;
+    case co::kObjMaxTorque: give(n.servo.max_torque, 2); break;
     case co::kObjTorqueActual: give(static_cast<std::uint16_t>(torque_of(n)), 2); break;
     case co::kObjModeOfOperation:
     case co::kObjModeDisplay: give(static_cast<std::uint8_t>(n.servo.mode), 1); break;
@@ -245,8 +341,21 @@ void EmuCanDrives::sdo_download(Node& n, const co::SdoWrite& w, co::SdoReply& ou
         out.abort = false;
       }
       return;
-    case co::kObjRatedTorque:
     case co::kObjMaxTorque:
+      // The gripper's force limit is written (0..100 % of rated); the others' is fixed.
+      if (n.kind != Kind::gripper) {
+        out.abort_code = co::kAbortReadOnly;
+      } else if (w.subindex != 0) {
+        out.abort_code = co::kAbortSubindex;
+      } else if (w.size != 2 || w.value > 1000) {
+        out.abort_code = co::kAbortValueRange;
+      } else {
+        n.servo.max_torque = static_cast<std::uint16_t>(w.value);
+        if (n.servo.state == PowerState::operation_enabled) motor_target(n, n.servo.target);  // the squeeze at once
+        out.abort = false;
+      }
+      return;
+    case co::kObjRatedTorque:
     case co::kObjTorqueActual:
     case co::kObjModeDisplay: out.abort_code = co::kAbortReadOnly; return;
     default: out.abort_code = co::kAbortNoObject; return;
@@ -257,9 +366,12 @@ void EmuCanDrives::on_sdo(void* ctx, const hal::CanFrame& f) {
   auto* self = static_cast<EmuCanDrives*>(ctx);
   const std::uint8_t id = static_cast<std::uint8_t>(f.id - co::kSdoRequestBase);
   Node* n = self->find(id);
-  if (n == nullptr || n->joint < 0 || !self->hears(*n) || n->state == NmtState::stopped) return;
+  if (n == nullptr || n->kind == Kind::beat_only || !self->hears(*n) || n->state == NmtState::stopped) return;
   co::SdoReply r{id, static_cast<std::uint16_t>(f.data[1] | (f.data[2] << 8)), f.data[3], false, 0};
-  if (const auto w = co::parse_sdo_write(f)) {
+  if (self->sdo_abort_node_ == id) {  // injected: the server refuses everything
+    r.abort = true;
+    r.abort_code = co::kAbortDeviceState;
+  } else if (const auto w = co::parse_sdo_write(f)) {
     self->sdo_download(*n, *w, r);
   } else if (const auto u = co::parse_sdo_read(f)) {
     self->sdo_upload(*n, *u, r);
@@ -277,21 +389,26 @@ void EmuCanDrives::step(std::uint64_t now_us) {
   // The servo drives first: faults found since the last step, automatic transitions.
   for (int i = 0; i < count_; ++i) {
     Node& n = nodes_[i];
-    if (n.joint < 0 || !hears(n)) continue;
+    if (n.kind == Kind::beat_only || !hears(n)) continue;
     Servo& s = n.servo;
     if (s.state == PowerState::not_ready) s.state = PowerState::switch_on_disabled;  // self-test done
     if (s.state == PowerState::fault_reaction_active) s.state = PowerState::fault;
     if (s.state == PowerState::quick_stop_active) hold(n);
-    const bool faulty = fault_node_ == n.id || arm_->state().fault;
-    if (faulty && s.state != PowerState::fault && s.state != PowerState::fault_reaction_active) {
+    if (faulty(n) && s.state != PowerState::fault && s.state != PowerState::fault_reaction_active) {
       enter_fault(n, co::kEmcyOverCurrent);
-    } else if (s.state == PowerState::operation_enabled &&
-               std::abs(arm_->servo_target(n.joint) - arm_->state().q[n.joint]) > kFollowingWindow) {
+    } else if (s.state == PowerState::operation_enabled && following_error(n)) {
       s.following_error = true;
       enter_fault(n, co::kEmcyFollowingError);
     }
   }
   bus_->run(0, 32);  // NMT, SDO, RPDOs and SYNC from the firmware
+  // The wheels' position loops (braked out of Operation enabled). A silent drive goes on with
+  // what it was last told.
+  for (int i = 0; i < count_; ++i) {
+    Node& n = nodes_[i];
+    if (n.kind != Kind::wheel) continue;
+    wheels_->set_servo_wheel(n.wheel, wheel_speed(n));
+  }
   for (int i = 0; i < count_; ++i) {
     Node& n = nodes_[i];
     if (!hears(n)) continue;

@@ -13,7 +13,20 @@
 // resolution is rated / 1000) by SDO upload or in TPDO3 on each SYNC while the master has made
 // TPDO3 valid (0x1802 sub 1, bit 31 clear; off at boot), from the emulated arm's joint torque
 // (the same static holding torques and sensor noise the arm reports through the HAL).
-// The gripper and wheel nodes still only beat: they move through the HAL.
+// The gripper's and the wheels' nodes are the same CiA 402 drives when those devices run over
+// CAN (else they only beat, and the devices move through the HAL), with their own motors: the
+// gripper's position is the jaws' opening (EmuGripper follows the set-point at its speed), its
+// rated force 0x6076 40 N (mN) and max torque 0x6072 the force limit the master writes
+// (0..1000 per mille, 1000 at boot; the squeeze is at that limit), torque actual 0x6077 the
+// pads' force (per mille of rated, clamped to the limit as a current-limited drive's is), each
+// pad's contact in statusword bits 14 and 15; no following-error fault (a blocked pad is the
+// force limit at work, a lost grip the mission's to judge). Its fault keeps the grip (the jaws' drive is self
+// locking). A wheel's position is its encoder's count of the wheel's turn, its motor a position
+// loop: each set-point is where the wheel should be one SYNC cycle after it came, so the wheel
+// runs at the set-points' own speed (their difference over a cycle) plus a correction of its
+// error against that line, no faster than it can brake to it within the base's acceleration; the bumper is in bit 14 of both wheel drives; a following error beyond
+// kWheelFollowingWindow. Any drive's SDO server may be made to abort every request (fault
+// sdo_abort NODE: 0x08000022, not possible in the present device state).
 // A node made silent (fault can_silent NODE) sends nothing and hears nothing.
 #pragma once
 #include <cstdint>
@@ -30,6 +43,9 @@ class EmuCanDrives {
  public:
   // How far the motor may lag its set-point before the drive faults [rad]: 3 cycles at full speed.
   static constexpr double kFollowingWindow = 0.1;
+  static constexpr double kWheelFollowingWindow = 0.5;     // [rad of the wheel]
+  static constexpr std::uint32_t kGripperRatedForceMn = 40000;  // 0x6076 of the gripper drive [mN]
+  static constexpr std::uint32_t kWheelRatedTorqueMnm = 5000;   // 0x6076 of a wheel drive [mN m]
   // Rated torque of each joint's drive [mN m], at the joint (integrated joint modules: the
   // drive reports the output torque); max torque 300 % of rated.
   static constexpr std::uint32_t kRatedTorqueMnm[kArmJoints] = {50000, 50000, 32000, 16000, 16000, 8000};
@@ -39,8 +55,13 @@ class EmuCanDrives {
   // A torque fault on node (0: none): its torque actual reads 32767 per mille (beyond its max
   // torque) in TPDO3 and by SDO, as a drive with a broken current sensor might.
   void set_torque_fault(int node) { torque_fault_node_ = node; }
-  // `arm` is the joints' motors (their position is the drives' position actual), or nullptr.
-  Status attach(hal::MemoryCanEnd& bus, const hal::CanNodesDesc& nodes, EmuArm* arm);
+  // The nodes of `nodes` on drive bus `bus_index`. `arm` is the joints' motors (their position
+  // is the drives' position actual), `gripper` the jaws', `wheels` the wheels'; nullptr: that
+  // device is not driven over CAN (its nodes only beat).
+  Status attach(hal::MemoryCanEnd& bus, const hal::CanNodesDesc& nodes, int bus_index, EmuArm* arm,
+                EmuGripper* gripper = nullptr, EmuWheels* wheels = nullptr);
+  // An SDO server that aborts every request (0: none).
+  void set_sdo_abort(int node) { sdo_abort_node_ = node; }
   // Advances to now: following errors, received frames act, due heartbeats and TPDOs go out.
   void step(std::uint64_t now_us);
   void set_silent(int node) { silent_node_ = node; }
@@ -48,7 +69,7 @@ class EmuCanDrives {
   // is refused until it is cleared.
   void set_drive_fault(int node);
   hal::canopen::NmtState state_of(int node) const;
-  // The CiA 402 side of a joint node (nothing for a node that is not a servo drive).
+  // The CiA 402 side of a driven node (nothing for a node that only beats).
   struct Servo {
     hal::canopen::PowerState state = hal::canopen::PowerState::not_ready;
     std::uint16_t controlword = 0;
@@ -56,6 +77,10 @@ class EmuCanDrives {
     bool following_error = false;
     std::uint32_t rpdos = 0, syncs = 0, sdo_aborts = 0;  // rpdos: RPDO1 and RPDO2 taken
     bool tpdo3 = false;        // TPDO3 (torque actual) valid: sent on each SYNC
+    std::uint16_t max_torque = 0;  // 0x6072 [per mille of rated]
+    double target = 0;             // the last RPDO2 target taken [rad or m]
+    double prev_target = 0;        // the one before (a wheel's speed feed-forward)
+    std::uint64_t target_us = 0;   // when the last target came
     std::uint32_t tpdo3s = 0;  // TPDO3 frames sent
     // The velocity actual is the motor's mean velocity since the previous SYNC (the encoder's
     // difference over the cycle, as a drive measures it; the emulator's motor moves in steps).
@@ -72,8 +97,11 @@ class EmuCanDrives {
   static void on_rpdo1(void* ctx, const hal::CanFrame& f);
   static void on_rpdo2(void* ctx, const hal::CanFrame& f);
   static void on_sdo(void* ctx, const hal::CanFrame& f);
+  enum class Kind : std::uint8_t { beat_only, joint, gripper, wheel };
   struct Node {
     std::uint8_t id = 0;
+    Kind kind = Kind::beat_only;
+    int wheel = -1;  // 0 left, 1 right
     hal::canopen::NmtState state = hal::canopen::NmtState::boot_up;
     bool booted = false;  // sent its boot-up message
     std::uint64_t next_beat_us = 0;
@@ -88,12 +116,23 @@ class EmuCanDrives {
   std::uint16_t statusword(const Node& n) const;
   void hold(Node& n);
   std::int16_t torque_of(const Node& n) const;
+  // The motor behind a drive: its position [rad or m], the set-point, braking, following error.
+  double motor_position(const Node& n) const;
+  void motor_target(Node& n, double target);
+  bool following_error(const Node& n) const;
+  std::uint32_t rated_torque(const Node& n) const;
+  bool faulty(const Node& n) const;
+  double wheel_speed(const Node& n) const;  // a wheel drive's position loop [rad/s]
   // The SDO server's answer to an upload or download request.
   void sdo_upload(Node& n, const hal::canopen::SdoRead& r, hal::canopen::SdoReply& out) const;
   void sdo_download(Node& n, const hal::canopen::SdoWrite& w, hal::canopen::SdoReply& out);
 
   hal::MemoryCanEnd* bus_ = nullptr;
   EmuArm* arm_ = nullptr;
+  EmuGripper* gripper_ = nullptr;
+  EmuWheels* wheels_ = nullptr;
+  int sdo_abort_node_ = 0;
+  std::uint32_t sync_period_us_ = 10000;
   Node nodes_[hal::canopen::HeartbeatMonitor::kMaxNodes];
   int count_ = 0;
   std::uint32_t heartbeat_ms_ = 0;

@@ -167,20 +167,25 @@ void EmuWheels::reset(const Pose2& p) {
   odo_ = hal::Odometry{};
   odo_.pose = p;
   cmd_v_ = cmd_w_ = v_ = w_ = 0;
+  servo_wheel_[0] = servo_wheel_[1] = 0;
 }
 
 Status EmuWheels::set_velocity(double v, double w) {
-  if (!std::isfinite(v) || !std::isfinite(w) || std::abs(v) > model_.max_speed || std::abs(w) > model_.max_yaw_rate)
-    return Error::make(Err::out_of_range, "base velocity (%.3f m/s, %.3f rad/s) over limits (%.2f, %.2f)", v, w,
-                       model_.max_speed, model_.max_yaw_rate);
-  // Each wheel's speed is limited too: v +- w*track/2 must stay within max_speed.
-  const double wheel = std::abs(v) + std::abs(w) * 0.5 * model_.track;
-  if (wheel > model_.max_speed * 1.5)
-    return Error::make(Err::out_of_range, "wheel speed %.3f m/s over limit", wheel);
+  MAGPIE_TRY(hal::check_base_velocity(model_, v, w));
   cmd_v_ = v;
   cmd_w_ = w;
   if (v != 0 || w != 0) odo_.bumper = false;
   return {};
+}
+
+void EmuWheels::set_servo_wheel(int i, double rad_s) {
+  servo_wheel_[i] = rad_s;
+  // The drives' wheel speeds as the base's: within its limits (the drives' current limits).
+  const double r = model_.wheel_radius, half = 0.5 * model_.track;
+  const double vmax = 1.5 * model_.max_speed;
+  const double wl = std::clamp(servo_wheel_[0] * r, -vmax, vmax), wr = std::clamp(servo_wheel_[1] * r, -vmax, vmax);
+  cmd_v_ = 0.5 * (wl + wr);
+  cmd_w_ = (wr - wl) / (2.0 * half);
 }
 
 void EmuWheels::integrate_odometry(double v, double w, double dt) {
@@ -188,13 +193,9 @@ void EmuWheels::integrate_odometry(double v, double w, double dt) {
   const double half = 0.5 * model_.track;
   const double dl = (v - w * half) * dt * (1.0 + 0.005 * noise_(rng_));
   const double dr = (v + w * half) * dt * (1.0 + 0.005 * noise_(rng_));
-  const double ds = 0.5 * (dl + dr), dth = (dr - dl) / model_.track;
-  odo_.pose.x += ds * std::cos(odo_.pose.yaw + 0.5 * dth);
-  odo_.pose.y += ds * std::sin(odo_.pose.yaw + 0.5 * dth);
-  odo_.pose.yaw += dth;
-  odo_.v = ds / dt;
-  odo_.w = dth / dt;
-  odo_.distance += std::abs(ds);
+  travel_[0] += dl;
+  travel_[1] += dr;
+  hal::integrate_wheel_travel(odo_, dl, dr, model_.track, dt);
 }
 
 // ---- camera --------------------------------------------------------------------------------

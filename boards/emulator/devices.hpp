@@ -118,6 +118,14 @@ class EmuWheels : public hal::Wheels {
   const Pose2& true_pose() const { return truth_; }
   void reset(const Pose2& p);
   void clear_bumper() { odo_.bumper = false; }
+  // Servo mode (the wheels over their CAN drives): each wheel's speed [rad/s] is set by its
+  // drive, and the bumper is a contact switch, pressed while the base pushes against something
+  // (released once it moves again).
+  void set_servo_mode(bool on) { servo_ = on; }
+  void set_servo_wheel(int i, double rad_s);
+  // Each wheel's travel as its encoder counts it [m] (0 left, 1 right; the same noise as the
+  // odometry).
+  double travel(int i) const { return travel_[i]; }
 
  private:
   void integrate_odometry(double v, double w, double dt);
@@ -125,18 +133,19 @@ class EmuWheels : public hal::Wheels {
   Pose2 truth_;
   hal::Odometry odo_;
   double cmd_v_ = 0, cmd_w_ = 0, v_ = 0, w_ = 0;
+  bool servo_ = false;
+  double servo_wheel_[2] = {0, 0};
+  double travel_[2] = {0, 0};
   std::mt19937_64 rng_;
   std::normal_distribution<double> noise_{0.0, 1.0};
 };
 
 template <class Blocked>
 void EmuWheels::step(double dt, Blocked&& blocked) {
-  auto approach = [dt](double cur, double cmd, double amax) {
-    const double dv = cmd - cur, lim = amax * dt;
-    return cur + (dv > lim ? lim : (dv < -lim ? -lim : dv));
-  };
-  v_ = approach(v_, cmd_v_, model_.max_accel);
-  w_ = approach(w_, cmd_w_, model_.max_accel / (0.5 * model_.track));
+  hal::BaseRamp ramp{v_, w_};
+  ramp.step(model_, cmd_v_, cmd_w_, dt);
+  v_ = ramp.v;
+  w_ = ramp.w;
   if (v_ == 0 && w_ == 0) return;
   Pose2 next = truth_;
   next.yaw += w_ * dt;
@@ -149,6 +158,7 @@ void EmuWheels::step(double dt, Blocked&& blocked) {
     return;
   }
   truth_ = next;
+  if (servo_) odo_.bumper = false;
   integrate_odometry(v_, w_, dt);
 }
 

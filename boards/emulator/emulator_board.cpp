@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <cstring>
 
+#include "hal/drivers/can_base.hpp"
+
 namespace magpie::emu {
 
 EmulatorBoard::EmulatorBoard(const EmulatorOptions& opt)
@@ -15,7 +17,9 @@ EmulatorBoard::EmulatorBoard(const EmulatorOptions& opt)
       storage_(opt.storage_root),
       world_(kEmulatorBoard),
       view_(std::make_unique<WorldRender>(kEmulatorBoard.camera)),
-      can_arm_(kEmulatorBoard.arm) {
+      can_arm_(kEmulatorBoard.arm),
+      can_gripper_(kEmulatorBoard.gripper),
+      can_wheels_(kEmulatorBoard.base) {
   arm_.reset(kEmulatorBoard.arm_home);
   arm_.seed_torque_noise(opt.seed * 1000003u + 0x7a75u);
   camera_.set_renderer(&EmulatorBoard::on_render, this);
@@ -25,9 +29,17 @@ EmulatorBoard::EmulatorBoard(const EmulatorOptions& opt)
   // With the arm over CAN its joints are the drives' motors, and the firmware's end of the bus
   // carries a CiA 402 master (a failure is again a bug in the table: the arm then reports a
   // fault and refuses every move).
+  // Likewise the gripper's and the wheels' on the base's bus, under one master.
   arm_.set_servo_mode(opt.can_arm);
-  (void)can_drives_.attach(can_link_.b(), kEmulatorBoard.can_nodes, opt.can_arm ? &arm_ : nullptr);
-  if (opt.can_arm) (void)can_arm_.attach(can_link_.a(), kEmulatorBoard.can_nodes, 0);
+  wheels_.set_servo_mode(opt.can_wheels);
+  const hal::CanNodesDesc& nodes = kEmulatorBoard.can_nodes;
+  (void)can_drives_[0].attach(can_link_[0].b(), nodes, 0, opt.can_arm ? &arm_ : nullptr);
+  (void)can_drives_[1].attach(can_link_[1].b(), nodes, 1, nullptr, opt.can_gripper ? &gripper_ : nullptr,
+                              opt.can_wheels ? &wheels_ : nullptr);
+  if (opt.can_arm) (void)can_arm_.attach(can_link_[0].a(), nodes, 0);
+  if (opt.can_gripper || opt.can_wheels)
+    (void)hal::attach_base_drives(base_master_, can_link_[1].a(), nodes, 1, opt.can_gripper ? &can_gripper_ : nullptr,
+                                  opt.can_wheels ? &can_wheels_ : nullptr, 0);
   clock_.set_realtime(opt.realtime);
   clock_.set_stopwatch(opt.stopwatch);
   // The built-in default scene needs no external data; a failure here is a bug in it, and
@@ -39,6 +51,7 @@ Status EmulatorBoard::load_scene(const Scene& scene) {
   MAGPIE_TRY(world_.load(scene));
   MAGPIE_TRY(view_->load(world_));
   wheels_.reset(scene.robot_start);
+  can_wheels_.reset(scene.robot_start);  // the odometry's origin, as the base's own
   clear_faults();
   // The robot is given the environment map: written where the firmware reads it at start,
   // before the scene's own faults (a storage cut-off) apply. A failed write does not stop the
@@ -69,6 +82,19 @@ void EmulatorBoard::clear_faults() {
   faults_.can_silent_node = 0;
   faults_.drive_fault_node = 0;
   faults_.torque_fault_node = 0;
+  faults_.sdo_abort_node = 0;
+}
+
+hal::canopen::Cia402Master* EmulatorBoard::drive_master(int bus) {
+  if (bus == 0) return opt_.can_arm ? &can_arm_.master() : nullptr;
+  if (bus == 1) return opt_.can_gripper || opt_.can_wheels ? &base_master_ : nullptr;
+  return nullptr;
+}
+
+EmuCanDrives& EmulatorBoard::can_drives_of(int node) {
+  for (const hal::CanNodeDesc& n : kEmulatorBoard.can_nodes.nodes)
+    if (n.id == node && n.name != nullptr) return can_drives_[n.bus];
+  return can_drives_[0];
 }
 
 void EmulatorBoard::set_storage_cutoff(long bytes) {
@@ -92,10 +118,13 @@ void EmulatorBoard::on_step(void* ctx, std::uint64_t now_us, double dt) {
 }
 
 void EmulatorBoard::step_physics(std::uint64_t now_us, double dt) {
-  can_drives_.set_silent(faults_.can_silent_node);
-  can_drives_.set_drive_fault(faults_.drive_fault_node);
-  can_drives_.set_torque_fault(faults_.torque_fault_node);
-  can_drives_.step(now_us);
+  for (EmuCanDrives& d : can_drives_) {
+    d.set_silent(faults_.can_silent_node);
+    d.set_drive_fault(faults_.drive_fault_node);
+    d.set_torque_fault(faults_.torque_fault_node);
+    d.set_sdo_abort(faults_.sdo_abort_node);
+    d.step(now_us);
+  }
   arm_.step(dt);
   world_.step(dt, arm_, gripper_, wheels_.true_pose());
   arm_.set_torque(world_.holding_torques(arm_.state().q, wheels_.true_pose()));
@@ -123,6 +152,7 @@ void EmulatorBoard::describe_faults(char* out, std::size_t n) const {
   if (faults_.can_silent_node > 0) add("%scan_silent:%d", len ? "," : "", faults_.can_silent_node);
   if (faults_.drive_fault_node > 0) add("%sdrive_fault:%d", len ? "," : "", faults_.drive_fault_node);
   if (faults_.torque_fault_node > 0) add("%storque_fault:%d", len ? "," : "", faults_.torque_fault_node);
+  if (faults_.sdo_abort_node > 0) add("%ssdo_abort:%d", len ? "," : "", faults_.sdo_abort_node);
   if (len == 0) std::snprintf(out, n, "none");
 }
 

@@ -14,7 +14,7 @@ EmulatorBoard& board_of(void* ctx) { return static_cast<EmulatorConsole*>(ctx)->
 
 constexpr const char* kFaultUsage =
     "fault list | fault clear | fault inject camera_drop N | camera_black | joint_freeze J | arm_fault | "
-    "grasp_slip SECONDS | storage_cutoff BYTES | can_silent NODE | drive_fault NODE | torque_fault NODE";
+    "grasp_slip SECONDS | storage_cutoff BYTES | can_silent NODE | drive_fault NODE | torque_fault NODE | sdo_abort NODE";
 
 Status inject(EmulatorBoard& b, const fw::Args& a) {
   const std::string_view what = a[1];
@@ -44,14 +44,18 @@ Status inject(EmulatorBoard& b, const fw::Args& a) {
     auto n = fw::parse_long(a[2], "NODE", 1, 127);
     if (!n) return n.error();
     f.can_silent_node = static_cast<int>(*n);
-  } else if ((what == "drive_fault" || what == "torque_fault") && a.n == 3) {
+  } else if ((what == "drive_fault" || what == "torque_fault" || what == "sdo_abort") && a.n == 3) {
     auto n = fw::parse_long(a[2], "NODE", 1, 127);
     if (!n) return n.error();
-    if (!b.arm_over_can() || b.can_drives().servo_of(static_cast<int>(*n)) == nullptr)
-      return Error::make(Err::not_found, "%.*s: node %ld is no CiA 402 joint drive (the arm runs over CAN with --arm can)",
-                         static_cast<int>(what.size()), what.data(), *n);
-    if (what == "drive_fault") b.set_drive_fault_node(static_cast<int>(*n));
-    else b.set_torque_fault_node(static_cast<int>(*n));
+    const int node = static_cast<int>(*n);
+    if (b.can_drives_of(node).servo_of(node) == nullptr)
+      return Error::make(Err::not_found,
+                         "%.*s: node %d is no CiA 402 drive on a bus (the devices run over CAN with --arm, --gripper, "
+                         "--wheels or --drives can)",
+                         static_cast<int>(what.size()), what.data(), node);
+    if (what == "drive_fault") b.set_drive_fault_node(node);
+    else if (what == "torque_fault") b.set_torque_fault_node(node);
+    else b.set_sdo_abort_node(node);
   } else {
     return Error::make(Err::bad_argument, "usage: %s", kFaultUsage);
   }

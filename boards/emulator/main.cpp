@@ -44,6 +44,8 @@ int run(int argc, char** argv) {
   eo.realtime = opt->realtime;
   eo.storage_root = opt->out;
   eo.can_arm = opt->arm == "can";
+  eo.can_gripper = opt->gripper == "can";
+  eo.can_wheels = opt->wheels == "can";
   eo.stopwatch = opt->stopwatch == "wall"     ? magpie::emu::Stopwatch::wall
                  : opt->stopwatch == "thread" ? magpie::emu::Stopwatch::thread
                                               : magpie::emu::Stopwatch::counted;

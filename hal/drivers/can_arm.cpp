@@ -23,8 +23,7 @@ Status CanArm::attach(CanBus& bus, const CanNodesDesc& nodes, std::uint64_t now_
   t.cycle_us = nodes.sync_period_ms * 1000u;
   cycle_s_ = nodes.sync_period_ms * 1e-3;
   MAGPIE_TRY(master_.attach(bus, drives, kArmJoints, t, now_us));
-  master_.set_client(&CanArm::on_cycle, this);
-  return {};
+  return master_.add_client(&CanArm::on_cycle, this);
 }
 
 JointVector CanArm::actual() const {

@@ -50,18 +50,21 @@ std::optional<NmtRequest> parse_nmt(const CanFrame& f) {
   return std::nullopt;
 }
 
-Status HeartbeatMonitor::attach(CanBus& bus, const CanNodesDesc& nodes, std::uint64_t now_us) {
+Status HeartbeatMonitor::attach(CanBus& bus, const CanNodesDesc& nodes, std::uint64_t now_us, int bus_index) {
   if (nodes.count > kMaxNodes) return Error::make(Err::config, "can: %d drive nodes, at most %d", nodes.count, kMaxNodes);
   if (nodes.timeout_ms <= nodes.heartbeat_ms)
     return Error::make(Err::config, "can: heartbeat timeout %u ms must exceed the producer time %u ms", nodes.timeout_ms,
                        nodes.heartbeat_ms);
+  int n = 0;
   for (int i = 0; i < nodes.count; ++i) {
     if (nodes.nodes[i].id < 1 || nodes.nodes[i].id > 127)
       return Error::make(Err::config, "can: node '%s' id %d outside 1..127", nodes.nodes[i].name, nodes.nodes[i].id);
-    nodes_[i] = Node{};
-    nodes_[i].desc = nodes.nodes[i];
+    if (bus_index >= 0 && nodes.nodes[i].bus != bus_index) continue;
+    nodes_[n] = Node{};
+    nodes_[n].desc = nodes.nodes[i];
+    ++n;
   }
-  count_ = nodes.count;
+  count_ = n;
   timeout_ms_ = nodes.timeout_ms;
   started_us_ = now_us_ = now_us;
   return bus.subscribe(kHeartbeatBase, 0x780, &HeartbeatMonitor::on_frame, this);

@@ -53,7 +53,8 @@ class HeartbeatMonitor {
     bool silent;  // true: fell silent; false: heard again
   };
 
-  Status attach(CanBus& bus, const CanNodesDesc& nodes, std::uint64_t now_us);
+  // The nodes of `nodes` on drive bus `bus_index` (CanNodeDesc::bus; -1: all of them).
+  Status attach(CanBus& bus, const CanNodesDesc& nodes, std::uint64_t now_us, int bus_index = -1);
   // The time heartbeats delivered from now on arrive at: call before running the bus.
   void set_now(std::uint64_t now_us) { now_us_ = now_us; }
   // At most one change per call (the caller reports each; more follow on the next calls).

@@ -35,7 +35,7 @@ const char* sdo_abort_text(std::uint32_t code) {
     case kAbortValueRange: return "value range exceeded";
     case kAbortReadOnly: return "attempt to write a read only object";
     case kAbortSubindex: return "sub-index does not exist";
-    case 0x08000022: return "not possible in the present device state";
+    case kAbortDeviceState: return "not possible in the present device state";
   }
   return "abort";
 }

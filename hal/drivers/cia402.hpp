@@ -63,6 +63,7 @@ inline constexpr std::uint32_t kAbortReadOnly = 0x06010002;
 inline constexpr std::uint32_t kAbortNoObject = 0x06020000;
 inline constexpr std::uint32_t kAbortSubindex = 0x06090011;
 inline constexpr std::uint32_t kAbortValueRange = 0x06090030;
+inline constexpr std::uint32_t kAbortDeviceState = 0x08000022;
 const char* sdo_abort_text(std::uint32_t code);
 
 // ---- the power drive system state machine (statusword 0x6041, controlword 0x6040) -----------
@@ -98,6 +99,12 @@ std::optional<PowerState> decode_statusword(std::uint16_t sw);
 inline constexpr std::uint16_t kStatusRemote = 0x0200;          // bit 9
 inline constexpr std::uint16_t kStatusFollowing = 0x1000;       // bit 12 in CSP: drive follows the target
 inline constexpr std::uint16_t kStatusFollowingError = 0x2000;  // bit 13 in CSP
+// Bits 14 and 15 are manufacturer-specific; the drives here use them for what their inputs sense:
+// the gripper's drive each pad's contact (14 the first pad, 15 the second), a wheel's drive the
+// base's bumper switch, wired to both wheel drives (14).
+inline constexpr std::uint16_t kStatusPadContact0 = 0x4000;
+inline constexpr std::uint16_t kStatusPadContact1 = 0x8000;
+inline constexpr std::uint16_t kStatusBumper = 0x4000;
 
 // Controlword commands (CiA 402 table "device control commands").
 inline constexpr std::uint16_t kCwDisableVoltage = 0x0000;

@@ -44,6 +44,15 @@ Status Cia402Master::attach(CanBus& bus, const Cia402DriveDesc* drives, int coun
   return bus.subscribe(kEmcyBase, 0x780, &Cia402Master::on_emcy, this);
 }
 
+Status Cia402Master::add_client(CycleClient fn, void* ctx) {
+  if (client_count_ >= kMaxClients)
+    return Error::make(Err::pool_exhausted, "pool 'cia402 clients' exhausted (%d)", kMaxClients);
+  clients_[client_count_] = fn;
+  client_ctx_[client_count_] = ctx;
+  ++client_count_;
+  return {};
+}
+
 Cia402Master::Drive* Cia402Master::find(std::uint8_t node) {
   for (int i = 0; i < count_; ++i)
     if (drives_[i].desc.node == node) return &drives_[i];
@@ -128,6 +137,9 @@ void Cia402Master::torque_fail(Drive& d, bool final, const Error& why, bool tran
   d.torque_error = why;
   d.torque_sync = 0;  // no good reading now
   if (final) d.torque_final = true;
+  // A drive that cannot work without its torque (the gripper's force) is faulted by it.
+  if (d.desc.torque_required && why.code != Err::timeout && d.phase != Phase::faulted && d.phase != Phase::failed)
+    fail(d, Phase::faulted, why);
 }
 
 void Cia402Master::on_tpdo3(void* ctx, const CanFrame& f) {
@@ -201,6 +213,9 @@ void Cia402Master::on_sdo_reply(void* ctx, const CanFrame& f) {
       return;
     }
     d->rated_torque_mnm = r->value;
+  } else if (t.index == kObjMaxTorque && !t.upload) {  // the client's max torque, confirmed
+    d->max_torque = static_cast<std::uint16_t>(t.value);
+    d->max_known = true;
   } else if (t.index == kObjMaxTorque) {
     if (r->value == 0 || r->value > 32767) {
       m->torque_fail(*d, true, Error::make(Err::out_of_range, "drive node %d (%s) max torque 0x6072 is %u per mille",
@@ -209,6 +224,7 @@ void Cia402Master::on_sdo_reply(void* ctx, const CanFrame& f) {
       return;
     }
     d->max_torque = static_cast<std::uint16_t>(r->value);
+    d->max_known = true;
   } else if (t.index == kObjTpdo3Comm) {
     d->tpdo3_valid = (t.value & kPdoInvalid) == 0;
     d->tpdo3_since_sync = m->syncs_;
@@ -217,11 +233,11 @@ void Cia402Master::on_sdo_reply(void* ctx, const CanFrame& f) {
 }
 
 void Cia402Master::sdo_start(Drive& d, bool upload, std::uint16_t index, std::uint8_t sub, std::uint32_t value,
-                             std::uint64_t now_us) {
+                             std::uint8_t size, std::uint64_t now_us) {
   d.sdo = SdoTransfer{true, upload, index, sub, value, now_us};
   ++sdo_started_;
   send(upload ? sdo_read_frame(SdoRead{d.desc.node, index, sub})
-              : sdo_write_frame(SdoWrite{d.desc.node, index, sub, value, 4}));
+              : sdo_write_frame(SdoWrite{d.desc.node, index, sub, value, size}));
 }
 
 // Once per SYNC cycle: the transfer in flight timed out, or the next one the torque needs.
@@ -238,23 +254,27 @@ void Cia402Master::step_torque(Drive& d, std::uint64_t now_us) {
                 true);
     return;
   }
-  if (d.torque_final || !d.pdo_heard() || d.silent || now_us < d.sdo_hold_until_us) return;
+  if (!d.desc.torque || d.torque_final || !d.pdo_heard() || d.silent || now_us < d.sdo_hold_until_us) return;
   const bool may_start = sdo_started_ < timing_.sdo_per_cycle;  // else the next cycle
   if (d.rated_torque_mnm == 0) {
-    if (may_start) sdo_start(d, true, kObjRatedTorque, 0, 0, now_us);
+    if (may_start) sdo_start(d, true, kObjRatedTorque, 0, 0, 4, now_us);
     return;
   }
-  if (d.max_torque == 0) {
-    if (may_start) sdo_start(d, true, kObjMaxTorque, 0, 0, now_us);
+  if (!d.max_known) {
+    if (may_start) sdo_start(d, true, kObjMaxTorque, 0, 0, 2, now_us);
     return;
   }
-  if (want_torque_ != d.tpdo3_valid) {
+  if (d.max_wanted && d.max_torque != d.max_torque_wanted) {  // u16: a 2-byte download
+    if (may_start) sdo_start(d, false, kObjMaxTorque, 0, d.max_torque_wanted, 2, now_us);
+    return;
+  }
+  if (d.want_torque != d.tpdo3_valid) {
     if (may_start)
-      sdo_start(d, false, kObjTpdo3Comm, 1, (kTpdo3Base + d.desc.node) | (want_torque_ ? 0 : kPdoInvalid), now_us);
+      sdo_start(d, false, kObjTpdo3Comm, 1, (kTpdo3Base + d.desc.node) | (d.want_torque ? 0 : kPdoInvalid), 4, now_us);
     return;
   }
   const std::uint64_t heard = std::max(d.tpdo3_since_sync, d.torque_heard_sync);
-  if (want_torque_ && d.tpdo3_valid && syncs_ - heard > timing_.torque_missing_syncs && !d.torque_failing)
+  if (d.want_torque && d.tpdo3_valid && syncs_ - heard > timing_.torque_missing_syncs && !d.torque_failing)
     torque_fail(d, false,
                 Error::make(Err::hardware, "drive node %d (%s) sends no torque actual (TPDO3) %u SYNC cycles after it was made valid",
                             d.desc.node, d.desc.name, timing_.torque_missing_syncs));
@@ -348,7 +368,7 @@ void Cia402Master::cycle(std::uint64_t now_us, const HeartbeatMonitor& nodes) {
   next_sync_us_ += timing_.cycle_us;
   if (next_sync_us_ <= now_us) next_sync_us_ = now_us + timing_.cycle_us;
   for (int i = 0; i < count_; ++i) step_drive(drives_[i], now_us);
-  if (client_) client_(client_ctx_, now_us);
+  for (int c = 0; c < client_count_; ++c) clients_[c](client_ctx_[c], now_us);
   sdo_started_ = 0;
   for (int i = 0; i < count_; ++i) step_torque(drives_[i], now_us);
   for (int i = 0; i < count_; ++i) {
@@ -374,6 +394,7 @@ void Cia402Master::enable(std::uint64_t now_us) {
     // Its torque set up afresh too (a rebooted drive has TPDO3 off again).
     d.rated_torque_mnm = 0;
     d.max_torque = 0;
+    d.max_known = false;
     d.tpdo3_valid = false;
     d.torque_sync = 0;
     d.torque_final = d.torque_failing = d.sdo_failing = d.torque_error_new = false;

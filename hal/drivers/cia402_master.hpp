@@ -18,7 +18,15 @@
 // each drive's TPDO3 (torque actual 0x6077 on SYNC) valid by an SDO download of 0x1802 sub 1,
 // and invalid again when not. A reading is good for torque_fresh_syncs SYNC cycles; one beyond
 // the drive's max torque is dropped and voids the drive's torque until the next good one. Each
-// torque error is named once (take_torque_error); the drive keeps moving either way.
+// torque error is named once (take_torque_error); the drive keeps moving either way, unless the
+// drive needs its torque (Cia402DriveDesc::torque_required, the gripper's force): then every
+// torque error but a timeout faults it like an EMCY. A client may set a drive's max torque
+// 0x6072 (set_max_torque: the gripper's force limit), written by SDO download whenever it
+// differs from what the drive confirmed. Drives with torque off (the wheels) read nothing by SDO.
+//
+// Several clients (the devices on one bus: the gripper and the wheels) may share one master, so
+// that one SYNC producer paces the bus; each runs in its turn between the received frames and
+// the RPDOs.
 #pragma once
 #include <cstdint>
 
@@ -32,6 +40,8 @@ struct Cia402DriveDesc {
   std::uint8_t node;
   const char* name;
   double counts_per_unit;  // position counts per radian (or metre)
+  bool torque = true;            // rated and max torque read by SDO, torque actual in TPDO3 when wanted
+  bool torque_required = false;  // a torque error (not a timeout) faults the drive
 };
 
 struct Cia402Timing {
@@ -82,7 +92,11 @@ class Cia402Master {
     Error error{};              // why it faulted or failed (code none otherwise)
     // Joint torque.
     std::uint32_t rated_torque_mnm = 0;  // 0x6076 as read (0: not yet)
-    std::uint16_t max_torque = 0;        // 0x6072 [per thousand of rated] as read (0: not yet)
+    std::uint16_t max_torque = 0;        // 0x6072 [per thousand of rated] as read or written
+    bool max_known = false;              // max_torque read or confirmed written
+    bool want_torque = false;            // TPDO3 wanted valid (the client's call)
+    bool max_wanted = false;             // the client set a max torque to write
+    std::uint16_t max_torque_wanted = 0; // [per thousand of rated]
     bool tpdo3_valid = false;            // the drive confirmed TPDO3 valid
     std::uint64_t tpdo3_since_sync = 0;  // SYNC count when it was made valid
     std::int16_t torque = 0;             // last good torque actual [per thousand of rated]
@@ -98,13 +112,17 @@ class Cia402Master {
     Error torque_error{};                // the last torque error (code none if none)
     bool torque_error_new = false;       // to report once (take_torque_error)
     bool pdo_heard() const { return status_heard && actual_heard; }
-    bool torque_scaled() const { return rated_torque_mnm != 0 && max_torque != 0; }
+    bool torque_scaled() const { return rated_torque_mnm != 0 && max_known; }
+    // The max torque the client asked for is the drive's now.
+    bool max_torque_set() const { return max_wanted && max_known && max_torque == max_torque_wanted; }
   };
   // Runs between the received frames and the SYNC cycle's sends (the arm's set-points).
   using CycleClient = void (*)(void* ctx, std::uint64_t now_us);
 
   Status attach(CanBus& bus, const Cia402DriveDesc* drives, int count, const Cia402Timing& timing, std::uint64_t now_us);
-  void set_client(CycleClient fn, void* ctx) { client_ = fn; client_ctx_ = ctx; }
+  static constexpr int kMaxClients = 3;
+  // Clients run in the order added; Err::pool_exhausted past kMaxClients.
+  Status add_client(CycleClient fn, void* ctx);
   // One tick, after the bus delivered what it received: bring-up, silence, and when a SYNC
   // cycle is due the client's set-points, the RPDOs and the SYNC.
   void cycle(std::uint64_t now_us, const HeartbeatMonitor& nodes);
@@ -113,9 +131,17 @@ class Cia402Master {
   void set_target(int i, double units);
   double position(int i) const { return drives_[i].position / drives_[i].desc.counts_per_unit; }
   double velocity(int i) const { return drives_[i].velocity / drives_[i].desc.counts_per_unit; }
-  // Torque actual wanted in TPDO3 (the client's call, each cycle).
-  void want_torque(bool on) { want_torque_ = on; }
-  bool torque_wanted() const { return want_torque_; }
+  // Torque actual wanted in TPDO3 (the client's call, each cycle): of every drive, or of drive i.
+  void want_torque(bool on) {
+    for (int i = 0; i < count_; ++i) drives_[i].want_torque = on;
+  }
+  void want_torque(int i, bool on) { drives_[i].want_torque = on; }
+  bool torque_wanted(int i) const { return drives_[i].want_torque; }
+  // The max torque 0x6072 drive i should have [per thousand of rated], written by SDO download.
+  void set_max_torque(int i, std::uint16_t permille) {
+    drives_[i].max_wanted = true;
+    drives_[i].max_torque_wanted = permille;
+  }
   // Drive i's joint torque [N m] from a good reading of the last torque_fresh_syncs cycles.
   bool torque(int i, double& nm) const;
   // A drive whose torque error is new since the last call, once, or -1.
@@ -141,7 +167,8 @@ class Cia402Master {
   static void on_sdo_reply(void* ctx, const CanFrame& f);
   void torque_fail(Drive& d, bool final, const Error& why, bool transfer = false);
   void step_torque(Drive& d, std::uint64_t now_us);
-  void sdo_start(Drive& d, bool upload, std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint64_t now_us);
+  void sdo_start(Drive& d, bool upload, std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size,
+                 std::uint64_t now_us);
   Drive* find(std::uint8_t node);
   // The first drive with the flag raised (lowered again), or -1.
   int take_flag(bool Drive::*flag);
@@ -157,10 +184,10 @@ class Cia402Master {
   Cia402Timing timing_;
   std::uint64_t next_sync_us_ = 0, now_us_ = 0, syncs_ = 0;
   std::uint32_t bad_frames_ = 0, unknown_ = 0, tx_dropped_ = 0;
-  bool want_torque_ = false;
   int sdo_started_ = 0;  // SDO requests started this cycle
-  CycleClient client_ = nullptr;
-  void* client_ctx_ = nullptr;
+  CycleClient clients_[kMaxClients] = {};
+  void* client_ctx_[kMaxClients] = {};
+  int client_count_ = 0;
 };
 
 }  // namespace magpie::hal::canopen

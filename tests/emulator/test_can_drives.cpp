@@ -12,10 +12,10 @@
 using namespace magpie;
 using magpie::test::Booted;
 using magpie::test::final_line;
+using magpie::test::starts;
 namespace co = magpie::hal::canopen;
 
 namespace {
-bool starts(const std::string& s, const char* p) { return s.rfind(p, 0) == 0; }
 
 // The emulated arm's joint drives on their bus, the test playing the master at the other end.
 struct DriveBench {
@@ -27,7 +27,7 @@ struct DriveBench {
   DriveBench() {
     arm.reset(emu::kEmulatorBoard.arm_home);
     arm.set_servo_mode(true);
-    REQUIRE(drives.attach(link.b(), emu::kEmulatorBoard.can_nodes, &arm).ok());
+    REQUIRE(drives.attach(link.b(), emu::kEmulatorBoard.can_nodes, 0, &arm).ok());
     REQUIRE(link.a().subscribe(0, 0, [](void* ctx, const hal::CanFrame& f) { static_cast<std::vector<hal::CanFrame>*>(ctx)->push_back(f); }, &got).ok());
   }
   // One 5 ms step: `out` reaches the drives, they act, the motors move, their frames come back.
@@ -84,7 +84,7 @@ TEST_CASE("can arm: a console arm move goes over the drive bus and the emulated 
   for (int j = 0; j < kArmJoints; ++j) CHECK(seen.q[j] == Approx(truth.q[j]).margin(2e-5));
   for (int j = 0; j < kArmJoints; ++j) CHECK(seen.qd[j] == truth.qd[j]);  // standing: 0 counts/s
   CHECK(final_line(b.send("drives")).find("faulted=0") != std::string::npos);
-  CHECK(b.fw.board().drive_master()->bad_frames() == 0);
+  CHECK(b.fw.board().drive_master(0)->bad_frames() == 0);
 }
 
 TEST_CASE("can arm: a frozen joint is a following error with EMCY 0x8611 and the robot stops until reset") {

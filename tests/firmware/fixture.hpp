@@ -13,9 +13,16 @@ namespace magpie::test {
 struct Booted {
   explicit Booted(std::uint64_t seed = 1, const std::string& storage = "test-tmp/storage", bool can_arm = false)
       : board(options(seed, storage, can_arm)), emu_console(board), fw(board) {}
+  explicit Booted(const emu::EmulatorOptions& o) : board(o), emu_console(board), fw(board) {}
   static emu::EmulatorOptions options(std::uint64_t seed, const std::string& storage, bool can_arm) {
     emu::EmulatorOptions o{seed, false, storage};
     o.can_arm = can_arm;
+    return o;
+  }
+  // Every drive over CAN: the arm on the arm's bus, the gripper and the wheels on the base's.
+  static emu::EmulatorOptions all_can(std::uint64_t seed, const std::string& storage) {
+    emu::EmulatorOptions o = options(seed, storage, true);
+    o.can_gripper = o.can_wheels = true;
     return o;
   }
 
@@ -66,5 +73,8 @@ inline std::string final_line(const std::string& out) {
   const auto nl = s.rfind('\n');
   return nl == std::string::npos ? s : s.substr(nl + 1);
 }
+
+// Whether a reply line starts with `prefix`.
+inline bool starts(const std::string& line, const char* prefix) { return line.rfind(prefix, 0) == 0; }
 
 }  // namespace magpie::test

@@ -17,7 +17,7 @@ TEST_CASE("can nodes: every emulated drive is started and heard, and a silent on
   CHECK(final_line(all) == "ok can nodes=9 silent=0 console=none");
   CHECK(all.find("node 5 joint5 state=operational heard=1 silent=0") != std::string::npos);
   CHECK(all.find("node 9 wheel_right state=operational") != std::string::npos);
-  CHECK(b.board.can_drives().state_of(7) == hal::canopen::NmtState::operational);
+  CHECK(b.board.can_drives_of(7).state_of(7) == hal::canopen::NmtState::operational);
 
   CHECK(final_line(b.send("fault inject can_silent 5")).rfind("ok", 0) == 0);
   const std::string during = b.send("wait 0.5");

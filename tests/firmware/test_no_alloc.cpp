@@ -44,8 +44,10 @@ void operator delete[](void* p, std::size_t) noexcept { __libc_free(p); }
 using magpie::test::Booted;
 
 namespace {
-void check_no_alloc_window(bool can_arm) {
-  Booted b(1, "test-tmp/storage", can_arm);
+enum class Drives { hal, can_arm, all_can };
+void check_no_alloc_window(Drives mode) {
+  const bool can_arm = mode != Drives::hal;
+  Booted b(mode == Drives::all_can ? Booted::all_can(1, "test-tmp/storage") : Booted::options(1, "test-tmp/storage", can_arm));
   std::string why;
   REQUIRE(b.boot(why));
   // Warm up outside the counted window: first replies, first job start.
@@ -59,6 +61,8 @@ void check_no_alloc_window(bool can_arm) {
   // Lines queued for the console to answer inside the counted window.
   b.port.push("status\ntasks\nmem\nversion\nbogus line\narm\ngripper\nbase\ncan\n");
   if (can_arm) b.port.push("drives\narm home\n");
+  // Over CAN the gripper's new force limit is an SDO download inside the window.
+  if (mode == Drives::all_can) b.port.push("gripper width 20 25\n");
   const long before = g_allocs.load();
   // The memory port's output buffer is reserved up front (1 MiB): it is read after the window.
   for (int i = 0; i < 10000; ++i) b.fw.tick();
@@ -71,15 +75,24 @@ void check_no_alloc_window(bool can_arm) {
   CHECK(out.find("error:2 unknown command 'bogus'") != std::string::npos);
   CHECK(out.find("# telem ") != std::string::npos);
   CHECK_FALSE(b.fw.job_running());
-  if (can_arm) {
-    CHECK(out.find("ok drives 6 enabled=6 faulted=0") != std::string::npos);
-    CHECK(b.fw.board().drive_master()->sync_count() > 900);  // the CiA 402 cycle ran throughout
+  if (mode == Drives::can_arm) CHECK(out.find("ok drives 6 enabled=6 faulted=0") != std::string::npos);
+  if (can_arm) CHECK(b.fw.board().drive_master(0)->sync_count() > 900);  // the CiA 402 cycle ran throughout
+  if (mode == Drives::all_can) {
+    CHECK(out.find("ok drives 9 enabled=9 faulted=0") != std::string::npos);
+    CHECK(out.find("ok gripper target=20.0mm force=25.0N") != std::string::npos);
+    CHECK(b.fw.board().drive_master(1)->sync_count() > 900);
+    CHECK(b.board.can_drives(1).servo_of(7)->max_torque == 625);  // 25 N written in the window
+    CHECK(b.fw.board().wheels().odometry().distance > 0.3);       // the base moved over its drives
   }
 }
 }  // namespace
 
 TEST_CASE("no heap allocation in 10,000 ticks after freeze, with motion, telemetry, console and a job") {
-  check_no_alloc_window(false);
+  check_no_alloc_window(Drives::hal);
 }
 
-TEST_CASE("no heap allocation in 10,000 ticks with the arm over the CiA 402 drives") { check_no_alloc_window(true); }
+TEST_CASE("no heap allocation in 10,000 ticks with the arm over the CiA 402 drives") { check_no_alloc_window(Drives::can_arm); }
+
+TEST_CASE("no heap allocation in 10,000 ticks with the arm, the gripper and the wheels over their CiA 402 drives") {
+  check_no_alloc_window(Drives::all_can);
+}

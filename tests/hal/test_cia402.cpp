@@ -51,15 +51,15 @@ struct Rig {
   bool sends_tpdo3 = true;
   std::int16_t torque = 0;        // torque actual [per thousand of rated]
   int tpdo3s = 0;
+  bool max_writable = false;      // 0x6072 takes downloads (the gripper's force limit)
 
-  Rig() {
+  explicit Rig(const Cia402DriveDesc& d = Cia402DriveDesc{3, "joint3", 1000.0}) {
     CanNodesDesc nodes{};
     nodes.nodes[0] = CanNodeDesc{3, "joint3", 2, 1000.0};
     nodes.count = 1;
     nodes.heartbeat_ms = 100;
     nodes.timeout_ms = 350;
     REQUIRE(hb.attach(link.a(), nodes, 0).ok());
-    const Cia402DriveDesc d{3, "joint3", 1000.0};
     REQUIRE(m.attach(link.a(), &d, 1, Cia402Timing{}, 0).ok());
     REQUIRE(link.b().subscribe(0, 0, &Rig::on_frame, this).ok());
   }
@@ -115,6 +115,9 @@ struct Rig {
     } else if (const auto w = parse_sdo_write(f); w && w->index == kObjTpdo3Comm && w->subindex == 1) {
       a.abort = false;
       tpdo3 = (w->value & kPdoInvalid) == 0;
+    } else if (w && w->index == kObjMaxTorque && w->subindex == 0 && max_writable && w->size == 2) {
+      a.abort = false;
+      max_torque = w->value;
     }
     return sdo_reply_frame(a);
   }
@@ -647,14 +650,21 @@ TEST_CASE("cia402 master: a drive whose TPDO3 stops or that falls silent gives n
   CHECK_FALSE(r.m.torque(0, nm));
 }
 
-TEST_CASE("cia402: the DBC shipped for host tools names the joint drives' TPDO3 with its torque actual") {
+namespace {
+// The DBC shipped for host tools (tools/can/magpie.dbc), whole.
+std::string dbc_text() {
   const std::string path = std::string(MAGPIE_SOURCE_DIR) + "/tools/can/magpie.dbc";
   std::ifstream dbc(path);
   INFO(path);
   REQUIRE(dbc.good());
   std::stringstream ss;
   ss << dbc.rdbuf();
-  const std::string text = ss.str();
+  return ss.str();
+}
+}  // namespace
+
+TEST_CASE("cia402: the DBC shipped for host tools names the joint drives' TPDO3 with its torque actual") {
+  const std::string text = dbc_text();
   for (int node = 1; node <= 6; ++node) {
     const CanFrame f = tpdo3_frame(TorquePdo{static_cast<std::uint8_t>(node), 0});
     const std::string name = "JOINT" + std::to_string(node);
@@ -662,4 +672,127 @@ TEST_CASE("cia402: the DBC shipped for host tools names the joint drives' TPDO3 
           std::string::npos);
   }
   CHECK(text.find(" SG_ TORQUE_ACTUAL : 0|16@1- (0.1,0)") != std::string::npos);
+}
+
+TEST_CASE("cia402 master: a client's max torque is written by a 2-byte SDO download and confirmed before it counts") {
+  Cia402DriveDesc desc{3, "gripper", 1e6};
+  desc.torque_required = true;
+  Rig r(desc);
+  r.max_writable = true;
+  r.max_torque = 1000;
+  r.rated = 40000;
+  r.m.want_torque(0, true);
+  r.run_ms(200);
+  REQUIRE(r.d().phase == Phase::enabled);
+  CHECK(r.d().max_torque == 1000);
+  CHECK_FALSE(r.d().max_torque_set());  // nothing asked yet
+  CHECK(r.sdo_writes(kObjMaxTorque).empty());
+  r.m.set_max_torque(0, 750);  // 30 N of a 40 N drive
+  CHECK_FALSE(r.d().max_torque_set());
+  r.run_ms(30);
+  CHECK(r.sdo_writes(kObjMaxTorque) == std::vector<std::uint32_t>{750});
+  CHECK(r.max_torque == 750);
+  CHECK(r.d().max_torque == 750);
+  CHECK(r.d().max_torque_set());
+  // Written once: the same value again sends nothing.
+  r.m.set_max_torque(0, 750);
+  r.run_ms(50);
+  CHECK(r.sdo_writes(kObjMaxTorque).size() == 1);
+  // Each download is two bytes (the object is a u16): command specifier 0x2B.
+  for (const CanFrame& f : r.sdo_requests)
+    if (auto w = parse_sdo_write(f); w && w->index == kObjMaxTorque) CHECK(f.data[0] == 0x2B);
+  // The force actual under the new limit counts; the reading is in N (rated in mN).
+  r.torque = 700;
+  r.run_ms(20);
+  double n = 0;
+  REQUIRE(r.m.torque(0, n));
+  CHECK(n == Approx(28.0));
+  CHECK(r.d().phase == Phase::enabled);
+}
+
+TEST_CASE("cia402 master: a drive that needs its torque is faulted by an SDO abort and by a reading beyond its limit") {
+  Cia402DriveDesc desc{3, "gripper", 1e6};
+  desc.torque_required = true;
+  Rig r(desc);  // each section starts from here: a 40 N gripper drive up with its force actual
+  r.rated = 40000;
+  r.max_torque = 1000;
+  r.m.want_torque(0, true);
+  r.run_ms(200);
+  REQUIRE(r.d().phase == Phase::enabled);
+  SECTION("an abort of the limit's download") {
+    r.m.set_max_torque(0, 500);  // the rig refuses the download: object does not exist
+    r.run_ms(30);
+    CHECK(r.d().phase == Phase::faulted);
+    CHECK(std::string(r.d().error.text) ==
+          "drive node 3 (gripper) SDO abort 0x06020000 (object does not exist) writing 0x6072 sub 0");
+    CHECK(r.m.take_new_fault() == 0);
+    CHECK(r.m.take_new_fault() == -1);  // once
+    CHECK(r.m.first_fault() == 0);
+  }
+  SECTION("a force actual beyond the limit") {
+    r.torque = 1500;
+    r.run_ms(20);
+    CHECK(r.d().phase == Phase::faulted);
+    CHECK(std::string(r.d().error.text) ==
+          "drive node 3 (gripper) torque actual 1500 per mille is beyond its max torque 1000: reading dropped");
+  }
+  SECTION("a joint drive (torque optional) keeps moving after the same abort") {
+    Rig joint;
+    joint.m.want_torque(true);
+    joint.run_ms(200);
+    joint.m.set_max_torque(0, 500);
+    joint.run_ms(30);
+    CHECK(joint.d().phase == Phase::enabled);
+    CHECK(joint.d().torque_final);
+  }
+}
+
+TEST_CASE("cia402 master: a drive with torque off reads nothing by SDO and two clients share the cycle in order") {
+  Cia402DriveDesc desc{3, "wheel_left", 10430.0};
+  desc.torque = false;
+  Rig r(desc);
+  std::vector<int> calls;
+  struct Ctx {
+    std::vector<int>* calls;
+    int id;
+  } a{&calls, 1}, b{&calls, 2};
+  auto client = [](void* ctx, std::uint64_t) {
+    auto* c = static_cast<Ctx*>(ctx);
+    c->calls->push_back(c->id);
+  };
+  REQUIRE(r.m.add_client(client, &a).ok());
+  REQUIRE(r.m.add_client(client, &b).ok());
+  REQUIRE(r.m.add_client(client, &b).ok());
+  CHECK(r.m.add_client(client, &b).code() == Err::pool_exhausted);
+  r.m.want_torque(true);
+  r.run_ms(200);
+  CHECK(r.d().phase == Phase::enabled);
+  CHECK(r.sdo_requests.empty());
+  double nm = 0;
+  CHECK_FALSE(r.m.torque(0, nm));
+  REQUIRE(calls.size() >= 30);
+  for (std::size_t k = 0; k + 2 < calls.size(); k += 3) {
+    CHECK(calls[k] == 1);
+    CHECK(calls[k + 1] == 2);
+  }
+}
+
+TEST_CASE("cia402: the DBC lists the base bus's gripper and wheel drives' PDOs at their COB-IDs and lengths") {
+  const std::string text = dbc_text();
+  const std::pair<int, std::string> drives[] = {{7, "GRIPPER"}, {8, "WHEEL_LEFT"}, {9, "WHEEL_RIGHT"}};
+  for (const auto& [node, name] : drives) {
+    const auto n = static_cast<std::uint8_t>(node);
+    const std::pair<CanFrame, std::string> frames[] = {
+        {rpdo1_frame(ControlPdo{n, 0, kModeCsp}), "_RPDO1: 3 ROBOT"},
+        {rpdo2_frame(TargetPdo{n, 0}), "_RPDO2: 4 ROBOT"},
+        {tpdo1_frame(StatusPdo{n, 0, kModeCsp}), "_TPDO1: 3 " + name},
+        {tpdo2_frame(ActualPdo{n, 0, 0}), "_TPDO2: 8 " + name}};
+    for (const auto& [f, tail] : frames) {
+      INFO(name << tail);
+      CHECK(text.find("BO_ " + std::to_string(f.id) + " " + name + tail) != std::string::npos);
+    }
+  }
+  const CanFrame force = tpdo3_frame(TorquePdo{7, 0});
+  CHECK(text.find("BO_ " + std::to_string(force.id) + " GRIPPER_TPDO3: 2 GRIPPER") != std::string::npos);
+  CHECK(text.find("WHEEL_LEFT_TPDO3") == std::string::npos);  // the wheels send no torque actual
 }

@@ -230,7 +230,7 @@ TEST_CASE("mission: the arm over the CiA 402 drives weighs the box from its driv
   CHECK(std::abs(weighed - truth) < 0.10 * truth);
   // The arm's own weight was fitted on the capture's still viewpoints, from the drives too.
   CHECK(b.fw.mission().weighing().fit_postures >= 100);
-  const auto* m = b.fw.board().drive_master();
+  const auto* m = b.fw.board().drive_master(0);
   REQUIRE(m != nullptr);
   CHECK(m->bad_frames() == 0);
   CHECK(m->tx_dropped() == 0);
@@ -238,6 +238,44 @@ TEST_CASE("mission: the arm over the CiA 402 drives weighs the box from its driv
     CHECK(m->drive(i).torque_readings > 1000);
     CHECK(m->drive(i).torque_dropped == 0);
   }
+}
+
+TEST_CASE("mission: with the arm, the gripper and the wheels all over their CiA 402 drives the box reaches the person",
+          "[mission][can]") {
+  // Two buses: the arm's joints on one, the gripper and both wheels on the base's. The base
+  // drives on its wheel drives' set-points and odometry, the jaws squeeze at the force limit
+  // written to their drive and the grasp is judged by its force actual. Success is the TRUE world's.
+  Booted b(Booted::all_can(1, fresh_storage("mission-all-can")));
+  std::string why;
+  REQUIRE(b.boot(why));
+  REQUIRE(b.board.arm_over_can());
+  REQUIRE(b.board.gripper_over_can());
+  REQUIRE(b.board.wheels_over_can());
+  b.send(kStart);
+  const std::string out = b.send("mission wait 1800", kMissionTicks);
+  INFO(out);
+  CHECK(final_line(out).rfind("ok mission state=done", 0) == 0);
+  CHECK(b.board.world().object_state() == magpie::emu::ObjectState::with_person);
+  CHECK(out.find("# alarm") == std::string::npos);
+  CHECK(out.find("# mission verify held") != std::string::npos);
+  REQUIRE(out.find("# mission weigh mass=") != std::string::npos);
+  const double weighed = weighed_mass(b), truth = b.board.world().object_mass();
+  CHECK(std::abs(weighed - truth) < 0.10 * truth);
+  // The base's odometry, integrated from the wheel drives' counts, against the TRUE pose.
+  const magpie::Pose2 seen = b.fw.board().wheels().odometry().pose, real = b.board.emu_wheels().true_pose();
+  INFO("odometry " << seen.x << "," << seen.y << " true " << real.x << "," << real.y);
+  CHECK(std::hypot(seen.x - real.x, seen.y - real.y) < 0.05);
+  for (int bus = 0; bus < 2; ++bus) {
+    const auto* m = b.fw.board().drive_master(bus);
+    REQUIRE(m != nullptr);
+    CHECK(m->bad_frames() == 0);
+    CHECK(m->tx_dropped() == 0);
+    CHECK(m->first_fault() == -1);
+  }
+  const auto* base = b.fw.board().drive_master(1);
+  CHECK(base->drive(0).torque_readings > 1000);  // the gripper's force actual flowed
+  CHECK(base->drive(0).sdo_aborts == 0);
+  CHECK(b.board.can_drives(1).servo_of(8)->rpdos > 10000);
 }
 
 TEST_CASE("mission: a CAN drive's torque actual going out of range during the weighing gives no weight, not a wrong one",
