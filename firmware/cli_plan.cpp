@@ -79,6 +79,7 @@ int plan_main(const hal::BoardDesc& board, int argc, char** argv) {
   std::string model_path, out_path, scene_path, png_path;
   grasp::PlanRequest req;
   req.voxel.voxel = board.voxel_size;
+  req.planner.approach_margin = board.approach_margin;
   bool have_table = false;
   double deadline_ms = 0;
   for (int i = 1; i < argc; ++i) {

@@ -407,6 +407,13 @@ void Mission::step_state() {
         command_arm(m.pre, "pre-grasp");
         return;
       }
+      if (step_ == 1) {
+        // At the pre-grasp, 10 cm back: the jaws close to the opening the planner checked the
+        // approach with (the way here was checked fully open).
+        step_ = 2;
+        (void)b.gripper().command(m.opening, 0);
+        return;
+      }
       enter(MissionState::approach);
       return;
     }
@@ -704,7 +711,8 @@ void Mission::step_set_down() {
       [[fallthrough]];
     case 1:  // the object still in the hand (tick() judges a drop)
       if (!follow(down_, "set-down")) return;
-      (void)b.gripper().command(b.gripper().model().max_opening, 0);
+      // Opened as far as the way out (the approach backwards) was checked for, not fully.
+      (void)b.gripper().command(m.opening, 0);
       step_ = 2;
       return;
     case 2: {

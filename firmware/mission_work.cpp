@@ -430,6 +430,7 @@ StepState MissionWork::do_plan(const Budget& b) {
       req.scene.obstacles[static_cast<std::size_t>(req.scene.obstacle_count++)] = {r.center.x(), r.center.y(), r.half.norm()};
     }
     req.planner.manip_ref = manip_ref_;
+    req.planner.approach_margin = d.approach_margin;
     // The hand reaches in from the near side or from above: seen from one side only, a hand
     // from the other would pass through surfaces the model does not hold; seen all round, it
     // would still reach over the object from a base on the near side of the desk.
@@ -596,6 +597,10 @@ Status MissionWork::do_motions() {
     GraspMotion m;
     m.grasp = g;
     m.rank = r + 1;
+    // The jaws open only as far as the planner checked the way in with (the contacts' clearance
+    // and the board's approach margin): fully open, a finger stands further out along the
+    // closing axis, and on a closing axis tilted down, lower than the planner saw it.
+    m.opening = grasp::approach_opening(d.gripper, d.voxel_size, g.closing, g.width, d.approach_margin);
     Pose3 pre = grasp_arm;
     pre.pretranslate(-0.10 * approach_arm);
     auto q_pre = solve(pre, *q_grasp);
@@ -652,9 +657,9 @@ Status MissionWork::do_motions() {
     if (!hand_ik) m.handover = JointPath{{at_carry}, 1};
     motion_ = m;
     std::snprintf(detail_, sizeof detail_,
-                  "grasp rank=%d F=%.3f width=%.1fmm center=%.3f,%.3f,%.3f approach=%.2f,%.2f,%.2f closing=%.2f,%.2f,%.2f "
-                  "carry=%s handover=%s",
-                  m.rank, g.F, g.width * 1000, g.center.x(), g.center.y(), g.center.z(), g.approach.x(), g.approach.y(),
+                  "grasp rank=%d F=%.3f width=%.1fmm opening=%.1fmm center=%.3f,%.3f,%.3f approach=%.2f,%.2f,%.2f "
+                  "closing=%.2f,%.2f,%.2f carry=%s handover=%s",
+                  m.rank, g.F, g.width * 1000, m.opening * 1000, g.center.x(), g.center.y(), g.center.z(), g.approach.x(), g.approach.y(),
                   g.approach.z(), g.closing.x(), g.closing.y(), g.closing.z(), carry_ik ? "ik" : "lift", hand_ik ? "ik" : "lift");
     return {};
   }

@@ -72,6 +72,7 @@ struct GraspMotion {
   bool has_above = false;
   JointVector above{};    // pre-grasp raised, to come down onto it
   JointVector pre{};      // 10 cm back along the approach
+  double opening = 0;     // [m] the jaws' opening from the pre-grasp in (grasp::approach_opening)
   std::array<JointVector, kApproachSteps> approach{};  // straight in; the last is the grasp
   JointPath lift;         // grasp -> 10 cm up
   JointPath carry;        // lifted -> drawn in over the base

@@ -230,7 +230,7 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   mc.expand.weak_seeds = true;
   mc.expand.drop_unverified = true;
   mc.expand.plain_generations = 4;
-  // Last, every normal could be fitted again over the finished model: the least-spread axis of
+  // Last, every normal is fitted again over the finished model: the least-spread axis of
   // the points in the 3x3x3 block of 4 mm cells about the point's cell (model/normal_pass.hpp).
   // The refit before the expansion left 5341 of the banana's 13422 points at 60 views with their
   // dense triangle's normal (a chord's) and the expansion's points carry their seed's.
@@ -242,15 +242,13 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   // (DenseParams::curve_vouched, with their normals and the curved plane test) 3.62 -> 3.51 /
   // 3.32 -> 3.38; the same with 3 plain expansion steps instead of 4: 3.23 / 3.14; the pass run
   // before the expansion too (its seeds' normals): 3.64 / 3.29.
-  // Missions: the default box 24 of 24 seeds as expected; YCB at seed 1 5 of 7 against 6: the
-  // banana then plans another best grasp (F 2.221 -> 2.118: approach 26 degrees off vertical
-  // instead of 10, closing axis 16 degrees down instead of 7) whose finger meets the true banana
-  // on the approach (error 11, arm collision). The model's points are the same, so the planner's
-  // collision check passed on a model that lacks what the finger hits (the banana's underside by
-  // the desk); at most 30 degrees of turn per normal (max_turn_deg) plans the same grasp.
-  // Off until the banana's grasp holds with it (the scenario test of the banana and apple
-  // missions fails with it on); BENCH_NORMALS=1 measures it.
-  mc.normals.enabled = false;
+  // Missions: with the pass and the jaws opened fully for the approach, the YCB banana (seed 1)
+  // planned another best grasp (F 2.221 -> 2.118, closing axis 16 degrees down) whose lower
+  // finger, 85 mm open, met the desk on the approach (error 11; the planner had checked the
+  // fingers at the grasp's width plus their clearance, 2.9 mm above the desk there). The jaws now
+  // open for the approach only to what the planner checked (grasp::approach_opening, with the
+  // board's approach_margin against the model's surface error): see the README (the mission).
+  mc.normals.enabled = true;
   // An untextured object is no texture, however many points it leaves: of the points standing
   // on the desk at the object after segmentation, at least 12 % must show texture in two
   // directions in their most frontal view (model/object_texture.hpp). bench_model_rendered,

@@ -39,6 +39,7 @@ Status PlanningJob::load(const char* file, double deadline_ms) {
   const hal::BoardDesc& d = board_.desc();
   req_ = grasp::PlanRequest{};
   req_.voxel.voxel = d.voxel_size;
+  req_.planner.approach_margin = d.approach_margin;
   // As `magpie plan` without --table-z: the desk is where the model stops.
   float lo = points_[0].z;
   for (const auto& p : points_) lo = std::min(lo, p.z);

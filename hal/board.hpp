@@ -63,6 +63,10 @@ struct BoardDesc {
   MemoryBudget memory;
   TimeBudget time;
   double voxel_size;  // grasp planning voxel edge [m]
+  // [m] How far the open hand keeps off the object's model on its way in to a grasp beyond what
+  // the contacts need (grasp::PlannerParams::approach_margin, grasp::approach_opening, the
+  // opening the mission opens the jaws to for the approach): for the model's surface error.
+  double approach_margin = 0;
   JointVector arm_home;  // folded over the base, camera looking ahead and down
   // Modeling: refine the camera poses the arm reports by bundle adjustment (`prior`), or take
   // them as given (`known`) where the arm-camera chain is calibrated better than the

@@ -18,6 +18,11 @@ Mat3 HandPose::rotation() const {
 }
 
 std::array<Box, 3> hand_boxes(const GripperModel& g, const HandPose& pose, double opening, double sweep) {
+  return hand_boxes_for_model(g, pose, opening, opening, sweep, 0);
+}
+
+std::array<Box, 3> hand_boxes_for_model(const GripperModel& g, const HandPose& pose, double inner, double opening,
+                                        double sweep, double margin) {
   const Mat3 r = pose.rotation();
   auto make = [&](double x0, double x1, double y0, double y1, double z0, double z1) {
     Box b;
@@ -28,9 +33,15 @@ std::array<Box, 3> hand_boxes(const GripperModel& g, const HandPose& pose, doubl
     return b;
   };
   const double tip = g.pad_length / 2, back = tip - g.finger_length, half_open = opening / 2;
-  return {make(half_open, half_open + g.finger_thickness, -g.pad_width / 2, g.pad_width / 2, back - sweep, tip),
-          make(-half_open - g.finger_thickness, -half_open, -g.pad_width / 2, g.pad_width / 2, back - sweep, tip),
-          make(-g.palm[0] / 2, g.palm[0] / 2, -g.palm[1] / 2, g.palm[1] / 2, back - g.palm[2] - sweep, back)};
+  if (!(margin > 0))
+    return {make(half_open, half_open + g.finger_thickness, -g.pad_width / 2, g.pad_width / 2, back - sweep, tip),
+            make(-half_open - g.finger_thickness, -half_open, -g.pad_width / 2, g.pad_width / 2, back - sweep, tip),
+            make(-g.palm[0] / 2, g.palm[0] / 2, -g.palm[1] / 2, g.palm[1] / 2, back - g.palm[2] - sweep, back)};
+  const double in = std::min(inner, opening) / 2, out = half_open + g.finger_thickness + margin;
+  const double fy = g.pad_width / 2 + margin, tip_m = tip + margin;
+  const double px = g.palm[0] / 2 + margin, py = g.palm[1] / 2 + margin;
+  return {make(in, out, -fy, fy, back - sweep, tip_m), make(-out, -in, -fy, fy, back - sweep, tip_m),
+          make(-px, px, -py, py, back - g.palm[2] - sweep, back)};
 }
 
 namespace {
@@ -177,8 +188,13 @@ bool hand_collides_quick(const std::array<Box, 3>& boxes, const VoxelModel& m, i
 }
 
 bool hand_collides(const std::array<Box, 3>& boxes, const VoxelModel& m, const Hierarchy& h) {
+  return hand_collides(boxes, boxes, m, h);
+}
+
+bool hand_collides(const std::array<Box, 3>& hand, const std::array<Box, 3>& boxes, const VoxelModel& m,
+                   const Hierarchy& h) {
   // Cheapest rejections first. The desk: a few multiplies per box (a fifth of the rejections).
-  for (const Box& b : boxes)
+  for (const Box& b : hand)
     if (box_hits_desk(b, m.table_z)) return true;
   // Then a box whose centre line along the approach crosses the solid model certainly
   // collides (three quarters of the rejections). The palm first, walked from its front face

@@ -27,6 +27,17 @@ struct HandPose {
 // -approach by `sweep` (the approach path from that far back; 0 = the pose only).
 std::array<Box, 3> hand_boxes(const GripperModel& g, const HandPose& pose, double opening, double sweep);
 
+// The same hand as the model's voxels see it on the way in: the fingers standing `opening` apart
+// grown by `margin` all round, except that inward they reach only to `inner` apart (the planner's
+// finger clearance off the contacts: opening is inner plus twice the margin where the gripper
+// allows); the palm grown by `margin` across (+-x, +-y), its front face and centre line, which
+// the collision tests and the planner's certificates walk, as they were. Wider than the hand
+// wherever it passes the object, never nearer the contacts than `inner`: it meets every voxel cube
+// the fingers at `inner` would, and what stands up to `margin` beyond the model's surface besides.
+// margin 0 and inner == opening: hand_boxes.
+std::array<Box, 3> hand_boxes_for_model(const GripperModel& g, const HandPose& pose, double inner, double opening,
+                                        double sweep, double margin);
+
 // True only when hand_collides is certainly true, from its cheapest tests: a box below the desk
 // top, or one of the first `palm_samples` points of the palm's centre line, walked from its
 // front face back, in a solid cell of the model. False says nothing (hand_collides decides).
@@ -36,6 +47,10 @@ bool hand_collides_quick(const std::array<Box, 3>& boxes, const VoxelModel& m, i
 // The C cells' bounding spheres cull whole groups of voxels; a centre test decides the clear
 // voxel cases and the rest go to libccd's GJK.
 bool hand_collides(const std::array<Box, 3>& boxes, const VoxelModel& m, const Hierarchy& h);
+// The same with the hand's boxes against the desk (the site's, known exactly) and `model_boxes`
+// (hand_boxes_for_model: allowing for the model's surface error) against the model.
+bool hand_collides(const std::array<Box, 3>& boxes, const std::array<Box, 3>& model_boxes, const VoxelModel& m,
+                   const Hierarchy& h);
 
 // Flange pose in the world: same axes as the hand, origin flange_to_tip behind the fingertips.
 Pose3 flange_from_hand(const GripperModel& g, const HandPose& pose);

@@ -31,6 +31,10 @@ double finger_clearance(double h, const Vec3& x) {
   return std::max(grid, 0.5 * h * (std::abs(x.x()) + std::abs(x.y()) + std::abs(x.z())) + 0.1 * h);
 }
 
+double approach_opening(const GripperModel& g, double h, const Vec3& x, double width, double margin) {
+  return std::min(g.max_opening, width + 2 * finger_clearance(h, x) + 2 * std::max(0.0, margin));
+}
+
 // Per-pad contact counts and normal sums over the voxels added so far (see generate()).
 // pressed: of them, those within area_band of the pad's extreme (pressed_of), for F1.
 struct GraspPlanner::ContactSums {
@@ -698,9 +702,9 @@ void GraspPlanner::generate(std::int32_t a) {
       if (p_.seen_only && unseen_side(zs)) continue;
       cand[s] = Candidate{centre.cast<float>(), seat.cast<float>(), zs.cast<float>(), static_cast<float>(width),
                           static_cast<float>(f1), static_cast<float>(f2), 0.0f, 0.0f};
-      alive[s] = certain[s] || !hand_collides_quick(hand_boxes(g, pose_of(cand[s]), cand[s].width + open_extra,
-                                                                p_.pregrasp_back),
-                                                     m, kQuickPalmSamples);
+      const double opening = approach_opening(g, m.h, seat_f, cand[s].width, p_.approach_margin);
+      alive[s] = certain[s] || !hand_collides_quick(hand_boxes(g, pose_of(cand[s]), opening, p_.pregrasp_back), m,
+                                                     kQuickPalmSamples);
       if (!alive[s]) ++stats_.collisions, ++stats_.quick_collisions;
     }
     const int n_alive = int(alive[0]) + int(alive[1]);
@@ -733,8 +737,7 @@ void GraspPlanner::generate(std::int32_t a) {
       Candidate c = cand[s];
       c.hold_mass = static_cast<float>(std::min(hold_weight, 1e9) / 9.81);
       if (certain[s]) {  // only when checking certificates: it must collide
-        stats_.certificate_broken +=
-            !hand_collides(hand_boxes(g, pose_of(c), c.width + open_extra, p_.pregrasp_back), m, h);
+        stats_.certificate_broken += !hand_collides_on_way_in(c);
         ++stats_.certificate_checked;
         stats_.axis_certificate_checked += by_axis[s];
         continue;
@@ -835,6 +838,20 @@ bool GraspPlanner::palm_axis_certain(const Vec3& p, const Vec3& x, const Vec3& z
   return false;
 }
 
+bool GraspPlanner::hand_collides_on_way_in(const Candidate& c) const {
+  // The hand as it comes in, its jaws at approach_opening, against the desk; against the model
+  // grown by the approach margin, the fingers reaching in to the contacts' clearance
+  // (hand_boxes_for_model). With no margin, the one hand at the width plus the clearance.
+  const GripperModel& g = *robot_.gripper;
+  const HandPose pose = pose_of(c);
+  const double inner = c.width + 2 * finger_clearance(m_->h, pose.closing);
+  const double opening = approach_opening(g, m_->h, pose.closing, c.width, p_.approach_margin);
+  const auto hand = hand_boxes(g, pose, opening, p_.pregrasp_back);
+  if (!(p_.approach_margin > 0)) return hand_collides(hand, *m_, *h_);
+  return hand_collides(hand, hand_boxes_for_model(g, pose, inner, opening, p_.pregrasp_back, p_.approach_margin),
+                       *m_, *h_);
+}
+
 void GraspPlanner::verify(const Candidate& c) {
   const GripperModel& g = *robot_.gripper;
   ++stats_.verified;
@@ -846,8 +863,7 @@ void GraspPlanner::verify(const Candidate& c) {
     return;
   }
   const HandPose pose = pose_of(c);
-  const auto boxes = hand_boxes(g, pose, c.width + 2 * finger_clearance(m_->h, pose.closing), p_.pregrasp_back);
-  if (hand_collides(boxes, *m_, *h_)) {
+  if (hand_collides_on_way_in(c)) {
     ++stats_.collisions;
     return;
   }

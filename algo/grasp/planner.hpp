@@ -80,6 +80,15 @@ struct PlannerParams {
   bool seen_only = false;
   Vec2 seen_dir = Vec2(1, 0);
   double pregrasp_back = 0.10;      // [m] approach path checked from this far back
+  // [m] How far the hand keeps off the object's model on its way in beyond what the contacts need
+  // (the board's approach_margin; 0: nothing beyond finger_clearance): the jaws stand open this
+  // much wider on each side (approach_opening, the opening the mission opens them to before the
+  // approach), and against the model's voxels, not the desk, the hand is grown by it all round,
+  // the fingers reaching in as far as they did without it (hand_boxes_for_model): it meets every
+  // voxel cube the unmargined hand does (the centre-line tests, of whole solid cells, walk its own
+  // boxes). The model's surface lies off the true one by a millimetre or more; the pads' contacts
+  // are judged on the model as before. The emulator's board: 2 mm (see the README, the mission).
+  double approach_margin = 0;
   int top_k = 5;
   double nms_distance = 0.01;       // [m] near-duplicate centres ...
   double nms_angle_deg = 20;        // ... and approach/closing axes within this
@@ -140,6 +149,13 @@ struct PlannerParams {
 // cubes reached 0.4 mm into the fingers of a hand closing at 60 degrees to the grid: on the YCB
 // banana's and apple's mission models every candidate collided.
 double finger_clearance(double h, const Vec3& x);
+
+// The opening the jaws stand at on the way in to a grasp `width` wide closing along x on a model
+// of voxel edge h (and at the grasp until they close): finger_clearance plus `margin` beyond the
+// contacts on each side, at most the gripper's max_opening (a candidate needs width plus twice
+// finger_clearance within it; the margin gives way to the gripper's limit). The planner checks
+// the approach with the fingers there and the mission opens them to it before the approach.
+double approach_opening(const GripperModel& g, double h, const Vec3& x, double width, double margin);
 
 // The rule seen_only applies (the mission checks planned grasps with the same one).
 inline bool approaches_from_unseen_side(const Vec3& approach, const Vec2& seen_dir) {
@@ -266,6 +282,7 @@ class GraspPlanner {
   // footprint's extent along x (core included); returns how many.
   std::size_t ring_footprint(const Gathered& gv, float c, float s, float hl, float hw, float& xmin, float& xmax);
   void generate(std::int32_t a);  // candidates of one A seed -> pushed (or verified if exhaustive)
+  bool hand_collides_on_way_in(const Candidate& c) const;  // the approach from pregrasp_back in
   void verify(const Candidate& c);
   double threshold() const;
   void push(Entry e);

@@ -68,6 +68,11 @@ inline constexpr hal::BoardDesc kEmulatorBoard{
                .arena_count = 6},
     .time = {.control_rate_hz = 200, .job_slice_us = 3000},
     .voxel_size = 0.005,
+    // The hand 2 mm further off the model on its way in than the contacts need (README, the
+    // mission: the jaws opened as far as checked). Measured: the pads' true stops within 0.75 mm
+    // of the model's contacts per side on the default box (24 seeds) and six YCB missions, 2.5 mm
+    // out on the potted meat's lid rim (not modelled); rendered models 0.9-3.6 mm off at p90.
+    .approach_margin = 0.002,
     .arm_home = {0.0, -0.6, -0.9, 0.0, 1.5, 0.0},
     // The emulated joints and odometry report the true chain to well under a millimetre, and
     // the mission's one-sided arc leaves the refinement a gauge it drifts along: measured on

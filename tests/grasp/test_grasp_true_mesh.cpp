@@ -32,12 +32,9 @@ struct Planned {
   grasp::PlanJob job;
 };
 
-std::unique_ptr<Planned> plan_on(const mesh::Mesh& m, double mass, std::uint64_t seed, double pull = 0,
-                                 grasp::SeedScope scope = grasp::SeedScope::all, bool exhaustive = false) {
-  grasp::SampleParams sp;
-  sp.at = kAt;
-  sp.seed = seed;
-  const auto pts = grasp::sample_mesh(m, sp);
+std::unique_ptr<Planned> plan_points(const std::vector<pc::OrientedPoint>& pts, double mass, double pull = 0,
+                                     grasp::SeedScope scope = grasp::SeedScope::all, bool exhaustive = false,
+                                     double margin = kBoard.approach_margin) {
   auto p = std::make_unique<Planned>();
   grasp::PlanRequest req;
   req.voxel.voxel = kBoard.voxel_size;
@@ -45,12 +42,21 @@ std::unique_ptr<Planned> plan_on(const mesh::Mesh& m, double mass, std::uint64_t
   req.voxel.mass = mass;
   static const double manip_ref = grasp::reference_manipulability(kBoard.arm);
   req.planner.manip_ref = manip_ref;
+  req.planner.approach_margin = margin;  // the board's by default, as the firmware plans
   req.planner.pull = pull;  // along +x (the default pull_dir), checked at +-30 degrees
   req.planner.scope = scope;
   req.planner.exhaustive = exhaustive;
   REQUIRE(p->job.start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, p->arena).ok());
   REQUIRE(p->job.step(Budget::unlimited()) == StepState::done);
   return p;
+}
+
+std::unique_ptr<Planned> plan_on(const mesh::Mesh& m, double mass, std::uint64_t seed, double pull = 0,
+                                 grasp::SeedScope scope = grasp::SeedScope::all, bool exhaustive = false) {
+  grasp::SampleParams sp;
+  sp.at = kAt;
+  sp.seed = seed;
+  return plan_points(grasp::sample_mesh(m, sp), mass, pull, scope, exhaustive);
 }
 
 // Where sample_mesh put the mesh: lowest vertex on the desk, x/y centre at kAt.
@@ -177,4 +183,64 @@ TEST_CASE("asked to resist the person's pull, the planner gives a grasp that the
   // And it still holds the box against gravity alone.
   const emu::HandPose hand{g1[0].center, g1[0].approach, g1[0].closing};
   CHECK(emu::judge_grasp(box, placement(box), hand, kBoard.gripper, mass).holds);
+}
+
+TEST_CASE("on a model lying inside the true surface the jaws' way in at their approach opening keeps off the true mesh",
+          "[grasp][true_mesh][margin]") {
+  // A modelled surface lies inside the true one by a millimetre or more (the YCB banana's mission
+  // model 1-3.6 mm at p90). Points sampled from each YCB mesh are moved inward along their normal
+  // by kInward; every planned grasp's hand, its jaws at approach_opening (as the mission opens
+  // them), is walked in along its approach from the pre-grasp every 5 mm and judged against the
+  // TRUE mesh by the emulator's physics: no finger or palm may meet it on the way or at the grasp.
+  // Measured over samplings 7 and 11 with the handover pull, every grasp of each plan (48 with the
+  // 2 mm margin, 49 without): none meets the true mesh 1.5 mm out, with the margin or without (the
+  // fingers' clearance alone is 3.0-4.4 mm off the contact voxels' means); 3 mm out one does, the
+  // apple's third at the grasp pose, either way (and a plan with no grasp). So this holds the
+  // approach opening to the true shape; the banana's mission (test_mission) is what failed when
+  // the jaws came in fully open.
+  constexpr double kInward = 0.0015;
+  const double margin = kBoard.approach_margin;
+  int objects = 0, judged = 0, met = 0;
+  for (const auto& o : test::kYcbObjects) {
+    const auto m = test::load_ycb(o);
+    if (!m) continue;
+    grasp::SampleParams sp;
+    sp.at = kAt;
+    sp.seed = 7;
+    auto pts = grasp::sample_mesh(*m, sp);
+    for (auto& q : pts) {
+      q.x -= static_cast<float>(kInward) * q.nx;
+      q.y -= static_cast<float>(kInward) * q.ny;
+      q.z -= static_cast<float>(kInward) * q.nz;
+    }
+    auto p = plan_points(pts, o.mass, 0, grasp::SeedScope::all, false, margin);
+    const auto gs = p->job.planner().grasps();
+    // (The drill's points moved inward get no grasp: nothing to judge there.)
+    if (gs.empty()) UNSCOPED_INFO(o.name << ": no grasp (" << p->job.planner().reason() << ")");
+    emu::GraspPhysics physics;
+    physics.reserve(*m);
+    const Pose3 obj = placement(*m);
+    for (std::size_t r = 0; r < gs.size(); ++r) {
+      const grasp::Grasp& g = gs[r];
+      const double opening = grasp::approach_opening(kBoard.gripper, kBoard.voxel_size, g.closing, g.width, margin);
+      for (int k = 0; k <= 20; ++k) {
+        const double back = 0.005 * k;
+        const emu::HandPose hand{g.center - back * g.approach, g.approach, g.closing};
+        physics.place(*m, obj, emu::hand_to_world(hand));
+        const bool hit = physics.hand_collides(kBoard.gripper, -0.5 * opening, 0.5 * opening, 0.0);
+        if (hit) {
+          UNSCOPED_INFO(o.name << " grasp " << r + 1 << " (F " << g.F << ", width " << g.width * 1000 << " mm, opening "
+                               << opening * 1000 << " mm) meets the true mesh " << back * 1000 << " mm back");
+          ++met;
+          break;
+        }
+      }
+      ++judged;
+    }
+    ++objects;
+  }
+  if (objects == 0) WARN("SKIPPED: no YCB object found under " << test::data_dir());
+  INFO(judged << " grasps judged on " << objects << " objects");
+  CHECK(judged >= 2 * objects);  // the planned grasps, not a plan or two, were judged
+  CHECK(met == 0);
 }

@@ -122,16 +122,25 @@ int check_random_poses(const Model& md, int n, std::uint32_t seed) {
     x = (x - x.dot(z) * z);
     if (x.norm() < 0.1) continue;
     const grasp::HandPose pose{c, x.normalized(), z};
-    const auto boxes = grasp::hand_boxes(kGripper, pose, 0.01 + 0.075 * unit(rng), 0.10);
+    const double opening = 0.01 + 0.075 * unit(rng);
+    const auto boxes = grasp::hand_boxes(kGripper, pose, opening, 0.10);
     const bool full = grasp::hand_collides(boxes, md.m, md.h);
     {
       INFO("pose " << i << ": hand_collides " << full);
       CHECK(full == collides_every_voxel(boxes, md.m));
     }
+    // With the board's approach margin (the planner's check of a way in): the jaws twice the margin
+    // wider, against the model the hand grown by it and reaching in to `opening` apart. The quick
+    // test on the hand as it stands stays exact for it: the same desk test, the same palm axis.
+    const double mg = emu::kEmulatorBoard.approach_margin;
+    const auto wide = grasp::hand_boxes(kGripper, pose, opening + 2 * mg, 0.10);
+    const bool grown = grasp::hand_collides(
+        wide, grasp::hand_boxes_for_model(kGripper, pose, opening, opening + 2 * mg, 0.10, mg), md.m, md.h);
     for (int samples : {1, 4, 1000}) {
       const bool q = grasp::hand_collides_quick(boxes, md.m, samples);
       INFO("pose " << i << " palm samples " << samples);
       CHECK((!q || full));
+      CHECK((!grasp::hand_collides_quick(wide, md.m, samples) || grown));
       quick += q && samples == 4;
     }
   }

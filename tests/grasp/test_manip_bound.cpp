@@ -62,6 +62,7 @@ std::unique_ptr<Planned> plan(const std::vector<pc::OrientedPoint>& pts, double 
   req.planner.check_certificates = check_certificates;
   req.planner.check_bounds = check_bounds;
   req.planner.area_band = area_band;
+  req.planner.approach_margin = kBoard.approach_margin;  // as the firmware plans
   REQUIRE(p->job.start(pts, req, {&kBoard.arm, &kBoard.gripper, &kBoard.base}, p->arena).ok());
   REQUIRE(p->job.step(Budget::unlimited()) == StepState::done);
   return p;

@@ -420,8 +420,18 @@ TEST_CASE("mission: the banana and the apple are closed across at an angle to th
   for (const Object& o : {Object{"ycb/011_banana/textured.obj", "mission-banana", "mission start 1.05 0 0.469"},
                           Object{"ycb/013_apple/textured.obj", "mission-apple", "mission start 1.05 0 0.486"}}) {
     INFO(o.rel);
-    ycb_delivered(o.rel, o.tag, o.start, [](Booted&, const std::string& out) {
+    ycb_delivered(o.rel, o.tag, o.start, [&](Booted& b, const std::string& out) {
       CHECK(out.find("# mission plan voxels=") != std::string::npos);  // planned (no "no grasp")
+      // With the normal pass on, the banana's best grasp closes at 16 degrees down: its lower finger,
+      // fully open for the approach, met the desk (error 11). The jaws open to what the planner
+      // checked (the grasp's width, the fingers' clearance and the approach margin, at most the
+      // gripper's 85 mm) and the emulator's true world sees no collision on the way.
+      CHECK(std::string(b.board.world().first_collision()) == "none");
+      const std::size_t at = out.find(" opening=");
+      REQUIRE(at != std::string::npos);
+      const double opening_mm = std::atof(out.c_str() + at + 9);
+      INFO("approach opening " << opening_mm << " mm");
+      if (std::string(o.tag) == "mission-banana") CHECK(opening_mm < 1000 * b.board.desc().gripper.max_opening - 10);
     });
   }
 }

@@ -5,7 +5,7 @@
 // model building (voxels, fill, hierarchy) included, PLY/OBJ loading and sampling excluded.
 //
 //   bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--seat-turn DEG]
-//               [--scope all|kept-c|kept-b|kept-cb] [--hier ANGLE,MIN_B,MIN_C] [--grasps] [--census]
+//               [--margin M] [--scope all|kept-c|kept-b|kept-cb] [--hier ANGLE,MIN_B,MIN_C] [--grasps] [--census]
 // --only and --mode exist for profiling one object under callgrind or perf; --grasps prints
 // every grasp each search returned (F, centre, approach, closing: to compare two builds);
 // --census runs exhaustive search once more recording every seed (PlannerParams::census): how
@@ -14,6 +14,14 @@
 // --scope restricts the hierarchical search's seeds to the A voxels of kept C cells, kept B cells
 // or both (PlannerParams::scope, the paper's scope; inexact) and --hier sets the hierarchy's
 // thresholds (HierarchyParams: similar-normal angle, A voxels of 8 per B cell, B cells of 8 per C).
+//
+// --margin M sets PlannerParams::approach_margin [m] (the board's 2 mm by default). Measured
+// 2026-12-22 14:45, three runs each interleaved, margin 0 against 2 mm, medians: hier total cracker
+// box 16.9 / 16.9 ms (worst, the 20 ms met), soup 7.8 / 7.8, mustard 7.2 / 7.5, meat 9.7 / 5.6,
+// banana 3.8 / 3.6, apple 3.6 / 3.4, drill 10.4 / 10.4, built-in box 7.2 / 7.3, can 6.4 / 6.3,
+// bottle 8.1 / 8.1; best F the same but mustard 0.9857 -> 1.1291 and meat 1.4271 -> 0.7179 (holds
+// on the true mesh); gap 0.00 % on all 11, 7/7 YCB top grasps hold on the true mesh, arena 4.7 MiB;
+// cracker box GraspPlanner::step 206.46M / 206.47M instructions (callgrind).
 //
 // Measured 2026-12-22 09:45 with F1's area counted within half a voxel of the pads' extreme
 // (PlannerParams::area_band; the contact band stays a voxel): thread CPU, three runs interleaved
@@ -205,6 +213,7 @@ struct Run {
 struct Setup {
   grasp::HierarchyParams hierarchy;
   grasp::SeedScope scope = grasp::SeedScope::all;
+  double approach_margin = emu::kEmulatorBoard.approach_margin;  // --margin M [m]; the firmware's by default
 };
 
 void plan(Run& r, const std::vector<pc::OrientedPoint>& pts, double mass, bool exhaustive, double manip_ref,
@@ -225,6 +234,7 @@ void plan(Run& r, const std::vector<pc::OrientedPoint>& pts, double mass, bool e
     req.planner.max_seat_turn_deg = seat_turn_deg;
     req.planner.census = census;
     req.planner.scope = setup.scope;
+    req.planner.approach_margin = setup.approach_margin;
     req.hierarchy = setup.hierarchy;
     r.job = std::make_unique<grasp::PlanJob>();
     const std::uint64_t t0 = cpu_us();
@@ -280,6 +290,7 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--grasps")) print_grasps = true;
     else if (!std::strcmp(argv[i], "--census")) census = true;
     else if (!std::strcmp(argv[i], "--seat-turn") && i + 1 < argc) seat_turn = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--margin") && i + 1 < argc) setup.approach_margin = std::atof(argv[++i]);
     else if (!std::strcmp(argv[i], "--scope") && i + 1 < argc) {
       const std::string v = argv[++i];
       if (v == "all") setup.scope = grasp::SeedScope::all;
@@ -298,7 +309,7 @@ int main(int argc, char** argv) {
         return 2;
       }
     } else {
-      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--seat-turn DEG] [--scope all|kept-c|kept-b|kept-cb] [--hier ANGLE,MIN_B,MIN_C] [--grasps] [--census]\n");
+      std::fprintf(stderr, "usage: bench_grasp [--runs N] [--only NAME] [--mode both|hier|exh] [--no-judge] [--no-bound] [--seat-turn DEG] [--margin M] [--scope all|kept-c|kept-b|kept-cb] [--hier ANGLE,MIN_B,MIN_C] [--grasps] [--census]\n");
       return 2;
     }
   }
