@@ -230,6 +230,22 @@ model::ModelConfig streaming_model_config(const ModelingConfig& cfg) {
   mc.expand.weak_seeds = true;
   mc.expand.drop_unverified = true;
   mc.expand.plain_generations = 4;
+  // After the expansion, visibility consistency (model/visibility_filter.hpp): each kept view
+  // renders the model's points that face it into a depth buffer of 4-pixel cells, and a point
+  // that more than half of the views testing it see over 2.5 mm behind (inside the surface the
+  // other points make) or in front of its cell's mean depth leaves the model; at most a
+  // million point-views (views taken evenly beyond that). The banana at 60 views, side by side
+  // with it off (bench_model_rendered; median / p90 mm, coverage %): seed 1 0.96 / 3.62 ->
+  // 0.85 / 2.74, 95.3 -> 93.9; seed 2 1.12 / 3.32 -> 1.03 / 2.59, 89.3 -> 89.0. See the README
+  // for the other objects. Missions, with the normal pass on and the approach opening of the
+  // planner: YCB at seed 1 4 of 7 done against 6 (the soup can planned on the filtered model
+  // is dropped as it leaves the desk, error 11; the apple gets no grasp, error 15: no
+  // collision-free candidate reachable); before those (normal pass off) 6 of 7 and the default
+  // box 24 of 24. Off until the soup can's and the apple's grasps hold with it;
+  // BENCH_VIS=1 measures it.
+  mc.visibility.enabled = false;
+  mc.visibility.tol_m = 0.0025;
+  mc.visibility.max_point_views = 1000000;
   // Last, every normal is fitted again over the finished model: the least-spread axis of
   // the points in the 3x3x3 block of 4 mm cells about the point's cell (model/normal_pass.hpp).
   // The refit before the expansion left 5341 of the banana's 13422 points at 60 views with their

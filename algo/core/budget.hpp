@@ -18,4 +18,19 @@ struct Budget {
 // A resumable computation: step() does a bounded slice of work and says where it stands.
 enum class StepState { running, done, failed };
 
+// A step() body: unit() until done() or the budget's deadline (at least one unit when not
+// done), the time taken by the budget's clock added to `us` (nothing without a clock).
+template <class Done, class Unit>
+StepState run_units(const Budget& budget, double& us, Done&& done, Unit&& unit) {
+  const std::uint64_t t0 = budget.now ? budget.now(budget.ctx) : 0;
+  std::uint64_t t1 = t0;
+  while (!done()) {
+    unit();
+    t1 = budget.now ? budget.now(budget.ctx) : 0;
+    if (budget.now && t1 >= budget.deadline_us) break;
+  }
+  us += static_cast<double>(t1 - t0);
+  return done() ? StepState::done : StepState::running;
+}
+
 }  // namespace magpie

@@ -16,6 +16,7 @@ add_library(magpie_algo_model STATIC
   point_refine.cpp
   expand.cpp
   normal_pass.cpp
+  visibility_filter.cpp
   object_texture.cpp
   model_job.cpp
   model_output.cpp)

@@ -108,15 +108,7 @@ double PatchExpander::height(const Vec3& x) const {
 }
 
 StepState PatchExpander::step(const Budget& budget) {
-  const std::uint64_t t0 = budget.now ? budget.now(budget.ctx) : 0;
-  std::uint64_t t1 = t0;
-  while (phase_ != Phase::done) {
-    unit();
-    t1 = budget.now ? budget.now(budget.ctx) : 0;
-    if (budget.now && t1 >= budget.deadline_us) break;
-  }
-  st_.us += static_cast<double>(t1 - t0);
-  return phase_ == Phase::done ? StepState::done : StepState::running;
+  return run_units(budget, st_.us, [&] { return phase_ == Phase::done; }, [&] { unit(); });
 }
 
 void PatchExpander::unit() {

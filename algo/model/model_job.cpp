@@ -32,7 +32,7 @@ const char* stage_name(Stage s) {
 }
 
 ModelJob::ModelJob(const FrameSource& src, Arena& arena, ModelConfig cfg)
-    : src_(src), arena_(arena), mr_(arena), cfg_(wide_baseline(std::move(cfg), src.count())), tracker_(cfg_.tracker, cfg_.K), points_(&mr_), expand_views_(&mr_), seed_offsets_(&mr_) {
+    : src_(src), arena_(arena), mr_(arena), cfg_(wide_baseline(std::move(cfg), src.count())), tracker_(cfg_.tracker, cfg_.K), points_(&mr_), expand_views_(&mr_), seed_offsets_(&mr_), visibility_cams_(&mr_) {
   sum_.frames = src_.count();
   sum_.arena_capacity = arena_.capacity();
   capture_open_ = cfg_.streaming;
@@ -266,6 +266,14 @@ void ModelJob::unit(const Budget& budget) {
       return;
     }
     case Stage::dense: {
+      if (visibility_) {
+        if (visibility_->step(budget) == StepState::running) return;
+        sum_.visibility = visibility_->stats();
+        sum_.dense_points = static_cast<long>(points_.size());
+        visibility_.reset();
+        start_normal_pass();
+        return;
+      }
       if (normal_pass_) {
         if (normal_pass_->step(budget) == StepState::running) return;
         sum_.normals = normal_pass_->stats();
@@ -543,6 +551,25 @@ void ModelJob::load_kept_views() {
 }
 
 void ModelJob::finish_model() {
+  if (!cfg_.visibility.enabled) return start_normal_pass();
+  // The registered views the store kept (those the dense pairs and the expansion used).
+  const Sfm& S = sfm();
+  int width = 0, height = 0;
+  visibility_cams_.clear();
+  for (int f = 0; f < frames(); ++f) {
+    if (!S.registered(f) || !src_.keeps(f)) continue;
+    if (width == 0) {
+      auto fr = src_.load(f);
+      if (!fr) return fail(fr.error());
+      width = fr->gray.cols, height = fr->gray.rows;
+    }
+    visibility_cams_.push_back(S.camera(f));
+  }
+  visibility_.emplace(points_, std::span<const BaCamera>(visibility_cams_.data(), visibility_cams_.size()), cfg_.K,
+                      width, height, cfg_.visibility, &mr_);
+}
+
+void ModelJob::start_normal_pass() {
   if (cfg_.normals.enabled) normal_pass_.emplace(points_, cfg_.normals, &mr_);
   else stage_ = Stage::done;
 }

@@ -35,6 +35,7 @@
 #include "algo/model/point_refine.hpp"
 #include "algo/model/sfm.hpp"
 #include "algo/model/tracker.hpp"
+#include "algo/model/visibility_filter.hpp"
 
 namespace magpie::model {
 
@@ -51,6 +52,9 @@ struct ModelConfig {
   // With crop, after the refit: the model grows from its points into the surface the kept views
   // see but no dense triangle filled (expand.hpp).
   ExpandParams expand;
+  // With crop, after the expansion: points that the kept views see inside the surface the
+  // others make (or floating in front of it) leave the model (visibility_filter.hpp).
+  VisibilityParams visibility;
   // With crop, last: every normal fitted again over the finished model (normal_pass.hpp).
   NormalPassParams normals;
   int match_window = 3;         // sequential frames: descriptor-match each with the next `match_window`
@@ -171,6 +175,7 @@ struct ModelSummary {
   PointRefineStats refine;
   ExpandStats expand;
   PointRefineStats refine_after_expand;  // ExpandParams::refine_after
+  VisibilityStats visibility;
   NormalPassStats normals;
 };
 
@@ -268,7 +273,10 @@ class ModelJob {
   void start_expand();
   bool expanded_ = false;
   std::optional<NormalPass> normal_pass_;
-  void finish_model();  // the normal pass, if any, else done
+  std::pmr::vector<BaCamera> visibility_cams_;
+  std::optional<VisibilityFilter> visibility_;
+  void finish_model();  // the visibility filter, if any, then the normal pass, if any, else done
+  void start_normal_pass();
   // The frame being tracked and the pair being matched (their units resume across steps).
   std::optional<Frame> track_frame_;
   std::optional<PairMatchJob> match_job_;

@@ -94,6 +94,16 @@ void tune_from_env(model::ModelConfig& c) {
   if (const char* e = std::getenv("BENCH_NORMALS_MAX_FLATNESS")) c.normals.max_flatness = std::atof(e);
   if (const char* e = std::getenv("BENCH_NORMALS_MAX_TURN_DEG")) c.normals.max_turn_deg = std::atof(e);
   if (const char* e = std::getenv("BENCH_DENSE_PARTNERS")) c.dense_partners = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_VIS")) c.visibility.enabled = std::atoi(e) != 0;
+  if (const char* e = std::getenv("BENCH_VIS_CELL_PX")) c.visibility.cell_px = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_VIS_SPLAT_M")) c.visibility.splat_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_VIS_MAX_VIEW_DEG")) c.visibility.max_view_deg = std::atof(e);
+  if (const char* e = std::getenv("BENCH_VIS_HIDDEN_M")) c.visibility.hidden_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_VIS_MAX_POINT_VIEWS")) c.visibility.max_point_views = std::atol(e);
+  if (const char* e = std::getenv("BENCH_VIS_TOL_M")) c.visibility.tol_m = std::atof(e);
+  if (const char* e = std::getenv("BENCH_VIS_MIN_SPLATS")) c.visibility.min_splats = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_VIS_MIN_BAD")) c.visibility.min_bad = std::atoi(e);
+  if (const char* e = std::getenv("BENCH_VIS_BAD_SHARE")) c.visibility.bad_share = std::atof(e);
   if (const char* e = std::getenv("BENCH_DENSE_MIN_DEG")) c.dense_min_deg = std::atof(e);
   if (const char* e = std::getenv("BENCH_DENSE_MAX_DEG")) c.dense_max_deg = std::atof(e);
   if (const char* e = std::getenv("BENCH_REFINE_RADIUS")) c.refine.radius = std::atof(e);
@@ -277,6 +287,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "  expand: %.3f s, %s%ld seeds, %ld candidates (%ld tried), added %ld textured %ld plain; rejected desk-like %ld views %ld ncc %ld plain %ld floor %ld depth edge %ld plane gap %ld reach %ld, weak seeds %ld, unverified seeds %ld (%ld dropped)\n",
                    m.expand.us * 1e-6, m.expand.skipped ? "skipped, " : "", m.expand.seeds, m.expand.candidates, m.expand.tried, m.expand.textured,
                    m.expand.plain, m.expand.rej_desk, m.expand.rej_views, m.expand.rej_ncc, m.expand.rej_plain, m.expand.rej_floor, m.expand.rej_edge, m.expand.rej_gap, m.expand.rej_reach, m.expand.weak_seeds, m.expand.unverified_seeds, m.expand.dropped);
+      if (m.visibility.points > 0)
+        std::fprintf(stderr, "  visibility: %.3f s, %ld points, %ld views, %ld tests, dropped %ld (%ld mostly behind)\n",
+                     m.visibility.us * 1e-6, m.visibility.points, m.visibility.views, m.visibility.tests,
+                     m.visibility.dropped, m.visibility.dropped_behind);
       if (m.normals.points > 0)
         std::fprintf(stderr, "  normal pass: %ld points, %ld cells (%ld fitted%s), %ld normals changed, %ld turned too far\n",
                      m.normals.points, m.normals.cells, m.normals.fitted_cells, m.normals.skipped ? ", table full" : "",
